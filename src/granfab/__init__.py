@@ -1,0 +1,11 @@
+"""granfab: from the microstatistics of 2D granular packings to constitutive models.
+
+The core package. It stands on the engine (:mod:`granfab_dem`) and holds the model cards and
+configuration, the evolution-law protocol and registry (:mod:`granfab.laws`), the symbolic theory
+and its generated kernels (:mod:`granfab.theory`), the material-point driver
+(:mod:`granfab.driver`), calibration and comparison (:mod:`granfab.compare`) and the command line.
+"""
+
+__version__ = "0.1.0"
+
+__all__ = ["__version__"]

@@ -1,0 +1,91 @@
+"""Entry point of the ``granfab`` command.
+
+Each subcommand family lives in its own module with a ``register(subparsers)`` function that
+adds its parser and sets ``func`` (a callable taking the parsed arguments and returning an exit
+status). Errors are turned into exit statuses here, once (DESIGN.md §5): 2 for bad input, 3 for a
+numerical failure, 1 for anything else; one line on standard error, the traceback only with
+``--debug``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import traceback
+
+from granfab import __version__
+from granfab.errors import InputError, UnstableError
+
+# Subcommand modules, in the order they appear in --help.
+SUBCOMMAND_MODULES = (
+    "granfab.cli.demo",
+    "granfab.cli.dem",
+    "granfab.cli.laws",
+    "granfab.cli.drive",
+    "granfab.cli.compare",
+)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports usage errors as InputError (exit 2, one line)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise InputError(f"{self.prog}: {message}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="granfab",
+        description="Microstatistics of 2D granular packings turned into constitutive models.",
+    )
+    parser.add_argument("--version", action="version", version=f"granfab {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name in SUBCOMMAND_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name == name:
+                continue  # that family is not built yet
+            raise
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    debug = "--debug" in argv
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if not getattr(args, "func", None):
+            parser.print_help()
+            return 2
+        return int(args.func(args) or 0)
+    except InputError as exc:
+        if debug:
+            traceback.print_exc()
+        print(f"granfab: error: {exc}", file=sys.stderr)
+        return 2
+    except UnstableError as exc:
+        if debug:
+            traceback.print_exc()
+        print(f"granfab: numerical failure: {exc}", file=sys.stderr)
+        return 3
+    except KeyboardInterrupt:
+        print("granfab: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # anything else is a bug or an environment problem
+        if debug:
+            traceback.print_exc()
+        else:
+            print(
+                f"granfab: unexpected {type(exc).__name__}: {exc} (rerun with --debug)",
+                file=sys.stderr,
+            )
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

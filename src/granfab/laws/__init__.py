@@ -1,0 +1,30 @@
+"""Evolution laws: the protocol every law implements, and the registry that finds them.
+
+A law is any subclass of :class:`EvolutionLaw`; built-in laws live in :mod:`granfab_models` and
+are found, like third-party ones, through the entry-point group ``granfab.laws``. Every place that
+takes a law accepts a registered name, a law class or a law instance (:func:`get_law`).
+"""
+
+from granfab.laws.protocol import (
+    N_KINEMATIC,
+    STRAIN,
+    STRESS,
+    EvolutionLaw,
+    LawStatus,
+    Parameter,
+    Variable,
+)
+from granfab.laws.registry import available_laws, get_law, refresh_laws
+
+__all__ = [
+    "N_KINEMATIC",
+    "STRAIN",
+    "STRESS",
+    "EvolutionLaw",
+    "LawStatus",
+    "Parameter",
+    "Variable",
+    "available_laws",
+    "get_law",
+    "refresh_laws",
+]

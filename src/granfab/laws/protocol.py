@@ -1,0 +1,226 @@
+"""The :class:`EvolutionLaw` protocol: what a law declares and the kernels it provides.
+
+Contract (read this before writing a law or an integrator):
+
+* **State vector.** A material point is one ``float64`` vector ``y`` of length ``law.n_state``.
+  Its first six slots are the same for every law: ``y[0:3]`` the strain and ``y[3:6]`` the stress,
+  both in Voigt order ``[xx, yy, xy]`` with tensor (not engineering) shear and compression
+  positive (DESIGN.md §3). The law's own variables follow, in the order of
+  ``law.state_variables``; run-file names are used where the quantity is the same (``Z``,
+  ``a_c``, ``theta_c``...).
+* **Parameters.** One ``float64`` vector ``params`` packed by :meth:`EvolutionLaw.pack_parameters`
+  in the order of ``law.parameters`` (defaults filled in, bounds checked).
+* **Rate kernel.** ``law.rate_kernel`` is an ``@njit(cache=True)`` function
+
+  ``rate(params, y, deps, dsig, stress_given, out) -> int``
+
+  that writes ``out = dy/ds`` for a pseudo-time ``s`` along which the strain moves at rate
+  ``deps`` (3,). ``out[0:3] = deps``. If ``stress_given`` is false the law's own stiffness gives
+  the stress rate ``out[3:6]`` from ``deps``; if true, ``out[3:6] = dsig`` and the structure is
+  driven by that stress rate (a path measured in a DEM run, where both are known). Laws in this
+  class are rate independent: ``rate`` is positively homogeneous of degree one in
+  ``(deps, dsig)``, but need not be odd (loss and gain switch with the sign of directional
+  rates). It returns a :class:`LawStatus` code; ``0`` means success. A kernel never raises and
+  never returns NaN silently: it returns a non-zero status and the driver turns that into an
+  :class:`~granfab.errors.UnstableError`, using :meth:`EvolutionLaw.explain` for the message.
+* **Tangent kernel** (optional). ``tangent(params, y, deps, D) -> int`` writes the 3x3 tangent
+  ``D`` with ``dsig = D @ deps`` (it may depend on the direction of ``deps``). The driver falls
+  back to finite differences when a law has none.
+* **Jacobian kernel** (optional). ``jacobian(params, y, deps, dsig, stress_given, J) -> int``
+  writes ``J = d(rate)/dy`` (n_state x n_state) for implicit integrators and stiffness detection.
+* **Derived outputs.** :meth:`EvolutionLaw.derived` maps states (any leading shape, last axis
+  ``n_state``) to named arrays (``p``, ``q``, ``Z``, ``a_c``, ``a_n``, ``a_t``...). Asking for
+  an output a law does not declare raises :class:`~granfab.errors.OutputNotImplementedError`.
+
+Laws know nothing of integrators; integrators know laws only through this protocol.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from enum import IntEnum
+from typing import Any, ClassVar
+
+import numpy as np
+
+from granfab.errors import InputError, OutputNotImplementedError
+
+STRAIN = slice(0, 3)
+STRESS = slice(3, 6)
+N_KINEMATIC = 6
+KINEMATIC_NAMES = ("strain_xx", "strain_yy", "strain_xy", "stress_xx", "stress_yy", "stress_xy")
+
+
+class LawStatus(IntEnum):
+    """What a law kernel returns. Anything but ``OK`` is a loud failure."""
+
+    OK = 0
+    LOSS_FRACTION_ABOVE_ONE = 1
+    NEGATIVE_CONTACT_DENSITY = 2
+    ANISOTROPY_OUT_OF_RANGE = 3
+    INCREMENT_BEYOND_PDF_VALIDITY = 4
+    FIXED_POINT_NOT_CONVERGED = 5
+    NON_FINITE = 6
+    INVALID_STATE = 7
+    NEGATIVE_COORDINATION = 8
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A law parameter: name, default, unit and inclusive bounds."""
+
+    name: str
+    default: float
+    unit: str = "-"
+    lower: float = -math.inf
+    upper: float = math.inf
+    doc: str = ""
+
+    def check(self, value: Any, source: str | None = None) -> float:
+        """Return ``value`` as a float, or raise InputError naming it and the allowed range."""
+        if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+            raise InputError(
+                "must be a number", key=self.name, value=value, allowed="a real number",
+                source=source,
+            )
+        v = float(value)
+        if not math.isfinite(v) or not (self.lower <= v <= self.upper):
+            raise InputError(
+                "out of range", key=self.name, value=value,
+                allowed=f"finite, in [{self.lower:g}, {self.upper:g}]", source=source,
+            )
+        return v
+
+
+@dataclass(frozen=True)
+class Variable:
+    """A state variable or output: name (run-file name where one exists), unit and bounds."""
+
+    name: str
+    unit: str = "-"
+    doc: str = ""
+    lower: float = -math.inf
+    upper: float = math.inf
+
+
+class EvolutionLaw(ABC):
+    """Base class of every evolution law (see the module docstring for the contract).
+
+    Subclasses set the class attributes and implement :meth:`initial_state`, :meth:`derived`
+    and the ``rate_kernel`` property. Structural options that change the size of the state
+    (an angular grid of K bins, say) are constructor keywords, validated in ``__init__``.
+    """
+
+    name: ClassVar[str]
+    description: ClassVar[str] = ""
+    parameters: ClassVar[tuple[Parameter, ...]] = ()
+    outputs: ClassVar[tuple[Variable, ...]] = ()
+
+    def __init__(self, **options: Any) -> None:
+        if options:
+            key = sorted(options)[0]
+            raise InputError(
+                f"law {self.name!r} takes no options", key=key, value=options[key],
+                allowed="none",
+            )
+        self.options: dict[str, Any] = {}
+
+    # -- declarations -------------------------------------------------------------------------
+    @property
+    @abstractmethod
+    def state_variables(self) -> tuple[Variable, ...]:
+        """The law's own state variables, stored after the six kinematic slots."""
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        return KINEMATIC_NAMES + tuple(v.name for v in self.state_variables)
+
+    @property
+    def n_state(self) -> int:
+        return N_KINEMATIC + len(self.state_variables)
+
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.parameters)
+
+    def state_index(self, name: str) -> int:
+        """Position of a named variable in the state vector."""
+        try:
+            return self.state_names.index(name)
+        except ValueError:
+            raise OutputNotImplementedError(
+                f"law {self.name!r} has no state variable {name!r}; it has {self.state_names}"
+            ) from None
+
+    # -- parameters and state -----------------------------------------------------------------
+    def pack_parameters(
+        self, values: Mapping[str, Any] | None = None, source: str | None = None
+    ) -> np.ndarray:
+        """Validated parameter vector in declaration order, defaults filled in."""
+        values = dict(values or {})
+        known = set(self.parameter_names)
+        for key in values:
+            if key not in known:
+                raise InputError(
+                    f"unknown parameter of law {self.name!r}", key=key, value=values[key],
+                    allowed=", ".join(self.parameter_names) or "none", source=source,
+                )
+        out = np.empty(len(self.parameters))
+        for k, p in enumerate(self.parameters):
+            out[k] = p.check(values.get(p.name, p.default), source=source)
+        self.check_parameters(out, source=source)
+        return out
+
+    def check_parameters(self, params: np.ndarray, source: str | None = None) -> None:
+        """Hook for checks that involve several parameters at once (raise InputError)."""
+
+    def unpack_parameters(self, params: np.ndarray) -> dict[str, float]:
+        return {p.name: float(v) for p, v in zip(self.parameters, params, strict=True)}
+
+    @abstractmethod
+    def initial_state(self, params: np.ndarray, initial: Mapping[str, Any]) -> np.ndarray:
+        """State vector from a card's ``[initial]`` table (stress, Z, a_c...). Raise InputError."""
+
+    # -- kernels ------------------------------------------------------------------------------
+    @property
+    @abstractmethod
+    def rate_kernel(self) -> Callable[..., int]:
+        """The njit rate kernel (see the module docstring)."""
+
+    @property
+    def tangent_kernel(self) -> Callable[..., int] | None:
+        return None
+
+    @property
+    def jacobian_kernel(self) -> Callable[..., int] | None:
+        return None
+
+    # -- outputs ------------------------------------------------------------------------------
+    @abstractmethod
+    def derived(self, params: np.ndarray, y: np.ndarray) -> dict[str, np.ndarray]:
+        """Named outputs for states ``y`` of shape (..., n_state)."""
+
+    def output(self, name: str, params: np.ndarray, y: np.ndarray) -> np.ndarray:
+        out = self.derived(params, y)
+        if name not in out:
+            raise OutputNotImplementedError(
+                f"law {self.name!r} does not provide {name!r}; it provides {sorted(out)}"
+            )
+        return out[name]
+
+    def explain(
+        self, status: int, params: np.ndarray, y: np.ndarray, deps: np.ndarray
+    ) -> str:
+        """One line saying what a non-zero status means for this state and increment."""
+        try:
+            what = LawStatus(status).name.lower().replace("_", " ")
+        except ValueError:
+            what = f"unknown status {status}"
+        return f"law {self.name!r}: {what}"
+
+    def __repr__(self) -> str:
+        opts = ", ".join(f"{k}={v!r}" for k, v in self.options.items())
+        return f"{type(self).__name__}({opts})"

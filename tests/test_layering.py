@@ -1,0 +1,127 @@
+"""The dependency rules of DESIGN.md §2, checked by walking the import statements.
+
+* the engine (granfab_dem) imports nothing of granfab or granfab_models;
+* the core (granfab) imports nothing of granfab_models (plugins are found by entry point);
+* sympy is imported only by the derivation modules ``granfab.theory.derive*``;
+* module-level imports form no circle.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = {
+    "granfab_dem": ROOT / "dem" / "granfab_dem",
+    "granfab": ROOT / "src" / "granfab",
+    "granfab_models": ROOT / "models" / "granfab_models",
+}
+FLOOR = {"granfab_dem": 0, "granfab": 1, "granfab_models": 2}
+
+
+def _module_name(package: str, path: Path) -> str:
+    rel = path.relative_to(PACKAGES[package]).with_suffix("")
+    parts = [package, *rel.parts]
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _modules():
+    for package, folder in PACKAGES.items():
+        for path in sorted(folder.rglob("*.py")):
+            if "_template" in path.parts:
+                continue  # the copyable plugin skeleton is its own distribution
+            yield package, _module_name(package, path), path
+
+
+def _imports(name: str, path: Path, top_level_only: bool):
+    tree = ast.parse(path.read_text(), filename=str(path))
+    is_pkg = path.name == "__init__.py"
+    nodes = tree.body if top_level_only else list(ast.walk(tree))
+    if top_level_only:  # also look inside module-level if/try blocks
+        stack, nodes = list(tree.body), []
+        while stack:
+            node = stack.pop()
+            nodes.append(node)
+            if isinstance(node, ast.If | ast.Try):
+                stack.extend(ast.iter_child_nodes(node))
+    for node in nodes:
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                yield alias.name
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = name.split(".") if is_pkg else name.split(".")[:-1]
+                base = base[: len(base) - node.level + 1]
+                mod = ".".join(base + ([node.module] if node.module else []))
+            else:
+                mod = node.module or ""
+            yield mod
+            for alias in node.names:
+                yield f"{mod}.{alias.name}"
+
+
+MODULES = list(_modules())
+
+
+def test_there_are_modules_to_check():
+    assert {p for p, _, _ in MODULES} == set(PACKAGES)
+
+
+@pytest.mark.parametrize(("package", "name", "path"), MODULES, ids=[m[1] for m in MODULES])
+def test_no_import_runs_up_a_floor(package, name, path):
+    for mod in _imports(name, path, top_level_only=False):
+        top = mod.split(".")[0]
+        if top in FLOOR:
+            assert FLOOR[top] <= FLOOR[package], f"{name} imports {mod}, a floor above it"
+        if top == "sympy":
+            assert name.startswith("granfab.theory.derive"), f"{name} imports sympy at run time"
+
+
+def test_module_level_imports_form_no_circle():
+    known = {name for _, name, _ in MODULES}
+    graph = {}
+    for _, name, path in MODULES:
+        deps = set()
+        for mod in _imports(name, path, top_level_only=True):
+            while mod and mod not in known:
+                mod = mod.rpartition(".")[0]
+            if mod and mod != name:
+                deps.add(mod)
+        graph[name] = deps
+    # A package importing its own submodules (re-exports) is not a circle: drop the
+    # submodule -> parent-package edges, which Python resolves by importing the parent first.
+    for name, deps in graph.items():
+        graph[name] = {d for d in deps if not name.startswith(d + ".")}
+    state: dict[str, int] = {}
+    path: list[str] = []
+
+    def visit(node):
+        state[node] = 1
+        path.append(node)
+        for dep in sorted(graph.get(node, ())):
+            if state.get(dep) == 1:
+                cycle = path[path.index(dep):] + [dep]
+                raise AssertionError("import circle: " + " -> ".join(cycle))
+            if dep not in state:
+                visit(dep)
+        path.pop()
+        state[node] = 2
+
+    for node in sorted(graph):
+        if node not in state:
+            visit(node)
+
+
+def test_the_rule_checker_catches_a_violation(tmp_path):
+    """The walker must see an upward import, or the tests above could never fail."""
+    bad = tmp_path / "bad.py"
+    bad.write_text("def f():\n    from granfab.laws import get_law\n")
+    assert "granfab.laws" in set(_imports("granfab_dem.bad", bad, top_level_only=False))
+    rel = tmp_path / "rel.py"
+    rel.write_text("from .protocol import X\n")
+    assert "granfab.laws.protocol" in set(_imports("granfab.laws.rel", rel, top_level_only=True))
