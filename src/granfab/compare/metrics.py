@@ -57,8 +57,9 @@ def change_errors(
 ) -> dict[str, dict[str, float]]:
     """Relative error of the model's change from the start against the DEM's, at strains ``at``.
 
-    ``err = (Δy_model - Δy_dem) / |Δy_dem|`` with ``Δy = y(x) - y(x_0)``; NaN where the point is
-    outside either curve or the DEM change is zero.
+    ``err = (Δy_model - Δy_dem) / Δy_dem`` with ``Δy = y(x) - y(x_0)``: +0.2 means the model
+    predicts a change 20 % larger than the DEM's. NaN where the point is outside either curve or
+    the DEM change is zero.
     """
     dem = derived_series(dem)
     model = derived_series(model)
@@ -72,7 +73,7 @@ def change_errors(
             d_dem = np.interp(a, xd, yd) - yd[0]
             d_mod = np.interp(a, xm, ym) - ym[0]
             row[f"{a:.3g}"] = (
-                float((d_mod - d_dem) / abs(d_dem)) if inside and d_dem != 0 else float("nan")
+                float((d_mod - d_dem) / d_dem) if inside and d_dem != 0 else float("nan")
             )
         out[name] = row
     return out
