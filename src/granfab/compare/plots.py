@@ -1,0 +1,70 @@
+"""Model-vs-DEM figures: eta, Z and a_c against axial strain, DEM as markers, models as lines.
+
+matplotlib is imported lazily with the Agg backend, so importing granfab never needs a display;
+figures are written atomically (a killed command leaves no half-written PNG).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+from granfab_dem.atomic import atomic_path
+
+from granfab.compare.metrics import derived_series
+from granfab.glossary import quantity
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(fig, path: str | Path, dpi: int = 130) -> Path:
+    """Write ``fig`` to ``path`` atomically; the format comes from the final suffix."""
+    path = Path(path)
+    fmt = path.suffix.lstrip(".") or "png"
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format=fmt, dpi=dpi, bbox_inches="tight")
+    return path
+
+
+def plot_model_vs_dem(
+    dem: Mapping[str, np.ndarray] | None,
+    models: Mapping[str, Mapping[str, np.ndarray]],
+    out: str | Path,
+    quantities: Sequence[str] = ("eta", "Z", "a_c"),
+    x: str = "axial_strain",
+    title: str | None = None,
+    log_x: bool = False,
+) -> Path:
+    """One panel per quantity against ``x``; the DEM curve (if any) as points, each model a line."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(quantities), figsize=(4.2 * len(quantities), 3.6))
+    axes = np.atleast_1d(axes)
+    dem_d = derived_series(dem) if dem is not None else None
+    for ax, name in zip(axes, quantities, strict=True):
+        if dem_d is not None and name in dem_d:
+            ax.plot(dem_d[x], dem_d[name], "o", ms=3, color="0.25", label="DEM", zorder=3)
+        for label, series in models.items():
+            s = derived_series(series)
+            if name in s:
+                ax.plot(s[x], s[name], "-", lw=1.8, label=label)
+        ax.set_xlabel(quantity(x).axis_label)
+        ax.set_ylabel(quantity(name).axis_label)
+        if log_x:
+            ax.set_xscale("log")
+        ax.grid(alpha=0.3)
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 3))
+    axes[0].legend(frameon=False, fontsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    path = save_figure(fig, out)
+    plt.close(fig)
+    return path
