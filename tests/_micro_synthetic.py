@@ -86,3 +86,38 @@ def make_contact_set(
         sliding=np.zeros(m, dtype=bool),
         slip=np.zeros(m),
     )
+
+
+def geometric_contact_set(positions, radii, H, k_n=1.0e3, *, ft=None, slip=None):
+    """Contacts of overlapping disks in cell H (minimum image), linear springs ``fn = k_n overlap``.
+
+    ``positions`` are taken as unwrapped; the image is the minimum-image shift, so keys persist
+    while pairs move little. ``ft``/``slip`` are callables ``f(m) -> (m,)`` or None (zeros).
+    """
+    from granfab_dem.directional import near_pairs
+
+    i, j, g, n = near_pairs(positions, radii, H, 0.0, g_min=-np.inf)
+    H = np.asarray(H, dtype=float)
+    s = (positions[j] - positions[i]) @ np.linalg.inv(H).T
+    image = -np.round(s).astype(np.int64)
+    branch = (s + image) @ H.T
+    key = contact_key(i, j, image, positions.shape[0])
+    order = np.argsort(key, kind="stable")
+    m = i.size
+    overlap = -g
+    fn = k_n * overlap
+    ftv = np.zeros(m) if ft is None else ft(m)
+    slv = np.zeros(m) if slip is None else slip(m)
+    return ContactSet(
+        key=key[order], i=i[order], j=j[order], image=image[order], branch=branch[order],
+        normal=n[order], overlap=overlap[order], fn=fn[order], fn_elastic=fn[order],
+        ft=ftv[order], sliding=np.zeros(m, dtype=bool), slip=slv[order],
+    )
+
+
+def random_packing(rng, n, phi=0.88, r=(0.5, 1.0)):
+    """Random (overlapping) disks at solid fraction phi in a square cell: (positions, radii, H)."""
+    radii = rng.uniform(r[0], r[1], n)
+    L = np.sqrt(np.pi * np.sum(radii**2) / phi)
+    H = np.array([[L, 0.0], [0.0, L]])
+    return rng.uniform(0.0, L, (n, 2)), radii, H

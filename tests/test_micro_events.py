@@ -1,0 +1,146 @@
+"""The e / p / delta split: exact sums, event counts, affine convection, chatter hysteresis."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from _micro_synthetic import geometric_contact_set, make_contact_set, random_packing
+from granfab_dem import events, micro
+from granfab_dem.recorder import MicroRecorder
+
+
+def _deform(x, H, eps):
+    """Affine compression-positive strain eps (Voigt) applied to positions and cell."""
+    Fm = np.eye(2) - np.array([[eps[0], eps[2]], [eps[2], eps[1]]])
+    return x @ Fm.T, Fm @ H
+
+
+def _trajectory(seed, n=600, steps=12, eps_step=(4e-3, -3e-3, 0.0), jitter=0.02):
+    rng = np.random.Generator(np.random.PCG64(seed))
+    x, r, H = random_packing(rng, n)
+    states = []
+    for _ in range(steps):
+        cs = geometric_contact_set(
+            x, r, H, ft=lambda m: rng.normal(0, 1, m),
+            slip=lambda m: np.where(rng.uniform(size=m) < 0.2, 1e-6, 0.0),
+        )
+        states.append((cs, x.copy(), H.copy()))
+        x, H = _deform(x, H, eps_step)
+        x = x + jitter * rng.normal(size=x.shape)
+    return r, states
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_split_sums_exactly_and_counts_match(seed):
+    r, states = _trajectory(seed)
+    n = r.size
+    rec = MicroRecorder(n, r, mu=0.5, k_t=500.0)
+    phi0 = None
+    for cs, x, H in states:
+        s, h = rec.record(cs, x, H)
+        phi = micro.extensive_fabric(cs, n)
+        phi0 = phi if phi0 is None else phi0
+        parts = s["fabric_e"] + s["fabric_p"] + s["fabric_d_gain"] + s["fabric_d_loss"]
+        assert np.max(np.abs(parts - (phi - phi0))) < 1e-13
+        assert s["n_gained"] - s["n_lost"] == cs.n - states[0][0].n
+        # e and p never change Z: both parts are traceless
+        assert abs(s["fabric_e"][0] + s["fabric_e"][1]) < 1e-13
+        assert abs(s["fabric_p"][0] + s["fabric_p"][1]) < 1e-13
+        dZ = s["Z"] - 2.0 * states[0][0].n / n
+        assert dZ == pytest.approx(2.0 * (s["n_gained"] - s["n_lost"]) / n, abs=1e-14)
+        assert dZ == pytest.approx(2.0 * (parts[0] + parts[1]), abs=1e-13)
+        assert h["gained_dir"].sum() <= s["n_gained"] + s["n_chatter"] + 1e-9
+    # the trajectory does have events of every kind, so the checks above were not vacuous
+    assert s["n_gained"] > 10 and s["n_lost"] > 10
+    assert np.abs(s["fabric_p"]).max() > 0 and np.abs(s["fabric_e"]).max() > 0
+
+
+def test_split_detects_a_wrong_class():
+    # a persisting contact that slid goes to p, not e
+    rng = np.random.Generator(np.random.PCG64(3))
+    a = make_contact_set(rng, 100, 50, a_c=0.2)
+    th = np.arctan2(a.normal[:, 1], a.normal[:, 0]) + 0.01
+    nb = np.stack([np.cos(th), np.sin(th)], axis=1)
+    slip = np.zeros(a.n)
+    slip[:10] = 1e-7
+    b = a._replace(normal=nb, branch=nb * 1.5, slip=slip)
+    sp = events.mechanism_split(a, b, 100, mu=0.5, k_t=None)
+    change = events.nn_voigt(nb) - events.nn_voigt(a.normal)
+    assert np.allclose(sp.dphi_p, change[:10].sum(axis=0) / 100)
+    assert np.allclose(sp.dphi_e, change[10:].sum(axis=0) / 100)
+    assert sp.n_sliding == 10 and sp.n_rolling == 0
+    # with a rolling bound below the rotation every non-sliding contact rolls
+    sp2 = events.mechanism_split(a, b, 100, mu=0.5, k_t=1e6, c_r=1.0)
+    assert sp2.n_rolling == 40 and np.allclose(sp2.dphi_e, 0.0)
+
+
+@pytest.mark.parametrize("a_c", [0.0, 0.4])
+def test_affine_convection_of_persisting_contacts(a_c):
+    """Under eps = diag(e1, e2) (compression +, x axial), Delta a_c = -2 Delta eps_q (THEORY §2.3).
+
+    The change is read from the e part of the split alone: Z a_c changes by
+    4 (dPhi_xx - dPhi_yy) along theta_c = 0 and Z is constant (no events).
+    """
+    rng = np.random.Generator(np.random.PCG64(11))
+    m = 40000
+    cs = make_contact_set(rng, 2 * m, m, a_c=a_c, theta_c=0.0)
+    e1, e2 = 2e-5, -1e-5
+    eps_q = 0.5 * (e1 - e2)
+    Fm = np.eye(2) - np.diag([e1, e2])
+    b2 = cs.branch @ Fm.T
+    n2 = b2 / np.hypot(b2[:, 0], b2[:, 1])[:, None]
+    cs2 = cs._replace(branch=b2, normal=n2)
+    sp = events.mechanism_split(cs, cs2, 2 * m, mu=0.5, k_t=1.0, c_r=5.0)
+    assert sp.n_gained == sp.n_lost == 0 and np.allclose(sp.dphi_p, 0.0)
+    Z = 2.0 * m / (2 * m)
+    d_ac = 4.0 * (sp.dphi_e[0] - sp.dphi_e[1]) / Z
+    # exact first-order value for this sample: -4 eps_q <sin^2 2 theta>; the 2nd-order form has
+    # <sin^2 2 theta> = 1/2, sampling error ~ 1/sqrt(2 m)
+    assert d_ac == pytest.approx(-2.0 * eps_q, rel=4.0 / np.sqrt(m))
+    # and the fabric computed directly agrees (no sin 2 theta component is made)
+    # (with a_c = 0 the sample's own tiny a_c has a random axis, so compare only when a_c > 0)
+    if a_c > 0:
+        _, ac1, _ = micro.fabric(cs)
+        _, ac2, _ = micro.fabric(cs2)
+        assert ac2 - ac1 == pytest.approx(d_ac, rel=1e-3)
+    assert abs(sp.dphi_e[2]) < 5.0 * eps_q / np.sqrt(m)
+
+
+def _pair_states(gaps, k_t=None):
+    """Two disks (r = 1) at centre distance 2 + gap, one state per gap, in a big cell."""
+    r = np.array([1.0, 1.0, 1.0])
+    H = np.diag([50.0, 50.0])
+    out = []
+    for g in gaps:
+        x = np.array([[10.0, 10.0], [12.0 + g, 10.0], [30.0, 30.0]])
+        out.append((geometric_contact_set(x, r, H), x, H))
+    return r, out
+
+
+def _run(r, states, **kw):
+    rec = MicroRecorder(r.size, r, **kw)
+    s = None
+    for cs, x, H in states:
+        s, _ = rec.record(cs, x, H)
+    return s
+
+
+def test_chatter_is_taken_back_and_refinement_changes_nothing():
+    # overlap 1e-3, then a flicker to gap 1e-9 (below h_tol = 1e-3 * mean overlap), then back
+    gaps = [-1e-3, -1e-3, 1e-9, -1.2e-3, -1e-3]
+    r, states = _pair_states(gaps)
+    fine = _run(r, states, chatter_gap=1e-3)
+    coarse = _run(r, states[::2], chatter_gap=1e-3)
+    raw = _run(r, states, chatter_gap=0.0)
+    assert raw["n_lost"] == 1 and raw["n_gained"] == 1  # without hysteresis: counted
+    assert fine["n_lost"] == 0 and fine["n_gained"] == 0 and fine["n_chatter"] == 1
+    for k in ("n_gained", "n_lost"):
+        assert fine[k] == coarse[k]
+    for k in ("fabric_d_gain", "fabric_d_loss", "fabric_e", "fabric_p"):
+        assert np.allclose(fine[k], coarse[k], atol=1e-15)
+    # a real separation (gap beyond h_tol) is a loss and a gain, whatever the interval
+    r, states = _pair_states([-1e-3, -1e-3, 0.05, -1e-3])
+    s = _run(r, states, chatter_gap=1e-3)
+    assert s["n_lost"] == 1 and s["n_gained"] == 1 and s["n_chatter"] == 0
+    assert s["fabric_d_loss"][0] == pytest.approx(-1.0 / 3) and s["fabric_d_gain"][0] == (
+        pytest.approx(1.0 / 3))
