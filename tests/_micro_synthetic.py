@@ -121,3 +121,33 @@ def random_packing(rng, n, phi=0.88, r=(0.5, 1.0)):
     L = np.sqrt(np.pi * np.sum(radii**2) / phi)
     H = np.array([[L, 0.0], [0.0, L]])
     return rng.uniform(0.0, L, (n, 2)), radii, H
+
+
+def write_synthetic_run(path, seed=0, n=500, steps=8, snapshot_every=4, eps=(2e-3, -2e-3, 0.0)):
+    """A run file from a jittered affine biaxial trajectory, recorded by MicroRecorder."""
+    from granfab_dem.recorder import MicroRecorder
+    from granfab_dem.runfile import RunWriter
+
+    rng = np.random.Generator(np.random.PCG64(seed))
+    x, r, H = random_packing(rng, n)
+    rec = MicroRecorder(n, r, mu=0.5, k_t=500.0)
+    strain = np.zeros(3)
+    with RunWriter(path, scene_text="# synthetic", seed=seed) as w:
+        w.set_hist_edges(**rec.edges())
+        for k in range(steps):
+            cs = geometric_contact_set(
+                x, r, H, ft=lambda m: rng.normal(0, 0.2, m),
+                slip=lambda m: np.where(rng.uniform(size=m) < 0.1, 1e-6, 0.0),
+            )
+            series, hist = rec.record(cs, x, H)
+            w.append({"time": float(k), "step": k, "strain": strain.copy(), **series}, hist)
+            if k % snapshot_every == 0 or k == steps - 1:
+                w.write_snapshot(k, positions=x, radii=r, cell=H,
+                                 contacts=np.stack([cs.i, cs.j], axis=1),
+                                 contact_forces=np.stack([cs.fn_elastic, cs.ft], axis=1),
+                                 extra={"contact_keys": cs.key})
+            Fm = np.eye(2) - np.array([[eps[0], eps[2]], [eps[2], eps[1]]])
+            x, H = x @ Fm.T, Fm @ H
+            x = x + 0.01 * rng.normal(size=x.shape)
+            strain = strain + np.asarray(eps)
+    return path

@@ -1,0 +1,189 @@
+"""Pictures of a run: force chains, contacts lost and gained between two strains, polar roses.
+
+:func:`show_run` draws, from the snapshots of a run file nearest two axial strains ``A`` and
+``B`` (``strain[:, 0]``, compression positive):
+
+* left: the packing at ``B`` as disks in the periodic cell, force chains as centre-to-centre
+  segments with width proportional to ``f_n / <f_n>``, contacts lost between the two snapshots
+  (present at A, absent at B, drawn at B's positions) and contacts gained (absent at A, present
+  at B) in two colours;
+* right: polar histograms (mirrored to a full rose, they are pi-periodic) of the contacts at B
+  and of the losses and gains between the two output points, summed from the per-interval
+  ``/hist/lost_dir`` and ``gained_dir`` rows (so events that a snapshot diff would miss count).
+
+matplotlib is imported lazily with the Agg backend; the figure is written atomically.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from granfab_dem.errors import InputError
+
+LOST_COLOUR = "#d62728"
+GAINED_COLOUR = "#1f77b4"
+CHAIN_COLOUR = "#222222"
+
+
+def nearest_outputs(strain_axial, candidates, a: float, b: float) -> tuple[int, int]:
+    """Output indices among ``candidates`` whose axial strain is nearest ``a`` and ``b``."""
+    cand = np.asarray(sorted(candidates), dtype=np.int64)
+    if cand.size < 2:
+        raise InputError("the run file needs at least two snapshots to show changes",
+                         key="snapshots", value=cand.tolist(),
+                         allowed="a scene that keeps snapshots at two or more output points")
+    e = np.asarray(strain_axial)[cand]
+    ka = int(cand[np.argmin(np.abs(e - a))])
+    kb = int(cand[np.argmin(np.abs(e - b))])
+    if ka == kb:
+        raise InputError("strains A and B select the same snapshot", key="--from/--to",
+                         value=(a, b), allowed="strains nearer two different snapshots: "
+                         + ", ".join(f"{x:.3g}" for x in e))
+    return (ka, kb) if ka < kb else (kb, ka)
+
+
+def _keys(snap) -> np.ndarray:
+    if "contact_keys" in snap:
+        return np.asarray(snap["contact_keys"], dtype=np.int64)
+    c = np.asarray(snap["contacts"], dtype=np.int64)
+    n = int(np.asarray(snap["positions"]).shape[0])
+    return c[:, 0] * n + c[:, 1]
+
+
+def _segments(snap, pairs):
+    """(M, 2, 2) centre-to-centre segments (minimum image from i) for wrapped drawing."""
+    x = np.asarray(snap["positions"], dtype=float)
+    H = np.asarray(snap["cell"], dtype=float)
+    frac = x @ np.linalg.inv(H).T
+    frac -= np.floor(frac)
+    xw = frac @ H.T
+    if len(pairs) == 0:
+        return np.zeros((0, 2, 2)), xw
+    i, j = pairs[:, 0], pairs[:, 1]
+    s = frac[j] - frac[i]
+    s -= np.round(s)
+    start = xw[i]
+    return np.stack([start, start + s @ H.T], axis=1), xw
+
+
+def snapshot_changes(snap_a, snap_b):
+    """Rows of A's contacts lost by B and rows of B's contacts gained since A (key diff)."""
+    ka, kb = _keys(snap_a), _keys(snap_b)
+    lost = np.flatnonzero(~np.isin(ka, kb))
+    gained = np.flatnonzero(~np.isin(kb, ka))
+    return lost, gained
+
+
+def _rose(ax, edges, counts, colour, title):
+    centres = 0.5 * (edges[:-1] + edges[1:])
+    width = np.diff(edges)
+    theta = np.concatenate([centres, centres + np.pi])
+    c = np.concatenate([counts, counts])
+    ax.bar(theta, c, width=np.concatenate([width, width]), color=colour, alpha=0.8,
+           edgecolor="white", linewidth=0.5)
+    ax.set_title(title, fontsize=9)
+    ax.set_xticks(np.deg2rad([0, 45, 90, 135, 180, 225, 270, 315]))
+    ax.set_xticklabels(["x", "", "y", "", "", "", "", ""], fontsize=8)
+    ax.tick_params(axis="y", labelsize=6)
+
+
+def draw_packing(ax, snap, lost_pairs, gained_pairs, *, max_width: float = 3.0):
+    """Disks, force chains (width ~ f_n/<f_n>), lost and gained contacts on one axes."""
+    from matplotlib.collections import EllipseCollection, LineCollection, PolyCollection
+
+    H = np.asarray(snap["cell"], dtype=float)
+    r = np.asarray(snap["radii"], dtype=float)
+    pairs = np.asarray(snap.get("contacts", np.zeros((0, 2))), dtype=np.int64).reshape(-1, 2)
+    seg, xw = _segments(snap, pairs)
+    corners = np.array([[0, 0], [1, 0], [1, 1], [0, 1]]) @ H.T
+    ax.add_collection(PolyCollection([corners], facecolor="none", edgecolor="0.4", lw=0.8))
+    disks = EllipseCollection(2 * r, 2 * r, np.zeros_like(r), offsets=xw,
+                              offset_transform=ax.transData, units="xy",
+                              facecolor="#e8e4d8", edgecolor="#9a9484", linewidth=0.2)
+    ax.add_collection(disks)
+    if "contact_forces" in snap and len(pairs):
+        fn = np.asarray(snap["contact_forces"], dtype=float)[:, 0]
+        mean = fn[fn > 0].mean() if np.any(fn > 0) else 1.0
+        lw = np.clip(fn / mean, 0.0, 4.0) * (max_width / 4.0)
+        ax.add_collection(LineCollection(seg, linewidths=lw, colors=CHAIN_COLOUR,
+                                         capstyle="round"))
+    for p, colour in ((lost_pairs, LOST_COLOUR), (gained_pairs, GAINED_COLOUR)):
+        if len(p):
+            s, _ = _segments(snap, np.asarray(p, dtype=np.int64).reshape(-1, 2))
+            ax.add_collection(LineCollection(s, linewidths=1.4, colors=colour, alpha=0.9))
+    pad = 0.03 * float(np.max(np.abs(corners)))
+    ax.set_xlim(corners[:, 0].min() - pad, corners[:, 0].max() + pad)
+    ax.set_ylim(corners[:, 1].min() - pad, corners[:, 1].max() + pad)
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def show_run(run_path, a: float, b: float, out, *, dpi: int = 150) -> dict:
+    """Draw the figure described in the module docstring; return what was drawn (for tests)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from granfab_dem.atomic import atomic_path
+    from granfab_dem.runreader import open_run
+
+    with open_run(run_path) as run:
+        strain = np.asarray(run.series("strain"))
+        ka, kb = nearest_outputs(strain[:, 0], run.snapshot_indices, a, b)
+        snap_a, snap_b = run.snapshot(ka), run.snapshot(kb)
+        edges = np.asarray(run.hist("theta_edges"))
+        has_events = {"lost_dir", "gained_dir"} <= set(run.hist_names)
+        lost_dir = (np.asarray(run.hist("lost_dir"))[ka + 1: kb + 1].sum(axis=0)
+                    if has_events else None)
+        gained_dir = (np.asarray(run.hist("gained_dir"))[ka + 1: kb + 1].sum(axis=0)
+                      if has_events else None)
+        contacts_dir = np.asarray(run.hist("contacts_dir"))[kb]
+        Z = np.asarray(run.series("Z")) if "Z" in run.series_names else None
+    lost, gained = snapshot_changes(snap_a, snap_b)
+    lost_pairs = np.asarray(snap_a["contacts"])[lost]
+    gained_pairs = np.asarray(snap_b["contacts"])[gained]
+    if lost_dir is None:  # no event histograms: fall back on the snapshot diff
+        from granfab_dem.directional import direction_counts
+        from granfab_dem.micro import fold_angle
+
+        def _dirs(snap, pairs):
+            seg, _ = _segments(snap, pairs)
+            d = seg[:, 1] - seg[:, 0]
+            return direction_counts(fold_angle(d / np.hypot(d[:, 0], d[:, 1])[:, None]),
+                                    len(edges) - 1)
+
+        lost_dir = _dirs(snap_b, lost_pairs)
+        gained_dir = _dirs(snap_b, gained_pairs)
+
+    fig = plt.figure(figsize=(12.5, 7.5))
+    grid = fig.add_gridspec(3, 2, width_ratios=[2.6, 1.0], hspace=0.45, wspace=0.08)
+    ax = fig.add_subplot(grid[:, 0])
+    draw_packing(ax, snap_b, lost_pairs, gained_pairs)
+    ea, eb = strain[ka, 0], strain[kb, 0]
+    title = f"outputs {ka} -> {kb}: axial strain {ea:.3g} -> {eb:.3g}"
+    if Z is not None:
+        title += f", Z {Z[ka]:.3f} -> {Z[kb]:.3f}"
+    ax.set_title(title, fontsize=10)
+    from matplotlib.lines import Line2D
+
+    ax.legend(handles=[
+        Line2D([], [], color=CHAIN_COLOUR, lw=2, label="force chains at B (width ~ f_n)"),
+        Line2D([], [], color=LOST_COLOUR, lw=2, label=f"lost A->B ({len(lost)})"),
+        Line2D([], [], color=GAINED_COLOUR, lw=2, label=f"gained A->B ({len(gained)})"),
+    ], loc="upper left", bbox_to_anchor=(0.0, -0.005), ncol=3, fontsize=8, frameon=False)
+    _rose(fig.add_subplot(grid[0, 1], projection="polar"), edges, contacts_dir, "0.45",
+          f"contacts at B ({int(contacts_dir.sum())})")
+    _rose(fig.add_subplot(grid[1, 1], projection="polar"), edges, lost_dir, LOST_COLOUR,
+          f"losses A->B, per interval ({int(lost_dir.sum())})")
+    _rose(fig.add_subplot(grid[2, 1], projection="polar"), edges, gained_dir, GAINED_COLOUR,
+          f"gains A->B, per interval ({int(gained_dir.sum())})")
+    out = Path(out)
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, format=out.suffix.lstrip(".") or "png", dpi=dpi, bbox_inches="tight")
+    plt.close(fig)
+    return {"from": ka, "to": kb, "n_lost": int(len(lost)), "n_gained": int(len(gained)),
+            "lost_dir": lost_dir, "gained_dir": gained_dir}

@@ -1,0 +1,63 @@
+"""MicroRecorder through a run file: identities read back, histogram layout, `dem show`."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import pytest
+from _micro_synthetic import write_synthetic_run
+from granfab_dem.errors import InputError
+from granfab_dem.recorder import HIST_NAMES, SERIES_NAMES
+from granfab_dem.runreader import open_run
+
+
+@pytest.fixture(scope="module")
+def run_file(tmp_path_factory):
+    return write_synthetic_run(tmp_path_factory.mktemp("micro") / "syn.h5", n=500, steps=9)
+
+
+def test_run_file_identities(run_file):
+    with open_run(run_file) as r:
+        assert set(SERIES_NAMES) <= set(r.series_names)
+        assert set(HIST_NAMES) <= set(r.hist_names)
+        Z, F = r.series("Z"), r.series("fabric")
+        n_p = 500
+        phi = (Z[:, None] / 2) * F
+        parts = sum(r.series(k) for k in ("fabric_e", "fabric_p", "fabric_d_gain",
+                                          "fabric_d_loss"))
+        assert np.max(np.abs(parts - (phi - phi[0]))) < 1e-12
+        nc = r.series("n_contacts")
+        assert np.array_equal(nc - nc[0], r.series("n_gained") - r.series("n_lost"))
+        assert np.allclose(Z, 2.0 * nc / n_p)
+        B = len(r.hist("theta_edges")) - 1
+        for k in ("contacts_dir", "gained_dir", "lost_dir", "neighbours_dir", "dfn_mean_dir"):
+            assert r.hist(k).shape == (9, B)
+        assert np.array_equal(r.hist("contacts_dir").sum(axis=1), nc)
+        lost = r.hist("lost_dir")
+        assert lost[0].sum() == 0 and lost[1:].sum() > 0
+        # every recorded loss is in the histogram of its interval (no chatter in this run)
+        assert lost.sum() == r.series("n_lost")[-1] + r.series("n_chatter")[-1]
+        assert r.hist("force_pdf").shape[1] == len(r.hist("force_edges")) - 1
+        assert np.all(np.isfinite(r.series("force_p0")))
+
+
+def test_show_cli_writes_a_picture(run_file, tmp_path):
+    from granfab.cli import dem_show
+
+    parser = argparse.ArgumentParser()
+    dem_sub = parser.add_subparsers()
+    dem_show.register(dem_sub)
+    out = tmp_path / "fig.png"
+    args = parser.parse_args(["show", str(run_file), "--from", "0", "--to", "0.016", "-o",
+                              str(out)])
+    assert args.func(args) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    from granfab_dem.show import show_run
+
+    info = show_run(run_file, 0.0, 0.016, tmp_path / "b.png")
+    assert (info["from"], info["to"]) == (0, 8)
+    with open_run(run_file) as r:
+        assert np.array_equal(info["lost_dir"], r.hist("lost_dir")[1:9].sum(axis=0))
+    with pytest.raises(InputError):
+        show_run(run_file, 0.0, 0.0001, tmp_path / "c.png")
