@@ -1,0 +1,1 @@
+"""Generated numba kernels (see granfab.theory.generate). Do not edit."""

@@ -1,0 +1,170 @@
+"""Print sympy expressions as a numba module on disk (generation time only).
+
+Every derivation module (``derive_*.py``) builds a list of :class:`KernelSpec` objects: a name,
+the ordered scalar arguments with their units, the output expressions and a docstring. This
+module turns such a list into the source text of one Python module of plain
+``@njit(cache=True)`` functions:
+
+* common subexpressions are eliminated with :func:`sympy.cse` (canonical order, so the text is
+  deterministic);
+* integer literals are printed as floats (numba then never unifies int and float branches),
+  except small integer exponents, which stay integers so that ``x**2`` is a multiplication;
+* piecewise expressions become conditional expressions, ``math.`` functions are used
+  throughout, and a few special functions (regularised incomplete gamma) come from the
+  hand-written :mod:`granfab.theory.special`;
+* scalar kernels return a tuple (or one float); matrix kernels (Jacobians) write into an
+  ``out`` array given as the last argument and return nothing;
+* the top of the file carries the sha256 of the derivation (sympy ``srepr`` of every
+  expression, the argument lists and :data:`GENERATOR_VERSION`), so a stale file is obvious.
+
+Files are written to disk because numba cannot cache functions built with ``exec`` (numba
+issue 3501). Only ``granfab.theory.derive*`` modules may import sympy (tests/test_layering.py).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+
+import sympy as sp
+from sympy.printing.pycode import PythonCodePrinter
+
+GENERATOR_VERSION = "granfab.theory.codegen/1"
+SPECIAL_FUNCTIONS = ("gammainc_p",)
+
+
+@dataclass(frozen=True)
+class KernelSpec:
+    """One generated kernel.
+
+    Attributes:
+        name: function name in the generated module.
+        args: ordered ``(symbol, description with unit)`` pairs.
+        outputs: ordered ``(name, expression, description with unit)`` triples, or, for a
+            matrix kernel, one ``(name, Matrix, description)`` triple.
+        doc: one-paragraph summary (what, why, which assumption).
+    """
+
+    name: str
+    args: tuple
+    outputs: tuple
+    doc: str
+    matrix: bool = field(default=False)
+
+
+class KernelPrinter(PythonCodePrinter):
+    """Python printer with float literals and small integer powers, numba friendly."""
+
+    def __init__(self):
+        super().__init__({"fully_qualified_modules": True, "standard": "python3"})
+
+    def _print_Integer(self, expr):
+        return f"{float(expr.p)!r}"
+
+    def _print_Rational(self, expr):
+        return repr(expr.p / expr.q)
+
+    def _print_Half(self, expr):
+        return "0.5"
+
+    def _print_Float(self, expr):
+        return repr(float(expr))
+
+    def _print_Pow(self, expr, rational=False):
+        base, ex = expr.as_base_exp()
+        if ex.is_Integer and 1 < int(ex) <= 4:
+            return f"{self.parenthesize(base, sp.printing.precedence.PRECEDENCE['Pow'])}**{int(ex)}"
+        if ex.is_Integer and -4 <= int(ex) < 0:
+            b = self.parenthesize(base, sp.printing.precedence.PRECEDENCE['Pow'])
+            return f"(1.0/{b}**{-int(ex)})" if int(ex) != -1 else f"(1.0/{b})"
+        if ex == sp.Rational(1, 2):
+            return f"math.sqrt({self._print(base)})"
+        if ex == -sp.Rational(1, 2):
+            return f"(1.0/math.sqrt({self._print(base)}))"
+        return super()._print_Pow(expr, rational=rational)
+
+
+def derivation_hash(specs) -> str:
+    """sha256 over the srepr of all arguments and outputs of ``specs`` plus the generator."""
+    h = hashlib.sha256(GENERATOR_VERSION.encode())
+    for spec in specs:
+        h.update(spec.name.encode())
+        for sym, _ in spec.args:
+            h.update(sp.srepr(sym).encode())
+        for name, expr, _ in spec.outputs:
+            h.update(name.encode())
+            h.update(sp.srepr(expr).encode())
+    return h.hexdigest()
+
+
+def _docstring(spec: KernelSpec) -> str:
+    lines = [spec.doc.strip(), "", "Args (in this order):"]
+    for sym, desc in spec.args:
+        lines.append(f"    {sym.name}: {desc}")
+    if not spec.args and not spec.matrix:
+        lines.append("    (none)")
+    if spec.matrix:
+        name, mat, desc = spec.outputs[0]
+        lines.append(f"    out: float64 array of shape {mat.shape}, overwritten: {name}, {desc}")
+        lines.append("")
+        lines.append("Returns:")
+        lines.append("    None (the result is written into ``out``).")
+    else:
+        lines.append("")
+        lines.append("Returns:")
+        for name, _, desc in spec.outputs:
+            lines.append(f"    {name}: {desc}")
+    body = "\n".join(("    " + ln) if ln else "" for ln in lines)
+    return f'    """{body.strip()}\n    """'
+
+
+def _kernel_source(spec: KernelSpec, printer: KernelPrinter) -> str:
+    arg_names = [sym.name for sym, _ in spec.args]
+    if spec.matrix:
+        name, mat, _ = spec.outputs[0]
+        exprs = list(mat)
+        signature = ", ".join([*arg_names, "out"])
+    else:
+        exprs = [expr for _, expr, _ in spec.outputs]
+        signature = ", ".join(arg_names)
+    taken = {n for n in arg_names}
+    gen = sp.numbered_symbols("t", start=0)
+    repl, reduced = sp.cse(exprs, symbols=(s for s in gen if s.name not in taken),
+                           order="canonical")
+    out = ["@njit(cache=True)", f"def {spec.name}({signature}):", _docstring(spec)]
+    for sym, expr in repl:
+        out.append(f"    {sym.name} = {printer.doprint(expr)}")
+    if spec.matrix:
+        ncol = mat.shape[1]
+        for k, expr in enumerate(reduced):
+            out.append(f"    out[{k // ncol}, {k % ncol}] = {printer.doprint(expr)}")
+    elif len(reduced) == 1:
+        out.append(f"    return {printer.doprint(reduced[0])}")
+    else:
+        values = ", ".join(printer.doprint(e) for e in reduced)
+        out.append(f"    return ({values})")
+    return "\n".join(out)
+
+
+def render_module(title: str, source: str, specs) -> str:
+    """The full text of a generated module for ``specs``, derived in module ``source``."""
+    printer = KernelPrinter()
+    kernels = [_kernel_source(spec, printer) for spec in specs]
+    text = "\n\n\n".join(kernels)
+    header = [
+        f'"""{title}',
+        "",
+        f"GENERATED by ``python -m granfab.theory.generate`` from ``{source}``: do not edit.",
+        f"Derivation sha256: {derivation_hash(specs)}",
+        '"""',
+        "",
+    ]
+    if "math." in text:
+        header += ["import math", ""]
+    header += ["from numba import njit"]
+    used = [f for f in SPECIAL_FUNCTIONS if f + "(" in text]
+    if used:
+        header += ["", f"from granfab.theory.special import {', '.join(used)}"]
+    names = ", ".join(f'"{spec.name}"' for spec in specs)
+    header += ["", f"__all__ = [{names}]", "", ""]
+    return "\n".join(header) + text + "\n"
