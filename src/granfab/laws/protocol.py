@@ -28,6 +28,16 @@ Contract (read this before writing a law or an integrator):
   back to finite differences when a law has none.
 * **Jacobian kernel** (optional). ``jacobian(params, y, deps, dsig, stress_given, J) -> int``
   writes ``J = d(rate)/dy`` (n_state x n_state) for implicit integrators and stiffness detection.
+* **Step-limit hint** (optional, added after the first release; ``None`` by default).
+  ``max_step(params, y, deps, dsig, stress_given) -> float`` returns the largest pseudo-time
+  step ``ds`` over which the law's finite-step assumptions hold (for the loss laws: the largest
+  relative drop of the directional normal force, ``max_theta x(theta)``, stays below the
+  parameter ``x_max``); ``inf`` when there is no limit. A driver that honours it caps its steps.
+* **Increment kernel** (optional, ``None`` by default).
+  ``increment(params, y, deps, dsig, stress_given, ds, y_out) -> int`` applies one finite step
+  ``y -> y_out`` of size ``ds`` with the law's finite-step form (the loss laws: THEORY §5.5 with
+  the finite-step C_P(x)); it returns ``INCREMENT_BEYOND_PDF_VALIDITY`` when the step is too
+  large. Integrators that work on the rate kernel never need it.
 * **Derived outputs.** :meth:`EvolutionLaw.derived` maps states (any leading shape, last axis
   ``n_state``) to named arrays (``p``, ``q``, ``Z``, ``a_c``, ``a_n``, ``a_t``...). Asking for
   an output a law does not declare raises :class:`~granfab.errors.OutputNotImplementedError`.
@@ -66,6 +76,7 @@ class LawStatus(IntEnum):
     NON_FINITE = 6
     INVALID_STATE = 7
     NEGATIVE_COORDINATION = 8
+    NORMAL_FORCE_NOT_POSITIVE = 9  # a direction's total normal force T(theta) would be <= 0
 
 
 @dataclass(frozen=True)
@@ -196,6 +207,14 @@ class EvolutionLaw(ABC):
 
     @property
     def jacobian_kernel(self) -> Callable[..., int] | None:
+        return None
+
+    @property
+    def max_step_kernel(self) -> Callable[..., float] | None:
+        return None
+
+    @property
+    def increment_kernel(self) -> Callable[..., int] | None:
         return None
 
     # -- outputs ------------------------------------------------------------------------------
