@@ -189,6 +189,20 @@ def kernel_specs():
             (("dsn", jac, "rows (snd, snxy), columns d/d(p, sd, sxy, a_c, theta_c)"),),
             f"Jacobian of s^n = (snd, snxy) under the {what} with respect to the stress and "
             "fabric: multiply by their rates to get ds^n/ds.", matrix=True))
+    # ω_n implied by the κ closure (coaxial): ω_n = (a_c + a_n)/(a_c + (1 + κ) a_n)
+    eta = sp.Symbol("eta", real=True)
+    an = (2 * eta - a_c) / ((1 + kappa) - eta * a_c)
+    om = (a_c + an) / (a_c + (1 + kappa) * an)
+    specs.append(KernelSpec(
+        "omega_from_kappa",
+        ((eta, "stress ratio η = q/p along the fabric axis (signed) [-]"),
+         (a_c, "fabric anisotropy along the same axis, a_c cos 2(θ_c − θ_σ) [-]"),
+         (kappa, ARG_DOC[kappa])),
+        (("omega", om, "normal share ω_n = q_n/q [-]"),
+         ("domega_deta", sp.diff(om, eta), "∂ω_n/∂η [-]"),
+         ("domega_dac", sp.diff(om, a_c), "∂ω_n/∂a_c [-]")),
+        "Normal share of the deviator implied by the κ closure (coaxial); κ = 1 is the best "
+        "fit. Undefined (0/0) where a_c + (1 + κ) a_n = 0, i.e. at q = 0."))
     for name, extra in (("omega", (omega_n,)), ("kappa", (kappa,)), ("best_fit", ())):
         f0, an, at = coaxial(name)
         args = tuple((s, ARG_DOC[s]) for s in (p, q, Z, phi, R2, ell, a_c) + extra)

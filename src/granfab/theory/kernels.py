@@ -59,6 +59,7 @@ from granfab.theory._generated.sff import (
     normal_deviator_best_fit_jac,
     normal_deviator_kappa_jac,
     normal_deviator_omega_jac,
+    omega_from_kappa,
     sff_coaxial_best_fit,
     sff_coaxial_kappa,
     sff_coaxial_omega,
@@ -82,7 +83,7 @@ __all__ = [
     "hs_moduli", "hs_tangent",
     "normal_deviator_best_fit_jac", "normal_deviator_kappa_jac", "normal_deviator_omega_jac",
     "sff_coaxial_best_fit", "sff_coaxial_kappa", "sff_coaxial_omega", "sff_invert_best_fit",
-    "sff_invert_kappa", "sff_invert_omega",
+    "sff_invert_kappa", "sff_invert_omega", "omega_from_kappa",
 ]
 
 
