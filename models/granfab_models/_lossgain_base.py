@@ -1,0 +1,232 @@
+"""Python side shared by the loss/gain laws: options, parameter packing, initial state, outputs.
+
+Options (card ``[options]``, constructor keywords): ``pdf`` (exponential | linear | power_exp |
+gamma | delta), ``closure`` (omega_n | kappa | best_fit), ``stiffness`` (direct | hs). Parameters
+a chosen option does not use must not be given (an InputError says which option uses them),
+so nothing in a card is silently ignored.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import numpy as np
+
+from granfab.errors import InputError
+from granfab.laws import EvolutionLaw, LawStatus, Variable
+from granfab_models import _lossgain_core as core
+from granfab_models._lossgain_core import Closure, Flag, Pdf, Stiffness, parse_choice
+
+INITIAL_KEYS = ("strain", "stress", "Z", "a_c", "theta_c")
+
+
+class LossGainFamily(EvolutionLaw):
+    """Base of the loss/gain laws: subclasses provide the state layout, kernels and fabric()."""
+
+    parameters = core.PARAMETERS
+    mechanisms: ClassVar[tuple[str, ...]] = ("losses", "gains")
+    outputs = (
+        Variable("p", "Pa", "mean stress (sxx + syy)/2"),
+        Variable("q", "Pa", "deviator radius"),
+        Variable("eta", "-", "q/p"),
+        Variable("Z", "-", "coordination number"),
+        Variable("a_c", "-", "fabric anisotropy"),
+        Variable("theta_c", "rad", "major fabric direction, in [0, pi)"),
+        Variable("omega_n", "-", "normal share of the deviator from the closure"),
+        Variable("a_n", "-", "normal-force anisotropy (SFF inversion, coaxial)"),
+        Variable("a_t", "-", "tangential-force anisotropy (SFF inversion, coaxial)"),
+        Variable("f0", "N/m", "direction-averaged normal force (needs the geometry)"),
+    )
+    supports_stress_control = True
+
+    def __init__(self, pdf: str | None = None, closure: str | None = None,
+                 stiffness: str = "direct", **options: Any) -> None:
+        super().__init__(**options)
+        if "losses" not in self.mechanisms:
+            for key, val in (("pdf", pdf), ("closure", closure)):
+                if val is not None:
+                    raise InputError(f"law {self.name!r} has no losses", key=f"options.{key}",
+                                     value=val, allowed="omit it")
+        self.pdf = parse_choice(Pdf, "options.pdf", pdf or "exponential", None)
+        self.closure = parse_choice(Closure, "options.closure", closure or "omega_n", None)
+        self.stiffness = parse_choice(Stiffness, "options.stiffness", stiffness, None)
+        self.options = {"stiffness": self.stiffness.name.lower()}
+        if "losses" in self.mechanisms:
+            self.options.update(pdf=self.pdf.name.lower(), closure=self.closure.name.lower())
+
+    # -- options and parameters ---------------------------------------------------------------
+    reservoir = False
+    project_second_order = False
+    bins = 0
+
+    def _flags(self) -> int:
+        f = 0
+        if "losses" in self.mechanisms:
+            f |= Flag.LOSSES
+        if "gains" in self.mechanisms:
+            f |= Flag.GAINS
+        if self.reservoir:
+            f |= Flag.RESERVOIR
+        if self.project_second_order:
+            f |= Flag.PROJECT
+        return int(f)
+
+    def used_parameters(self) -> tuple[str, ...]:
+        """Names of the parameters this law uses with its options (in layout order)."""
+        used = set(core.GEOMETRY_PARAMETERS) | set(core.STIFFNESS_PARAMETERS[self.stiffness])
+        if "losses" in self.mechanisms:
+            used |= set(core.LOSS_PARAMETERS) | set(core.PDF_PARAMETERS[self.pdf])
+            used |= set(core.CLOSURE_PARAMETERS[self.closure])
+        if "gains" in self.mechanisms or self.reservoir:
+            used |= set(core.GAIN_PARAMETERS)
+        if self.reservoir:
+            used.add("reservoir_gap")
+        return tuple(p.name for p in core.PARAMETERS if p.name in used)
+
+    def pack_parameters(self, values: Mapping[str, Any] | None = None,
+                        source: str | None = None) -> np.ndarray:
+        """Declared parameters in order, then the option codes (bins, pdf, closure, ...)."""
+        values = dict(values or {})
+        used = set(self.used_parameters())
+        for key in values:
+            if key in core.INDEX and key not in used:
+                raise InputError(
+                    f"not used by law {self.name!r} with options {self.options}", key=key,
+                    value=values[key], allowed=", ".join(self.used_parameters()), source=source)
+        head = super().pack_parameters(values, source=source)
+        tail = np.array([self.bins, int(self.pdf), int(self.closure), int(self.stiffness),
+                         self.flags], dtype=float)
+        return np.concatenate([head, tail])
+
+    def unpack_parameters(self, params: np.ndarray) -> dict[str, float]:
+        return {p.name: float(v) for p, v in zip(self.parameters, params[:core.N_PARAMETERS])}
+
+    def check_parameters(self, params: np.ndarray, source: str | None = None) -> None:
+        if self.stiffness is Stiffness.DIRECT and params[core.I_K] <= 0 and params[core.I_G] <= 0:
+            raise InputError("K and G cannot both be zero", key="K", value=float(params[core.I_K]),
+                             allowed="K > 0 or G > 0", source=source)
+        if self.stiffness is Stiffness.HS and params[core.I_KN] <= 0:
+            raise InputError("HS moduli need a positive normal stiffness", key="k_n",
+                             value=float(params[core.I_KN]), allowed="k_n > 0", source=source)
+
+    # -- initial state ------------------------------------------------------------------------
+    def check_initial(self, initial: Mapping[str, Any], extra: tuple[str, ...] = (),
+                      source: str | None = None) -> dict[str, Any]:
+        """Validated ``[initial]`` table: strain, stress (3 numbers), Z > 0, 0 <= a_c < 1."""
+        allowed = INITIAL_KEYS + extra
+        for key in initial:
+            if key not in allowed:
+                raise InputError("unknown initial-state key", key=f"initial.{key}",
+                                 value=initial[key], allowed=", ".join(allowed), source=source)
+        out: dict[str, Any] = {}
+        for key in ("strain", "stress"):
+            default = (0.0, 0.0, 0.0) if key == "strain" else None
+            v = initial.get(key, default)
+            if v is None:
+                raise InputError("the initial stress is required", key="initial.stress",
+                                 value=None, allowed="[sxx, syy, sxy] with sxx + syy > 0",
+                                 source=source)
+            if (not isinstance(v, list | tuple | np.ndarray) or len(v) != 3
+                    or not all(_is_number(x) for x in v)):
+                raise InputError("must be three finite numbers [xx, yy, xy]",
+                                 key=f"initial.{key}", value=v, allowed="[xx, yy, xy]",
+                                 source=source)
+            out[key] = np.array(v, dtype=float)
+        if out["stress"][0] + out["stress"][1] <= 0.0:
+            raise InputError("the mean stress must be positive (compression positive)",
+                             key="initial.stress", value=list(initial["stress"]),
+                             allowed="sxx + syy > 0", source=source)
+        out["Z"] = _number(initial, "Z", 4.0, 0.0, math.inf, source, open_lower=True)
+        out["a_c"] = _number(initial, "a_c", 0.0, 0.0, 1.0, source, open_upper=True)
+        out["theta_c"] = _number(initial, "theta_c", 0.0, -math.inf, math.inf, source)
+        return out
+
+    def check_fraction(self, key: str, value: Any) -> float:
+        if not _is_number(value) or not 0.0 <= float(value) <= 10.0:
+            raise InputError("must be a number", key=key, value=value,
+                             allowed="a fraction of Z in [0, 10]")
+        return float(value)
+
+    # -- outputs ------------------------------------------------------------------------------
+    def fabric(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+    def derived(self, params: np.ndarray, y: np.ndarray) -> dict[str, np.ndarray]:
+        y = np.asarray(y, dtype=float)
+        pr = self.unpack_parameters(np.asarray(params))
+        sxx, syy, sxy = y[..., 3], y[..., 4], y[..., 5]
+        p = 0.5 * (sxx + syy)
+        d = 0.5 * (sxx - syy)
+        q = np.hypot(d, sxy)
+        eta = q / p
+        Z, a_c, theta_c = self.fabric(y)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            two_ts = np.arctan2(sxy, d)
+            a_par = np.where(q > 0, a_c * np.cos(2.0 * theta_c - two_ts), a_c)
+            if self.closure is Closure.OMEGA_N:
+                w = np.full_like(p, pr["omega_n"])
+                r = w * eta
+                a_n = (2.0 * r - a_par) / (1.0 - r * a_par)
+                a_t = (1.0 - w) * eta * (2.0 + a_par * a_n)
+            else:
+                kap = pr["kappa"] if self.closure is Closure.KAPPA else 1.0
+                a_n = (2.0 * eta - a_par) / ((1.0 + kap) - eta * a_par)
+                a_t = kap * a_n
+                w = np.where(eta > 0, (a_par + a_n) / (a_par + a_n + a_t), 1.0 / (1.0 + kap))
+            m_v = Z * pr["phi"] / (2.0 * np.pi * pr["R2_mean"])
+            f0 = 4.0 * p / (m_v * pr["lbar"] * (2.0 + a_par * a_n))
+        return {"p": p, "q": q, "eta": eta, "Z": Z, "a_c": a_c, "theta_c": theta_c,
+                "omega_n": w, "a_n": a_n, "a_t": a_t, "f0": f0}
+
+    def explain(self, status: int, params: np.ndarray, y: np.ndarray, deps: np.ndarray) -> str:
+        """Name the law, the quantity and its value for a non-zero status."""
+        base = super().explain(status, params, y, deps)
+        y = np.asarray(y, dtype=float)
+        if not np.all(np.isfinite(y)):
+            return f"{base}: the state holds {np.count_nonzero(~np.isfinite(y))} non-finite values"
+        Z, a_c, _ = self.fabric(y)
+        pr = self.unpack_parameters(np.asarray(params))
+        p = 0.5 * (y[3] + y[4])
+        eta = math.hypot(0.5 * (y[3] - y[4]), y[5]) / p if p > 0 else math.nan
+        if status == LawStatus.NORMAL_FORCE_NOT_POSITIVE:
+            w = pr["omega_n"] if self.closure is Closure.OMEGA_N else math.nan
+            return (f"{base}: T(theta) ~ p + 2 n.s^n.n <= 0 in a direction that still has "
+                    f"contacts at eta = {eta:.6g} (omega_n = {w:.4g}; the normal forces can no "
+                    f"longer carry the minor stress: sliding must take over)")
+        if status == LawStatus.NEGATIVE_COORDINATION:
+            return f"{base}: Z = {float(Z):.6g}"
+        if status == LawStatus.ANISOTROPY_OUT_OF_RANGE:
+            return f"{base}: a_c = {float(a_c):.6g} (the second-order form needs |a_c| < 1)"
+        if status == LawStatus.INVALID_STATE:
+            return f"{base}: mean stress p = {p:.6g} (must be > 0)"
+        if status == LawStatus.INCREMENT_BEYOND_PDF_VALIDITY:
+            return (f"{base}: the step's largest relative drop of directional normal force "
+                    f"exceeds x_max = {pr['x_max']:.4g}; take smaller steps (max_step_kernel)")
+        if status == LawStatus.FIXED_POINT_NOT_CONVERGED:
+            return (f"{base}: closure {self.closure.name.lower()} at eta = {eta:.6g}, "
+                    f"a_c = {float(a_c):.6g}")
+        if status == LawStatus.LOSS_FRACTION_ABOVE_ONE:
+            return f"{base}: lambda > 1 in some direction (P0 x > 1); take smaller steps"
+        return base
+
+
+def _is_number(v: Any) -> bool:
+    return (not isinstance(v, bool) and isinstance(v, int | float | np.floating | np.integer)
+            and math.isfinite(float(v)))
+
+
+def _number(initial: Mapping[str, Any], key: str, default: float, lo: float, hi: float,
+            source: str | None, open_lower: bool = False, open_upper: bool = False) -> float:
+    v = initial.get(key, default)
+    ok = _is_number(v)
+    if ok:
+        x = float(v)
+        ok = (x > lo if open_lower else x >= lo) and (x < hi if open_upper else x <= hi)
+    if not ok:
+        lb = "(" if open_lower else "["
+        ub = ")" if open_upper else "]"
+        raise InputError("out of range", key=f"initial.{key}", value=v,
+                         allowed=f"a finite number in {lb}{lo:g}, {hi:g}{ub}", source=source)
+    return float(v)

@@ -1,0 +1,329 @@
+"""Shared pieces of the contact loss/gain law family (THEORY §3-§5): layout, options, kernels.
+
+Every law of the family (``loss_gain``, ``loss_gain_2nd``, ``loss_only``, ``gain_only``) packs its
+parameters the same way, so the njit kernels below serve them all:
+
+* ``params[0:N_PARAMETERS]`` are the numeric parameters of :data:`PARAMETERS` in that order
+  (the order of ``law.parameters``), then
+* ``params[N_PARAMETERS:]`` are the structural option codes (:data:`TAIL`): number of bins,
+  force-PDF family, tangential closure, stiffness model and a flag word. Always build the
+  vector with ``law.pack_parameters``.
+
+Physics (compression positive, Voigt ``[xx, yy, xy]``, tensor shear, phi = 2 theta):
+
+* normal part of the deviator ``s^n`` from the closure: ``omega_n`` (``s^n = omega_n s``) or
+  ``kappa`` / ``best_fit`` (``a_t = kappa a_n``; tensor form of THEORY §1.4, ``s^n = (s +
+  kappa c0 a_c e(theta_c)) / (1 + kappa)`` with ``c0 = ((1+kappa) p - a_c e(theta_c):s/2) /
+  (2(1+kappa) - a_c^2)``, which reduces to the coaxial inversion of §1.4);
+* directional driver ``g(theta) = p + 2 n.s^n.n`` (``T = A g / (pi lbar)``), so
+  ``d ln T = dg/g - d eps_v`` (§3.2 with the area term);
+* rate-form loss (the H2 continuum limit of ``lambda = C_P(x)``): ``dN/N = -P0(theta) <-d ln
+  T>_+``, exact (``N ~ T``) for the exponential PDF; with fluctuations (§3.4) the bracket is
+  ``s phi(m/s) - m Phi(-m/s)`` with ``m = d ln T`` and ``s = s_f rms_theta(d ln T)``;
+* gains (§4.2): ``dZ(theta) ~ rho_g (lbar/dbar) chi_g E<d eps_nn>_+`` with pair scatter
+  ``s_g chi_g |d eps|``, weighted by the gap fabric ``1 + a_g cos 2(theta - theta_g)``.
+"""
+
+from __future__ import annotations
+
+import math
+from enum import IntEnum
+
+from numba import njit
+
+from granfab.errors import InputError
+from granfab.laws import LawStatus, Parameter
+from granfab.theory.kernels import force_cdf, force_p0, hs_moduli, loss_fraction_exact
+
+PARAMETERS = (
+    Parameter("P0", 1.0, "-", 0.0, 20.0, "P(0) of the 'linear' PDF family (C_P = P0 x)"),
+    Parameter("pdf_alpha", 0.0, "-", 0.0, 0.95, "power-law exponent of the 'power_exp' family"),
+    Parameter("pdf_k", 2.0, "-", 0.05, 100.0, "shape k of the 'gamma' family"),
+    Parameter("x_ref", 0.02, "-", 1e-6, 1.0,
+              "reference drop setting P_eff = C_P(x_ref)/x_ref where P(0) is infinite"),
+    Parameter("x_max", 0.05, "-", 1e-6, 1.0,
+              "largest relative drop x per finite step (increment form, max_step hint)"),
+    Parameter("P0_slope", 0.0, "-", -50.0, 50.0,
+              "P(0|theta) = P(0) max(0, 1 - P0_slope n.s.n/p): larger in the minor direction"),
+    Parameter("s_f", 0.0, "-", 0.0, 100.0,
+              "spread of force increments / rms directional d ln T (§3.4; 0 = uniform shift)"),
+    Parameter("omega_n", 0.8, "-", 0.0, 1.0, "normal share of the deviator (closure 'omega_n')"),
+    Parameter("kappa", 0.25, "-", 0.0, 100.0, "a_t / a_n (closure 'kappa')"),
+    Parameter("rho_g", 0.0, "-", 0.0, 1.0e4, "gap density at contact per particle x mean diameter"),
+    Parameter("a_g", 0.0, "-", -1.0, 1.0, "anisotropy of the near-neighbour gap fabric"),
+    Parameter("theta_g", 0.0, "rad", -math.pi, math.pi, "major direction of the gap fabric"),
+    Parameter("chi_g", 1.0, "-", 0.0, 100.0, "approach efficiency of near pairs"),
+    Parameter("s_g", 0.0, "-", 0.0, 100.0, "pair-to-pair approach scatter / chi_g lbar |d eps|"),
+    Parameter("reservoir_gap", 1.0e-3, "-", 1e-9, 1.0,
+              "gap range (/lbar) of the reservoir of recently lost contacts"),
+    Parameter("phi", 0.84, "-", 1e-3, 1.0, "solid fraction"),
+    Parameter("lbar", 2.0, "m", 1e-12, math.inf, "mean branch length"),
+    Parameter("R_mean", 1.0, "m", 1e-12, math.inf, "mean radius <R>"),
+    Parameter("R2_mean", 1.0, "m^2", 1e-24, math.inf, "mean squared radius <R^2>"),
+    Parameter("K", 1.0e6, "Pa", 0.0, math.inf, "2D bulk modulus (stiffness 'direct')"),
+    Parameter("G", 5.0e5, "Pa", 0.0, math.inf, "shear modulus (stiffness 'direct')"),
+    Parameter("k_n", 1.0e9, "Pa", 0.0, math.inf, "normal contact stiffness (stiffness 'hs')"),
+    Parameter("k_t", 5.0e8, "Pa", 0.0, math.inf, "tangential contact stiffness (stiffness 'hs')"),
+    Parameter("beta_K", 1.0, "-", 0.0, 10.0, "bulk reduction factor K = beta_K K_HS"),
+    Parameter("beta_G", 1.0, "-", 0.0, 10.0, "shear reduction factor G = beta_G G_HS"),
+)
+N_PARAMETERS = len(PARAMETERS)
+INDEX = {p.name: k for k, p in enumerate(PARAMETERS)}
+
+# numeric parameter slots, for the kernels
+I_P0, I_ALPHA, I_PDFK, I_XREF, I_XMAX, I_P0SLOPE, I_SF, I_OMEGA, I_KAPPA = range(9)
+I_RHOG, I_AG, I_THETAG, I_CHIG, I_SG, I_RESGAP = range(9, 15)
+I_PHI, I_LBAR, I_RMEAN, I_R2MEAN, I_K, I_G, I_KN, I_KT, I_BETAK, I_BETAG = range(15, 25)
+# option tail
+T_BINS, T_PDF, T_CLOSURE, T_STIFF, T_FLAGS = range(N_PARAMETERS, N_PARAMETERS + 5)
+TAIL = ("bins", "pdf", "closure", "stiffness", "flags")
+
+
+class Pdf(IntEnum):
+    """Force-PDF family of H2 (THEORY §3.3)."""
+
+    EXPONENTIAL = 0
+    LINEAR = 1  # C_P(x) = P0 x: a first-order law with a given (measured, effective) P(0)
+    POWER_EXP = 2  # Radjai et al. (1996)
+    GAMMA = 3
+    DELTA = 4
+
+
+class Closure(IntEnum):
+    """Tangential closure of the SFF inversion (THEORY §1.4)."""
+
+    OMEGA_N = 0
+    KAPPA = 1
+    BEST_FIT = 2
+
+
+class Stiffness(IntEnum):
+    """Where the stress rate comes from when the driver does not give it (THEORY §5.4)."""
+
+    DIRECT = 0  # K, G given
+    HS = 1  # beta_K K_HS(Z), beta_G G_HS(Z)
+
+
+class Flag(IntEnum):
+    """Bits of the flag word."""
+
+    LOSSES = 1
+    GAINS = 2
+    RESERVOIR = 4
+    PROJECT = 8  # project the grid rate onto the second-order form
+
+
+# which parameters each option value uses (the others must not be given in a card)
+PDF_PARAMETERS = {
+    Pdf.EXPONENTIAL: (), Pdf.LINEAR: ("P0",), Pdf.POWER_EXP: ("pdf_alpha", "x_ref"),
+    Pdf.GAMMA: ("pdf_k", "x_ref"), Pdf.DELTA: (),
+}
+CLOSURE_PARAMETERS = {Closure.OMEGA_N: ("omega_n",), Closure.KAPPA: ("kappa",),
+                      Closure.BEST_FIT: ()}
+STIFFNESS_PARAMETERS = {Stiffness.DIRECT: ("K", "G"),
+                        Stiffness.HS: ("k_n", "k_t", "beta_K", "beta_G")}
+LOSS_PARAMETERS = ("x_max", "P0_slope", "s_f")
+GAIN_PARAMETERS = ("rho_g", "a_g", "theta_g", "chi_g", "s_g")
+GEOMETRY_PARAMETERS = ("phi", "lbar", "R_mean", "R2_mean")
+
+_OK = int(LawStatus.OK)
+_NON_FINITE = int(LawStatus.NON_FINITE)
+_INVALID = int(LawStatus.INVALID_STATE)
+_NEG_DENSITY = int(LawStatus.NEGATIVE_CONTACT_DENSITY)
+_NEG_Z = int(LawStatus.NEGATIVE_COORDINATION)
+_NEG_T = int(LawStatus.NORMAL_FORCE_NOT_POSITIVE)
+_NOT_CONVERGED = int(LawStatus.FIXED_POINT_NOT_CONVERGED)
+_ANISO = int(LawStatus.ANISOTROPY_OUT_OF_RANGE)
+_BEYOND = int(LawStatus.INCREMENT_BEYOND_PDF_VALIDITY)
+_LAMBDA = int(LawStatus.LOSS_FRACTION_ABOVE_ONE)
+
+FIXED_POINT_ITERATIONS = 30
+FIXED_POINT_TOL = 1e-13
+_INV_SQRT2 = 1.0 / math.sqrt(2.0)
+_INV_SQRT2PI = 1.0 / math.sqrt(2.0 * math.pi)
+
+
+def parse_choice(enum: type[IntEnum], key: str, value, source: str | None) -> IntEnum:
+    """An option value (string, case-insensitive) as an enum member, or InputError."""
+    names = [m.name.lower() for m in enum]
+    if isinstance(value, str) and value.lower() in names:
+        return enum[value.upper()]
+    raise InputError("unknown option value", key=key, value=value, allowed=", ".join(names),
+                     source=source)
+
+
+# -- force PDF (granfab.theory.kernels: family 0 exponential, 1 Radjai, 2 gamma, 3 delta) ------
+@njit(cache=True)
+def _family(params):
+    """(theory family code, its parameter) of the selected PDF; -1 for the 'linear' family."""
+    fam = int(params[T_PDF])
+    if fam == 0:
+        return 0, 0.0
+    if fam == 2:
+        return 1, params[I_ALPHA]
+    if fam == 3:
+        return 2, params[I_PDFK]
+    if fam == 4:
+        return 3, 0.0
+    return -1, params[I_P0]
+
+
+@njit(cache=True)
+def pdf_cdf(params, x):
+    """C_P(x) of the selected family [-] (the first-order loss fraction, THEORY §3.2)."""
+    f, par = _family(params)
+    if f < 0:
+        return par * x
+    return force_cdf(f, x, par)
+
+
+@njit(cache=True)
+def rate_p0(params):
+    """Coefficient of the rate-form loss law dN/N = -P0 <-d ln T>_+ [-].
+
+    P(0) where it is finite; where it is infinite (power law with alpha > 0, gamma with k < 1)
+    the H2 continuum limit does not exist and the secant C_P(x_ref)/x_ref is used instead.
+    """
+    f, par = _family(params)
+    if f < 0:
+        return par
+    p0 = force_p0(f, par)
+    if math.isinf(p0):
+        return force_cdf(f, params[I_XREF], par) / params[I_XREF]
+    return p0
+
+
+@njit(cache=True)
+def finite_step_loss(params, ratio):
+    """(relative drop x, lost fraction lambda, ok) for a finite step with T'/T = ratio.
+
+    Exact H3 form lambda = C_P(R^-1(T'/T)) (theory ``loss_fraction_exact``); the 'linear'
+    family uses the first-order form lambda = P0 x. ``ok`` is false if Newton failed.
+    """
+    x = max(1.0 - ratio, 0.0)
+    f, par = _family(params)
+    if f < 0:
+        return x, par * x, True
+    lam = loss_fraction_exact(f, ratio - 1.0, par)
+    return x, lam, not math.isnan(lam)
+
+
+# -- loss and gain brackets ---------------------------------------------------------------------
+@njit(cache=True)
+def loss_bracket(m, spread):
+    """Lost fraction per unit rate for a mean relative force change m with scatter (§3.4) [-].
+
+    ``<-m>_+`` without scatter, ``s phi(m/s) - m Phi(-m/s)`` with scatter ``s``.
+    Returns (value, d value/d m, d value/d s).
+    """
+    if spread <= 0.0:
+        if m < 0.0:
+            return -m, -1.0, 0.0
+        return 0.0, 0.0, 0.0
+    u = m / spread
+    pdf = _INV_SQRT2PI * math.exp(-0.5 * u * u)
+    cdf_m = 0.5 * math.erfc(u * _INV_SQRT2)  # Phi(-u)
+    return spread * pdf - m * cdf_m, -cdf_m, pdf
+
+
+@njit(cache=True)
+def gain_bracket(v, spread):
+    """Mean positive approach E<v>_+ for mean v and scatter (§4.2); (value, d/dv, d/ds)."""
+    if spread <= 0.0:
+        if v > 0.0:
+            return v, 1.0, 0.0
+        return 0.0, 0.0, 0.0
+    u = v / spread
+    pdf = _INV_SQRT2PI * math.exp(-0.5 * u * u)
+    cdf = 0.5 * math.erfc(-u * _INV_SQRT2)  # Phi(u)
+    return spread * pdf + v * cdf, cdf, pdf
+
+
+# -- stiffness ----------------------------------------------------------------------------------
+@njit(cache=True)
+def moduli(params, Z):
+    """(K, G) [Pa] and their derivatives with respect to Z: direct, or HS with beta factors.
+
+    HS (THEORY §1.5, theory ``hs_moduli``): both are proportional to Z.
+    """
+    if int(params[T_STIFF]) == 0:
+        return params[I_K], params[I_G], 0.0, 0.0
+    K, G = hs_moduli(Z, params[I_PHI], params[I_R2MEAN], params[I_LBAR], params[I_KN],
+                     params[I_KT], params[I_BETAK], params[I_BETAG])
+    return K, G, K / Z, G / Z
+
+
+@njit(cache=True)
+def stress_rate(params, Z, deps, dsig, stress_given, out):
+    """Write the stress rate into out[3:6] (given, or from the isotropic tangent)."""
+    if stress_given:
+        out[3] = dsig[0]
+        out[4] = dsig[1]
+        out[5] = dsig[2]
+        return
+    K, G, _, _ = moduli(params, Z)
+    out[3] = (K + G) * deps[0] + (K - G) * deps[1]
+    out[4] = (K - G) * deps[0] + (K + G) * deps[1]
+    out[5] = 2.0 * G * deps[2]
+
+
+# -- closure: normal part of the deviator -------------------------------------------------------
+@njit(cache=True)
+def closure_kappa(params):
+    """kappa = a_t/a_n of the closure, or -1 for the omega_n closure."""
+    code = int(params[T_CLOSURE])
+    if code == 0:
+        return -1.0
+    if code == 1:
+        return params[I_KAPPA]
+    return 1.0
+
+
+@njit(cache=True)
+def normal_deviator(params, p, d, sxy, ax, ay):
+    """Normal part (dn, sxyn) of the deviator (d, sxy) = ((sxx - syy)/2, sxy) [Pa] and c0.
+
+    (ax, ay) = a_c (cos 2 theta_c, sin 2 theta_c). c0 = m_v lbar f0 / 4 (kappa closures only).
+    """
+    kap = closure_kappa(params)
+    if kap < 0.0:
+        w = params[I_OMEGA]
+        return w * d, w * sxy, 0.0
+    den = 2.0 * (1.0 + kap) - ax * ax - ay * ay
+    c0 = ((1.0 + kap) * p - (ax * d + ay * sxy)) / den
+    return (d + kap * c0 * ax) / (1.0 + kap), (sxy + kap * c0 * ay) / (1.0 + kap), c0
+
+
+@njit(cache=True)
+def normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy, dax, day):
+    """Rate of (dn, sxyn) for stress rate (dp, dd, dsxy) and fabric rate (dax, day)."""
+    kap = closure_kappa(params)
+    if kap < 0.0:
+        w = params[I_OMEGA]
+        return w * dd, w * dsxy
+    den = 2.0 * (1.0 + kap) - ax * ax - ay * ay
+    dnum = (1.0 + kap) * dp - (dax * d + ax * dd + day * sxy + ay * dsxy)
+    dden = -2.0 * (ax * dax + ay * day)
+    dc0 = (dnum - c0 * dden) / den
+    return ((dd + kap * (dc0 * ax + c0 * dax)) / (1.0 + kap),
+            (dsxy + kap * (dc0 * ay + c0 * day)) / (1.0 + kap))
+
+
+@njit(cache=True)
+def p0_direction(params, p0, p, d, sxy, c, s):
+    """P(0|theta) = P0 max(0, 1 - P0_slope n.s.n / p), n.s.n = d cos phi + sxy sin phi."""
+    slope = params[I_P0SLOPE]
+    if slope == 0.0:
+        return p0
+    return p0 * max(0.0, 1.0 - slope * (d * c + sxy * s) / p)
+
+
+@njit(cache=True)
+def gain_weights(params):
+    """Gap-fabric weight coefficients: dZ_gain(theta) ~ amp (1 + wc cos phi + ws sin phi) E<v>_+.
+
+    amp = rho_g lbar / dbar with dbar = 2 <R> (THEORY §4.2); (wc, ws) = a_g (cos, sin) 2 theta_g.
+    """
+    tg = 2.0 * params[I_THETAG]
+    amp = params[I_RHOG] * params[I_LBAR] / (2.0 * params[I_RMEAN])
+    return amp, params[I_AG] * math.cos(tg), params[I_AG] * math.sin(tg)

@@ -1,0 +1,547 @@
+"""``loss_gain``: contact loss and gain on an angular grid (THEORY §3-§5, scheme of §5.5).
+
+State (after the six kinematic slots): ``z_0 .. z_{K-1}``, the partial coordination numbers of
+K bins of width ``h = pi/K`` covering [0, pi) (pi-periodicity: each contact counted once, by its
+normal folded into [0, pi)), bin centres ``theta_k = (k + 1/2) h``. So ``Z = sum_k z_k`` exactly
+and ``a_c exp(2i theta_c) = 2 sum_k z_k exp(2i theta_k) / Z`` (midpoint convention: a
+second-order start ``z_k = (Z/K)(1 + a_c cos 2(theta_k - theta_c))`` projects back exactly).
+With the option ``reservoir = true`` K more slots ``r_k`` follow: recently lost contacts, kept at
+gaps below ``reservoir_gap * lbar``, regained first when their direction closes again (§7.2).
+
+Rate form (what ``rate_kernel`` returns, per unit pseudo-time ``s``):
+
+* losses ``dz_k/ds = -z_k P0(theta_k) <-d ln T(theta_k)/ds>_+`` — the H2 continuum limit of
+  ``lambda = C_P(x)``; for the exponential PDF it integrates exactly to ``N ~ T`` in the loss
+  sector (memoryless). PDF families whose P(0) is infinite use ``C_P(x_ref)/x_ref``;
+* with ``s_f > 0`` the bracket is the §3.4 Gaussian-scatter form (losses in every direction);
+* gains ``dz_k/ds = (h/pi) (1 + a_g cos 2(theta_k - theta_g)) rho_g (lbar/dbar)
+  E<chi_g d eps_nn/ds>_+`` (§4.2, scatter ``s_g``);
+* with ``project_second_order = true`` the bin rates are projected onto ``1, cos 2theta,
+  sin 2theta`` (the seed's two-variable representation, for comparison).
+
+The finite-step form of §5.5 is ``increment_kernel`` (``lambda = C_P(R^-1(T'/T))`` with the
+family's mean residual R, a fixed point on the closure, ``INCREMENT_BEYOND_PDF_VALIDITY`` when the
+shift exceeds ``x_max``); ``max_step_kernel`` tells a driver the largest step keeping
+``max x <= x_max``. Kernels never raise: they return a :class:`~granfab.laws.LawStatus`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from granfab.errors import InputError
+from granfab.laws import LawStatus, Variable
+from granfab_models import _lossgain_core as core
+from granfab_models._lossgain_base import LossGainFamily
+from granfab_models._lossgain_core import (
+    FIXED_POINT_ITERATIONS,
+    FIXED_POINT_TOL,
+    I_CHIG,
+    I_RESGAP,
+    I_SF,
+    I_SG,
+    I_XMAX,
+    T_BINS,
+    T_FLAGS,
+    closure_kappa,
+    finite_step_loss,
+    gain_bracket,
+    gain_weights,
+    loss_bracket,
+    normal_deviator,
+    normal_deviator_rate,
+    p0_direction,
+    rate_p0,
+    stress_rate,
+)
+
+_OK = core._OK
+
+
+@njit(cache=True)
+def _fabric(y, K):
+    """(status, Z, ax, ay) of the bin counts y[6:6+K]."""
+    h = math.pi / K
+    cr = math.cos(2.0 * h)
+    sr = math.sin(2.0 * h)
+    c = math.cos(h)
+    s = math.sin(h)
+    Z = 0.0
+    Wx = 0.0
+    Wy = 0.0
+    for k in range(K):
+        z = y[6 + k]
+        if z < 0.0:
+            return core._NEG_DENSITY, 0.0, 0.0, 0.0
+        Z += z
+        Wx += z * c
+        Wy += z * s
+        c, s = c * cr - s * sr, s * cr + c * sr
+    if Z <= 0.0:
+        return core._NEG_Z, 0.0, 0.0, 0.0
+    return _OK, Z, 2.0 * Wx / Z, 2.0 * Wy / Z
+
+
+@njit(cache=True)
+def _loss_pass(params, y, K, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, spread, out, write):
+    """One pass over the bins: lost rate per bin; returns (status, L, Lx, Ly, sum m^2).
+
+    With ``write`` the loss is subtracted from out[6+k] (and fed to the reservoir slots).
+    """
+    h = math.pi / K
+    cr = math.cos(2.0 * h)
+    sr = math.sin(2.0 * h)
+    c = math.cos(h)
+    s = math.sin(h)
+    L = 0.0
+    Lx = 0.0
+    Ly = 0.0
+    m2 = 0.0
+    reservoir = (int(params[T_FLAGS]) & 4) != 0
+    for k in range(K):
+        z = y[6 + k]
+        g = p + 2.0 * (dn * c + sxyn * s)
+        if g <= 0.0:
+            if z > 0.0:
+                return core._NEG_T, 0.0, 0.0, 0.0, 0.0
+        else:
+            dg = dp + 2.0 * (ddn * c + dsxyn * s)
+            m = dg / g - depsv
+            m2 += m * m
+            if z > 0.0:
+                br, _, _ = loss_bracket(m, spread)
+                lost = z * p0_direction(params, p0, p, d, sxy, c, s) * br
+                L += lost
+                Lx += lost * c
+                Ly += lost * s
+                if write:
+                    out[6 + k] -= lost
+                    if reservoir:
+                        out[6 + K + k] += lost
+        c, s = c * cr - s * sr, s * cr + c * sr
+    return _OK, L, Lx, Ly, m2
+
+
+@njit(cache=True)
+def grid_rate(params, y, deps, dsig, stress_given, out):
+    """dy/ds of the grid law (see the module docstring). Returns a LawStatus code."""
+    K = int(params[T_BINS])
+    flags = int(params[T_FLAGS])
+    n = y.shape[0]
+    for k in range(n):
+        if not math.isfinite(y[k]):
+            return core._NON_FINITE
+    st, Z, ax, ay = _fabric(y, K)
+    if st != _OK:
+        return st
+    p = 0.5 * (y[3] + y[4])
+    d = 0.5 * (y[3] - y[4])
+    sxy = y[5]
+    if p <= 0.0:
+        return core._INVALID
+    out[0] = deps[0]
+    out[1] = deps[1]
+    out[2] = deps[2]
+    stress_rate(params, Z, deps, dsig, stress_given, out)
+    dp = 0.5 * (out[3] + out[4])
+    dd = 0.5 * (out[3] - out[4])
+    dsxy = out[5]
+    depsv = deps[0] + deps[1]
+    ded = 0.5 * (deps[0] - deps[1])
+    dexy = deps[2]
+    for k in range(6, n):
+        out[k] = 0.0
+    h = math.pi / K
+    cr = math.cos(2.0 * h)
+    sr = math.sin(2.0 * h)
+    # gains: static gap population and reservoir (independent of the closure)
+    Gs = 0.0
+    Gx = 0.0
+    Gy = 0.0
+    reservoir = (flags & 4) != 0
+    if (flags & 2) != 0 or reservoir:
+        amp, wc, ws = gain_weights(params)
+        chi = params[I_CHIG]
+        enorm = math.sqrt(deps[0] ** 2 + deps[1] ** 2 + 2.0 * deps[2] ** 2)
+        spread = params[I_SG] * chi * enorm
+        c = math.cos(h)
+        s = math.sin(h)
+        for k in range(K):
+            enn = 0.5 * depsv + ded * c + dexy * s
+            gain = 0.0
+            if (flags & 2) != 0:
+                gm, _, _ = gain_bracket(chi * enn, spread)
+                gain = h / math.pi * amp * (1.0 + wc * c + ws * s) * gm
+            if reservoir:
+                r = y[6 + K + k]
+                if r < 0.0:
+                    return core._NEG_DENSITY
+                rate_r = r * chi / params[I_RESGAP]
+                closing = rate_r * max(enn, 0.0)
+                out[6 + K + k] = -closing - rate_r * max(-enn, 0.0)
+                gain += closing
+            out[6 + k] = gain
+            Gs += gain
+            Gx += gain * c
+            Gy += gain * s
+            c, s = c * cr - s * sr, s * cr + c * sr
+    if (flags & 1) != 0:
+        p0 = rate_p0(params)
+        dn, sxyn, c0 = normal_deviator(params, p, d, sxy, ax, ay)
+        kap = closure_kappa(params)
+        scale = (abs(dp) + abs(dd) + abs(dsxy)) / p + abs(depsv) + abs(ded) + abs(dexy)
+        dax = 0.0
+        day = 0.0
+        converged = False
+        for _ in range(FIXED_POINT_ITERATIONS):
+            ddn, dsxyn = normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy,
+                                              dax, day)
+            spread = 0.0
+            if params[I_SF] > 0.0:
+                st, _, _, _, m2 = _loss_pass(params, y, K, 0.0, p, d, sxy, dn, sxyn, dp, ddn,
+                                             dsxyn, depsv, 0.0, out, False)
+                if st != _OK:
+                    return st
+                spread = params[I_SF] * math.sqrt(m2 / K)
+            if kap < 0.0:
+                converged = True
+                break
+            st, L, Lx, Ly, _ = _loss_pass(params, y, K, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn,
+                                          depsv, spread, out, False)
+            if st != _OK:
+                return st
+            dZ = Gs - L
+            nax = (2.0 * (Gx - Lx) - ax * dZ) / Z
+            nay = (2.0 * (Gy - Ly) - ay * dZ) / Z
+            err = abs(nax - dax) + abs(nay - day)
+            dax = nax
+            day = nay
+            if err <= FIXED_POINT_TOL * (scale + abs(dax) + abs(day)):
+                converged = True
+                ddn, dsxyn = normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy,
+                                                  dax, day)
+                break
+        if not converged:
+            return core._NOT_CONVERGED
+        st, _, _, _, _ = _loss_pass(params, y, K, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv,
+                                    spread, out, True)
+        if st != _OK:
+            return st
+    if (flags & 8) != 0:
+        _project(out, K)
+    for k in range(n):
+        if not math.isfinite(out[k]):
+            return core._NON_FINITE
+    return _OK
+
+
+@njit(cache=True)
+def _project(v, K):
+    """Replace v[6:6+K] by its projection onto 1, cos 2theta, sin 2theta (bin centres)."""
+    h = math.pi / K
+    cr = math.cos(2.0 * h)
+    sr = math.sin(2.0 * h)
+    c = math.cos(h)
+    s = math.sin(h)
+    M0 = 0.0
+    Mc = 0.0
+    Ms = 0.0
+    for k in range(K):
+        M0 += v[6 + k]
+        Mc += v[6 + k] * c
+        Ms += v[6 + k] * s
+        c, s = c * cr - s * sr, s * cr + c * sr
+    c = math.cos(h)
+    s = math.sin(h)
+    for k in range(K):
+        v[6 + k] = (M0 + 2.0 * (Mc * c + Ms * s)) / K
+        c, s = c * cr - s * sr, s * cr + c * sr
+
+
+@njit(cache=True)
+def grid_max_step(params, y, deps, dsig, stress_given):
+    """Largest ds with max_theta x(theta) ds <= x_max (x = <-d ln T>_+ rate); inf if none."""
+    K = int(params[T_BINS])
+    out = np.empty(y.shape[0])
+    st = grid_rate(params, y, deps, dsig, stress_given, out)
+    if st != _OK:
+        return 0.0
+    _, Z, ax, ay = _fabric(y, K)
+    p = 0.5 * (y[3] + y[4])
+    d = 0.5 * (y[3] - y[4])
+    sxy = y[5]
+    dp = 0.5 * (out[3] + out[4])
+    dd = 0.5 * (out[3] - out[4])
+    dsxy = out[5]
+    dZ = 0.0
+    Wx = 0.0
+    Wy = 0.0
+    h = math.pi / K
+    cr = math.cos(2.0 * h)
+    sr = math.sin(2.0 * h)
+    c = math.cos(h)
+    s = math.sin(h)
+    for k in range(K):
+        dZ += out[6 + k]
+        Wx += out[6 + k] * c
+        Wy += out[6 + k] * s
+        c, s = c * cr - s * sr, s * cr + c * sr
+    dax = (2.0 * Wx - ax * dZ) / Z
+    day = (2.0 * Wy - ay * dZ) / Z
+    dn, sxyn, c0 = normal_deviator(params, p, d, sxy, ax, ay)
+    ddn, dsxyn = normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy, dax, day)
+    depsv = deps[0] + deps[1]
+    xmax = 0.0
+    c = math.cos(h)
+    s = math.sin(h)
+    for k in range(K):
+        g = p + 2.0 * (dn * c + sxyn * s)
+        if g > 0.0 and y[6 + k] > 0.0:
+            m = (dp + 2.0 * (ddn * c + dsxyn * s)) / g - depsv
+            xmax = max(xmax, -m)
+        c, s = c * cr - s * sr, s * cr + c * sr
+    if xmax <= 0.0:
+        return math.inf
+    return params[I_XMAX] / xmax
+
+
+@njit(cache=True)
+def _step_bins(params, y, K, dn1, sxyn1, p0, p1, de, y_out, ratio_area, reservoir, chi, resgap,
+               gains, fab0):
+    """Apply the finite-step loss to the bins given the end-of-step normal deviator.
+
+    ``gains`` holds the static gains per bin, ``y_out`` receives bins (and reservoir).
+    Returns (status, max shift u over occupied bins).
+    """
+    h = math.pi / K
+    cr = math.cos(2.0 * h)
+    sr = math.sin(2.0 * h)
+    c = math.cos(h)
+    s = math.sin(h)
+    p = 0.5 * (y[3] + y[4])
+    d = 0.5 * (y[3] - y[4])
+    sxy = y[5]
+    dn0, sxyn0, _ = normal_deviator(params, p, d, sxy, fab0[0], fab0[1])
+    umax = 0.0
+    do_loss = (int(params[T_FLAGS]) & 1) != 0
+    for k in range(K):
+        z = y[6 + k]
+        lost = 0.0
+        if do_loss and z > 0.0:
+            g0 = p + 2.0 * (dn0 * c + sxyn0 * s)
+            g1 = p1 + 2.0 * (dn1 * c + sxyn1 * s)
+            if g0 <= 0.0 or g1 <= 0.0:
+                return core._NEG_T, 0.0
+            ratio = g1 / g0 * ratio_area
+            u, lam, ok = finite_step_loss(params, ratio)
+            if not ok:
+                return core._NOT_CONVERGED, 0.0
+            lam *= p0_direction(params, 1.0, p, d, sxy, c, s)
+            if lam > 1.0 + 1e-12:
+                return core._LAMBDA, u
+            umax = max(umax, u)
+            lost = z * min(lam, 1.0)
+        enn = 0.5 * (de[0] + de[1]) + 0.5 * (de[0] - de[1]) * c + de[2] * s
+        znew = z - lost + gains[k]
+        if reservoir:
+            r = y[6 + K + k]
+            closing = r * (1.0 - math.exp(-chi * max(enn, 0.0) / resgap))
+            opening = r * (1.0 - math.exp(-chi * max(-enn, 0.0) / resgap))
+            znew += closing
+            y_out[6 + K + k] = r - closing - opening + lost
+        if znew < 0.0:
+            return core._NEG_DENSITY, umax
+        y_out[6 + k] = znew
+        c, s = c * cr - s * sr, s * cr + c * sr
+    return _OK, umax
+
+
+@njit(cache=True)
+def grid_increment(params, y, deps, dsig, stress_given, ds, y_out):
+    """One finite step of size ds (THEORY §5.5 with lambda = C_P(R^-1(T'/T)))."""
+    K = int(params[T_BINS])
+    flags = int(params[T_FLAGS])
+    n = y.shape[0]
+    for k in range(n):
+        if not math.isfinite(y[k]):
+            return core._NON_FINITE
+    st, Z, ax, ay = _fabric(y, K)
+    if st != _OK:
+        return st
+    if 0.5 * (y[3] + y[4]) <= 0.0:
+        return core._INVALID
+    rate = np.empty(n)
+    rate[0] = deps[0]
+    rate[1] = deps[1]
+    rate[2] = deps[2]
+    stress_rate(params, Z, deps, dsig, stress_given, rate)
+    for k in range(6):
+        y_out[k] = y[k] + ds * rate[k]
+    de = np.empty(3)
+    for k in range(3):
+        de[k] = ds * deps[k]
+    p1 = 0.5 * (y_out[3] + y_out[4])
+    d1 = 0.5 * (y_out[3] - y_out[4])
+    sxy1 = y_out[5]
+    if p1 <= 0.0:
+        return core._INVALID
+    h = math.pi / K
+    cr = math.cos(2.0 * h)
+    sr = math.sin(2.0 * h)
+    gains = np.zeros(K)
+    if (flags & 2) != 0:
+        amp, wc, ws = gain_weights(params)
+        chi = params[I_CHIG]
+        enorm = math.sqrt(de[0] ** 2 + de[1] ** 2 + 2.0 * de[2] ** 2)
+        c = math.cos(h)
+        s = math.sin(h)
+        for k in range(K):
+            enn = 0.5 * (de[0] + de[1]) + 0.5 * (de[0] - de[1]) * c + de[2] * s
+            gm, _, _ = gain_bracket(chi * enn, params[I_SG] * chi * enorm)
+            gains[k] = h / math.pi * amp * (1.0 + wc * c + ws * s) * gm
+            c, s = c * cr - s * sr, s * cr + c * sr
+    ratio_area = math.exp(-(de[0] + de[1]))
+    p0 = rate_p0(params)
+    fab0 = np.array([ax, ay])
+    reservoir = (flags & 4) != 0
+    ax1 = ax
+    ay1 = ay
+    converged = False
+    umax = 0.0
+    for _ in range(FIXED_POINT_ITERATIONS):
+        dn1, sxyn1, _ = normal_deviator(params, p1, d1, sxy1, ax1, ay1)
+        st, umax = _step_bins(params, y, K, dn1, sxyn1, p0, p1, de, y_out, ratio_area,
+                              reservoir, params[I_CHIG], params[I_RESGAP], gains, fab0)
+        if st != _OK:
+            return st
+        if (flags & 8) != 0:
+            _project_increment(y, y_out, K)
+        st, Z1, nax, nay = _fabric(y_out, K)
+        if st != _OK:
+            return st
+        if closure_kappa(params) < 0.0:
+            converged = True
+            break
+        err = abs(nax - ax1) + abs(nay - ay1)
+        ax1 = nax
+        ay1 = nay
+        if err <= 1e-13:
+            converged = True
+            break
+    if not converged:
+        return core._NOT_CONVERGED
+    if umax > params[I_XMAX]:
+        return core._BEYOND
+    if (flags & 8) != 0 and ax1 * ax1 + ay1 * ay1 >= 1.0:
+        return core._ANISO
+    for k in range(n):
+        if not math.isfinite(y_out[k]):
+            return core._NON_FINITE
+    return _OK
+
+
+@njit(cache=True)
+def _project_increment(y, y_out, K):
+    """Project the bin increment y_out - y onto the second-order form."""
+    for k in range(K):
+        y_out[6 + k] -= y[6 + k]
+    _project(y_out, K)
+    for k in range(K):
+        y_out[6 + k] += y[6 + k]
+
+
+class LossGainLaw(LossGainFamily):
+    """Contact loss and gain on an angular grid of K bins (THEORY §5.5)."""
+
+    name = "loss_gain"
+    description = ("contact loss (force PDF, SFF closure) and gain (gap statistics) on an "
+                   "angular grid of K bins over [0, pi)")
+
+    def __init__(self, bins: int = 72, reservoir: bool = False,
+                 project_second_order: bool = False, **options: Any) -> None:
+        if isinstance(bins, bool) or not isinstance(bins, int) or not 4 <= bins <= 20000:
+            raise InputError("number of angular bins", key="options.bins", value=bins,
+                             allowed="an integer in [4, 20000]")
+        for key, val in (("reservoir", reservoir), ("project_second_order",
+                                                    project_second_order)):
+            if not isinstance(val, bool):
+                raise InputError("must be true or false", key=f"options.{key}", value=val,
+                                 allowed="true, false")
+        super().__init__(**options)
+        self.bins = bins
+        self.reservoir = reservoir
+        self.project_second_order = project_second_order
+        self.options.update(bins=bins, reservoir=reservoir,
+                            project_second_order=project_second_order)
+        self.flags = self._flags()
+
+    # -- declarations -------------------------------------------------------------------------
+    @property
+    def state_variables(self) -> tuple[Variable, ...]:
+        K = self.bins
+        v = tuple(Variable(f"z_{k:03d}", "-", f"partial coordination of bin {k} "
+                           f"(theta = {(k + 0.5) * 180.0 / K:.4g} deg)", 0.0, np.inf)
+                  for k in range(K))
+        if self.reservoir:
+            v += tuple(Variable(f"r_{k:03d}", "-", f"reservoir of recently lost contacts, bin {k}",
+                                0.0, np.inf) for k in range(K))
+        return v
+
+    @property
+    def bin_centres(self) -> np.ndarray:
+        return (np.arange(self.bins) + 0.5) * np.pi / self.bins
+
+    def initial_state(self, params: np.ndarray, initial: Mapping[str, Any]) -> np.ndarray:
+        init = self.check_initial(initial, extra=("reservoir",))
+        y = np.zeros(self.n_state)
+        y[0:3] = init["strain"]
+        y[3:6] = init["stress"]
+        th = self.bin_centres
+        y[6:6 + self.bins] = (init["Z"] / self.bins) * (
+            1.0 + init["a_c"] * np.cos(2.0 * (th - init["theta_c"])))
+        if "reservoir" in initial:
+            if not self.reservoir:
+                raise InputError("a reservoir needs options.reservoir = true",
+                                 key="initial.reservoir", value=initial["reservoir"],
+                                 allowed="omit it")
+            y[6 + self.bins:] = init["Z"] * self.check_fraction("initial.reservoir",
+                                                                initial["reservoir"]) / self.bins
+        return y
+
+    # -- kernels ------------------------------------------------------------------------------
+    @property
+    def rate_kernel(self):
+        return grid_rate
+
+    @property
+    def max_step_kernel(self):
+        return grid_max_step
+
+    @property
+    def increment_kernel(self):
+        return grid_increment
+
+    # -- outputs ------------------------------------------------------------------------------
+    def fabric(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(Z, a_c, theta_c) of states (..., n_state) by projection of the bins."""
+        z = np.asarray(y)[..., 6:6 + self.bins]
+        e = np.exp(2j * self.bin_centres)
+        Z = z.sum(axis=-1)
+        w = 2.0 * (z * e).sum(axis=-1) / Z
+        return Z, np.abs(w), np.mod(0.5 * np.angle(w), np.pi)
+
+    def explain(self, status: int, params: np.ndarray, y: np.ndarray, deps: np.ndarray) -> str:
+        base = super().explain(status, params, y, deps)
+        y = np.asarray(y, dtype=float)
+        z = y[6:6 + self.bins]
+        if status == LawStatus.NEGATIVE_CONTACT_DENSITY and z.size and z.min() < 0:
+            k = int(np.argmin(z))
+            return (f"{base}: N(theta) = z_{k:03d} = {z[k]:.6g} < 0 at theta = "
+                    f"{np.degrees(self.bin_centres[k]):.4g} deg")
+        return base
+

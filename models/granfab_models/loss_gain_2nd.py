@@ -1,0 +1,332 @@
+"""``loss_gain_2nd``: the cheap variant that keeps only the second-order fabric (Z, a_c, theta_c).
+
+State (after the six kinematic slots): ``Z``, ``a_c_x = a_c cos 2 theta_c``, ``a_c_y = a_c sin
+2 theta_c``. The Cartesian pair replaces (a_c, theta_c) because theta_c is singular at a_c = 0,
+the isotropic start every test begins from; ``derived`` reports ``a_c`` and ``theta_c``.
+
+The contact density is always the second-order form ``N(theta) ~ Z (1 + a_c cos 2(theta -
+theta_c))``; the same rate-form loss and gain laws as ``loss_gain`` (see its docstring and
+:mod:`granfab_models._lossgain_core`) are integrated over direction, and the harmonics 0 and 2 of
+the result give ``dZ`` and ``d(Z a_c e^{2i theta_c})`` (THEORY §5.1). The loss sector is the arc
+where ``dg - d eps_v g < 0`` (a single harmonic, so its ends are exact); the smooth integrand on
+it is integrated by Gauss-Legendre (10 nodes), and so is the gain sector (``d eps_nn > 0``).
+With scatter (``s_f > 0`` or ``s_g > 0``) the integrand is smooth on the whole circle and the
+periodic trapezoidal rule (48 nodes) is used. What the projection loses (the cos 4 theta content
+that sector-shaped losses create, THEORY §7.2) is the price of the two variables; the tests
+report the difference to the grid law.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from granfab.errors import InputError
+from granfab.laws import Variable
+from granfab_models import _lossgain_core as core
+from granfab_models._lossgain_base import LossGainFamily
+from granfab_models._lossgain_core import (
+    FIXED_POINT_ITERATIONS,
+    FIXED_POINT_TOL,
+    I_CHIG,
+    I_SF,
+    I_SG,
+    I_XMAX,
+    T_FLAGS,
+    closure_kappa,
+    gain_bracket,
+    gain_weights,
+    loss_bracket,
+    normal_deviator,
+    normal_deviator_rate,
+    p0_direction,
+    rate_p0,
+    stress_rate,
+)
+
+_OK = core._OK
+_GL_T, _GL_W = np.polynomial.legendre.leggauss(10)
+_GL_HALF = 5
+_TRAP = 48
+_TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True)
+def _arc(H0, H1, H2):
+    """Where H0 + H1 cos phi + H2 sin phi < 0: (kind, centre, half-width); kind 0 none,
+    1 arc, 2 whole circle."""
+    R = math.hypot(H1, H2)
+    if R <= 1e-300 * (1.0 + abs(H0)):
+        return (2 if H0 < 0.0 else 0), 0.0, 0.0
+    c = -H0 / R
+    if c >= 1.0:
+        return 2, 0.0, 0.0
+    if c <= -1.0:
+        return 0, 0.0, 0.0
+    return 1, math.atan2(H2, H1) + math.pi, math.pi - math.acos(c)
+
+
+@njit(cache=True)
+def _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay, spread, c, s):
+    """(status, lost-rate density at phi, m) with weight 1 + ax cos phi + ay sin phi."""
+    g = p + 2.0 * (dn * c + sxyn * s)
+    m = (dp + 2.0 * (ddn * c + dsxyn * s)) / g - depsv
+    br, _, _ = loss_bracket(m, spread)
+    return p0_direction(params, p0, p, d, sxy, c, s) * br * (1.0 + ax * c + ay * s), m
+
+
+@njit(cache=True)
+def _loss_moments(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay):
+    """Integrals over phi in [0, 2 pi) of the lost-rate density times 1, cos phi, sin phi."""
+    I0 = 0.0
+    Ic = 0.0
+    Is = 0.0
+    sf = params[I_SF]
+    if sf > 0.0:
+        m2 = 0.0
+        for j in range(_TRAP):
+            ph = _TWO_PI * j / _TRAP
+            _, m = _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay,
+                               0.0, math.cos(ph), math.sin(ph))
+            m2 += m * m
+        spread = sf * math.sqrt(m2 / _TRAP)
+        for j in range(_TRAP):
+            ph = _TWO_PI * j / _TRAP
+            c = math.cos(ph)
+            s = math.sin(ph)
+            v, _ = _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay,
+                               spread, c, s)
+            I0 += v
+            Ic += v * c
+            Is += v * s
+        w = _TWO_PI / _TRAP
+        return I0 * w, Ic * w, Is * w
+    kind, centre, hw = _arc(dp - depsv * p, 2.0 * (ddn - depsv * dn), 2.0 * (dsxyn - depsv * sxyn))
+    if kind == 0:
+        return 0.0, 0.0, 0.0
+    if kind == 2:
+        centre = math.pi
+        hw = math.pi
+    cm = math.cos(centre)
+    sm = math.sin(centre)
+    for i in range(_GL_HALF):
+        ct = math.cos(hw * _GL_T[i])
+        st = math.sin(hw * _GL_T[i])
+        for sign in (1.0, -1.0):
+            c = cm * ct - sign * sm * st
+            s = sm * ct + sign * cm * st
+            v, _ = _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay,
+                               0.0, c, s)
+            v *= _GL_W[i]
+            I0 += v
+            Ic += v * c
+            Is += v * s
+    return I0 * hw, Ic * hw, Is * hw
+
+
+@njit(cache=True)
+def _gain_moments(params, deps):
+    """Integrals over phi of the gain-rate density (per 2 pi) times 1, cos phi, sin phi."""
+    amp, wc, ws = gain_weights(params)
+    chi = params[I_CHIG]
+    depsv = deps[0] + deps[1]
+    ded = 0.5 * (deps[0] - deps[1])
+    dexy = deps[2]
+    I0 = 0.0
+    Ic = 0.0
+    Is = 0.0
+    spread = params[I_SG] * chi * math.sqrt(deps[0] ** 2 + deps[1] ** 2 + 2.0 * deps[2] ** 2)
+    if spread > 0.0:
+        for j in range(_TRAP):
+            ph = _TWO_PI * j / _TRAP
+            c = math.cos(ph)
+            s = math.sin(ph)
+            gm, _, _ = gain_bracket(chi * (0.5 * depsv + ded * c + dexy * s), spread)
+            v = amp * (1.0 + wc * c + ws * s) * gm
+            I0 += v
+            Ic += v * c
+            Is += v * s
+        w = _TWO_PI / _TRAP
+        return I0 * w, Ic * w, Is * w
+    # gains where d eps_nn > 0, i.e. where -d eps_nn < 0
+    kind, centre, hw = _arc(-0.5 * depsv, -ded, -dexy)
+    if kind == 0:
+        return 0.0, 0.0, 0.0
+    if kind == 2:
+        centre = math.pi
+        hw = math.pi
+    cm = math.cos(centre)
+    sm = math.sin(centre)
+    for i in range(_GL_HALF):
+        ct = math.cos(hw * _GL_T[i])
+        st = math.sin(hw * _GL_T[i])
+        for sign in (1.0, -1.0):
+            c = cm * ct - sign * sm * st
+            s = sm * ct + sign * cm * st
+            v = _GL_W[i] * amp * (1.0 + wc * c + ws * s) * chi * max(
+                0.5 * depsv + ded * c + dexy * s, 0.0)
+            I0 += v
+            Ic += v * c
+            Is += v * s
+    return I0 * hw, Ic * hw, Is * hw
+
+
+@njit(cache=True)
+def second_order_rate(params, y, deps, dsig, stress_given, out):
+    """dy/ds of the second-order law (see the module docstring). Returns a LawStatus code."""
+    flags = int(params[T_FLAGS])
+    for k in range(9):
+        if not math.isfinite(y[k]):
+            return core._NON_FINITE
+    Z = y[6]
+    ax = y[7]
+    ay = y[8]
+    if Z <= 0.0:
+        return core._NEG_Z
+    if ax * ax + ay * ay >= 1.0:
+        return core._ANISO
+    p = 0.5 * (y[3] + y[4])
+    d = 0.5 * (y[3] - y[4])
+    sxy = y[5]
+    if p <= 0.0:
+        return core._INVALID
+    out[0] = deps[0]
+    out[1] = deps[1]
+    out[2] = deps[2]
+    stress_rate(params, Z, deps, dsig, stress_given, out)
+    dp = 0.5 * (out[3] + out[4])
+    dd = 0.5 * (out[3] - out[4])
+    dsxy = out[5]
+    depsv = deps[0] + deps[1]
+    G0 = 0.0
+    Gc = 0.0
+    Gs = 0.0
+    if (flags & 2) != 0:
+        G0, Gc, Gs = _gain_moments(params, deps)
+    # per 2 pi: dZ_G = G0 / 2pi, d(Z a)_G = 2 G / 2pi
+    dZ = G0 / _TWO_PI
+    dWx = 2.0 * Gc / _TWO_PI
+    dWy = 2.0 * Gs / _TWO_PI
+    if (flags & 1) != 0:
+        dn, sxyn, c0 = normal_deviator(params, p, d, sxy, ax, ay)
+        if p - 2.0 * math.hypot(dn, sxyn) <= 0.0:
+            return core._NEG_T
+        p0 = rate_p0(params)
+        kap = closure_kappa(params)
+        scale = (abs(dp) + abs(dd) + abs(dsxy)) / p + abs(depsv) + abs(deps[0] - deps[1]) \
+            + abs(deps[2])
+        dax = 0.0
+        day = 0.0
+        converged = False
+        L0 = 0.0
+        Lc = 0.0
+        Ls = 0.0
+        for _ in range(FIXED_POINT_ITERATIONS):
+            ddn, dsxyn = normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy,
+                                              dax, day)
+            L0, Lc, Ls = _loss_moments(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv,
+                                       ax, ay)
+            if kap < 0.0:
+                converged = True
+                break
+            tZ = dZ - Z * L0 / _TWO_PI
+            nax = (dWx - 2.0 * Z * Lc / _TWO_PI - ax * tZ) / Z
+            nay = (dWy - 2.0 * Z * Ls / _TWO_PI - ay * tZ) / Z
+            err = abs(nax - dax) + abs(nay - day)
+            dax = nax
+            day = nay
+            if err <= FIXED_POINT_TOL * (scale + abs(dax) + abs(day)):
+                converged = True
+                break
+        if not converged:
+            return core._NOT_CONVERGED
+        dZ -= Z * L0 / _TWO_PI
+        dWx -= 2.0 * Z * Lc / _TWO_PI
+        dWy -= 2.0 * Z * Ls / _TWO_PI
+    out[6] = dZ
+    out[7] = (dWx - ax * dZ) / Z
+    out[8] = (dWy - ay * dZ) / Z
+    for k in range(9):
+        if not math.isfinite(out[k]):
+            return core._NON_FINITE
+    return _OK
+
+
+@njit(cache=True)
+def second_order_max_step(params, y, deps, dsig, stress_given):
+    """Largest ds with max_theta x(theta) ds <= x_max; inf if no direction loses force."""
+    out = np.empty(9)
+    if second_order_rate(params, y, deps, dsig, stress_given, out) != _OK:
+        return 0.0
+    ax = y[7]
+    ay = y[8]
+    p = 0.5 * (y[3] + y[4])
+    d = 0.5 * (y[3] - y[4])
+    sxy = y[5]
+    dp = 0.5 * (out[3] + out[4])
+    dd = 0.5 * (out[3] - out[4])
+    dn, sxyn, c0 = normal_deviator(params, p, d, sxy, ax, ay)
+    ddn, dsxyn = normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, out[5], out[7],
+                                      out[8])
+    depsv = deps[0] + deps[1]
+    xmax = 0.0
+    for j in range(4 * _TRAP):
+        ph = _TWO_PI * j / (4 * _TRAP)
+        c = math.cos(ph)
+        s = math.sin(ph)
+        g = p + 2.0 * (dn * c + sxyn * s)
+        xmax = max(xmax, depsv - (dp + 2.0 * (ddn * c + dsxyn * s)) / g)
+    if xmax <= 0.0:
+        return math.inf
+    return params[I_XMAX] / xmax
+
+
+class LossGain2ndLaw(LossGainFamily):
+    """Loss and gain with the fabric kept in second-order form (Z, a_c, theta_c)."""
+
+    name = "loss_gain_2nd"
+    description = "contact loss and gain keeping only the second-order fabric (Z, a_c, theta_c)"
+    _state_variables = (
+        Variable("Z", "-", "coordination number", 0.0, np.inf),
+        Variable("a_c_x", "-", "a_c cos 2 theta_c", -1.0, 1.0),
+        Variable("a_c_y", "-", "a_c sin 2 theta_c", -1.0, 1.0),
+    )
+
+    def __init__(self, **options: Any) -> None:
+        for key in ("bins", "reservoir", "project_second_order"):
+            if key in options:
+                raise InputError(f"law {self.name!r} has no angular grid", key=f"options.{key}",
+                                 value=options[key], allowed="omit it (use law 'loss_gain')")
+        super().__init__(**options)
+        self.flags = self._flags()
+
+    @property
+    def state_variables(self) -> tuple[Variable, ...]:
+        return self._state_variables
+
+    def initial_state(self, params: np.ndarray, initial: Mapping[str, Any]) -> np.ndarray:
+        init = self.check_initial(initial)
+        y = np.zeros(self.n_state)
+        y[0:3] = init["strain"]
+        y[3:6] = init["stress"]
+        y[6] = init["Z"]
+        y[7] = init["a_c"] * math.cos(2.0 * init["theta_c"])
+        y[8] = init["a_c"] * math.sin(2.0 * init["theta_c"])
+        return y
+
+    @property
+    def rate_kernel(self):
+        return second_order_rate
+
+    @property
+    def max_step_kernel(self):
+        return second_order_max_step
+
+    def fabric(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        y = np.asarray(y)
+        return (y[..., 6], np.hypot(y[..., 7], y[..., 8]),
+                np.mod(0.5 * np.arctan2(y[..., 8], y[..., 7]), np.pi))
