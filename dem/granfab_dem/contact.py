@@ -1,0 +1,111 @@
+"""Contact laws: small stateless numba kernels with a params/state split (STYLE patterns 1-3).
+
+A law sees one contact at a time and returns tuples of scalars; it never allocates and never
+touches the contact table. The engine (:mod:`granfab_dem.table`) owns the per-contact history
+``xi`` and calls the law from its pair loop (:mod:`granfab_dem.step`).
+
+Geometry and sign conventions (DESIGN.md §3): the normal ``n`` points from ``i`` to ``j``; the
+tangent is ``t = (-n_y, n_x)``; ``v_n`` and ``v_t`` are the normal and tangential components of
+the velocity of ``j`` relative to ``i`` at the contact point (so the overlap rate is ``-v_n``);
+``f_n > 0`` pushes ``j`` away from ``i`` and ``f_t`` is the force on ``j`` along ``t``.
+
+Parameter mixing happens once, before the run (:func:`mix_damping`): the normal dashpot
+coefficient ``c_n`` [kg/s per unit thickness] of each pair is stored in the table, so the law
+receives it directly.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+
+class DampingMode(IntEnum):
+    """How the normal dashpot coefficient is given."""
+
+    CRITICAL_FRACTION = 0  # c_n = 2 zeta sqrt(m_eff k_n), zeta = fraction of critical
+    MASS_RATE = 1  # c_n = m_eff gamma_n, gamma_n a rate [1/s]
+
+
+class LinearParams(NamedTuple):
+    """Parameters of the linear spring-dashpot law with Coulomb friction (constant for a run).
+
+    Attributes:
+        kn: normal stiffness [N/m per unit thickness, i.e. Pa].
+        kt: tangential stiffness [Pa].
+        mu: Coulomb friction coefficient [-].
+        limit_damping: if 1, the total normal force is clipped at 0 (no dashpot attraction).
+    """
+
+    kn: float
+    kt: float
+    mu: float
+    limit_damping: int
+
+
+@njit(cache=True, inline="always")
+def linear_coulomb(params, overlap, v_n, v_t, xi, dt, c_n):
+    """Linear spring-dashpot normal force, linear tangential spring with a Coulomb limit.
+
+    Args:
+        params: ``(kn, kt, mu, limit_damping)`` (:class:`LinearParams` as a tuple).
+        overlap: ``r_i + r_j - |branch|`` > 0 [m].
+        v_n, v_t: relative velocity of j with respect to i at the contact, along n and t [m/s].
+        xi: tangential spring elongation at the start of the step [m] (history).
+        dt: time step [s].
+        c_n: normal dashpot coefficient of this pair [kg/s].
+
+    Returns:
+        ``(fn_elastic, fn, ft, xi_new, sliding, slip)``: spring part and total normal force,
+        tangential force (on j along t), new history, whether the contact slid, and the
+        plastic slip increment |xi_trial - xi_new| [m]. Friction dissipates ``|ft| * slip``.
+    """
+    kn, kt, mu, limit_damping = params
+    fn_el = kn * overlap
+    fn = fn_el - c_n * v_n
+    if limit_damping != 0 and fn < 0.0:
+        fn = 0.0
+    xi_trial = xi + v_t * dt
+    if kt <= 0.0:
+        return fn_el, fn, 0.0, 0.0, False, 0.0
+    ft = -kt * xi_trial
+    f_max = mu * fn if fn > 0.0 else 0.0
+    if abs(ft) > f_max:
+        ft = f_max if ft > 0.0 else -f_max
+        xi_new = -ft / kt
+        return fn_el, fn, ft, xi_new, True, abs(xi_trial - xi_new)
+    return fn_el, fn, ft, xi_trial, False, 0.0
+
+
+def mix_damping(mode: DampingMode, value: float, kn: float, m_i, m_j) -> np.ndarray:
+    """Normal dashpot coefficient ``c_n`` [kg/s] of pairs from their masses (vectorised).
+
+    ``m_eff = m_i m_j / (m_i + m_j)``; CRITICAL_FRACTION: ``2 zeta sqrt(m_eff k_n)``;
+    MASS_RATE: ``m_eff gamma_n``.
+    """
+    m_eff = m_i * m_j / (m_i + m_j)
+    if mode == DampingMode.CRITICAL_FRACTION:
+        return 2.0 * value * np.sqrt(m_eff * kn)
+    return m_eff * value
+
+
+def restitution_coefficient(mode: DampingMode, value: float, kn: float, m_eff: float) -> float:
+    """Analytic normal restitution of a linear spring-dashpot (no clipping), for tests and docs."""
+    c = float(mix_damping(mode, value, kn, 2.0 * m_eff, 2.0 * m_eff))
+    w0 = np.sqrt(kn / m_eff)
+    zeta = c / (2.0 * np.sqrt(m_eff * kn))
+    if zeta >= 1.0:
+        return 0.0
+    wd = w0 * np.sqrt(1.0 - zeta**2)
+    return float(np.exp(-zeta * w0 * np.pi / wd))
+
+
+def contact_duration(mode: DampingMode, value: float, kn: float, m_eff: float) -> float:
+    """Analytic duration pi/omega_d of a linear spring-dashpot collision (no clipping) [s]."""
+    c = float(mix_damping(mode, value, kn, 2.0 * m_eff, 2.0 * m_eff))
+    w0 = np.sqrt(kn / m_eff)
+    zeta = c / (2.0 * np.sqrt(m_eff * kn))
+    return float(np.pi / (w0 * np.sqrt(1.0 - zeta**2)))

@@ -1,0 +1,170 @@
+"""Packings from scratch: random placement, isotropic compression to p0, relaxation.
+
+:func:`random_packing` draws radii and places disks without overlap (random sequential
+addition on a grid) in a square periodic cell at the scene's initial solid fraction, then orders
+them along bins for memory locality. :func:`compress_and_relax` drives the cell with an
+isotropic stress servo to ``p0`` with the preparation friction ``mu_prep`` (0 gives the densest
+random packings, a large friction looser ones), under a background drag, until the packing is
+quasi-static: ``|sigma_c - p0| < tol p0`` for xx and yy, kinetic/elastic energy below a ratio and
+the mean unbalanced force below a fraction of the mean contact force. :func:`relax` does the
+same at the loading friction without changing the target.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from granfab_dem.control import isotropic_stress
+from granfab_dem.errors import InputError, UnstableError
+
+
+@dataclass(frozen=True)
+class RelaxReport:
+    """How a relaxation ended (for logs and run-file attributes)."""
+
+    steps: int
+    pressure: float
+    kinetic_ratio: float
+    unbalanced_force: float
+    Z: float
+
+
+def draw_radii(particles, rng: np.random.Generator) -> np.ndarray:
+    """Radii of the scene's size distribution [m]."""
+    n = particles.n
+    if particles.distribution == "uniform":
+        return rng.uniform(particles.r_min, particles.r_max, size=n)
+    small = rng.random(n) < particles.small_fraction
+    return np.where(small, particles.r_min, particles.r_max).astype(np.float64)
+
+
+@njit(cache=True)
+def _place(radii, L, rng_u, max_tries):
+    """Random sequential addition in an L x L periodic square; -1 rows where placement failed."""
+    n = radii.shape[0]
+    rmax = radii.max()
+    nb = max(1, int(L // (2.0 * rmax)))
+    bw = L / nb
+    cap = 64
+    grid = -np.ones((nb, nb, cap), dtype=np.int64)
+    cnt = np.zeros((nb, nb), dtype=np.int64)
+    pos = np.full((n, 2), np.nan)
+    u = 0
+    for k in range(n):
+        placed = False
+        for _t in range(max_tries):
+            x = rng_u[u % rng_u.shape[0], 0] * L
+            y = rng_u[u % rng_u.shape[0], 1] * L
+            u += 1
+            bx = min(int(x / bw), nb - 1)
+            by = min(int(y / bw), nb - 1)
+            ok = True
+            for dx in range(-1, 2):
+                for dy in range(-1, 2):
+                    cx = (bx + dx) % nb
+                    cy = (by + dy) % nb
+                    for q in range(cnt[cx, cy]):
+                        j = grid[cx, cy, q]
+                        ddx = x - pos[j, 0]
+                        ddy = y - pos[j, 1]
+                        ddx -= L * np.rint(ddx / L)
+                        ddy -= L * np.rint(ddy / L)
+                        rs = radii[k] + radii[j]
+                        if ddx * ddx + ddy * ddy < rs * rs:
+                            ok = False
+                            break
+                    if not ok:
+                        break
+                if not ok:
+                    break
+            if ok and cnt[bx, by] < cap:
+                pos[k, 0] = x
+                pos[k, 1] = y
+                grid[bx, by, cnt[bx, by]] = k
+                cnt[bx, by] += 1
+                placed = True
+                break
+        if not placed:
+            return pos, k
+    return pos, n
+
+
+def random_packing(scene, rng: np.random.Generator):
+    """Non-overlapping random disks in a square periodic cell: ``(cell, positions, radii)``.
+
+    Large disks are placed first (easier to fit); the final order follows bins of the cell for
+    locality of the pair loop.
+    """
+    radii = np.sort(draw_radii(scene.particles, rng))[::-1].copy()
+    phi = scene.packing.solid_fraction
+    L = math.sqrt(np.sum(np.pi * radii**2) / phi)
+    if L < 3.0 * (2.0 * radii.max() * (1.0 + scene.engine.skin)):
+        raise InputError("too few particles for a periodic cell of at least 3 neighbour bins",
+                         key="particles.n", value=scene.particles.n,
+                         allowed="more particles or a higher packing.solid_fraction",
+                         source=scene.source)
+    u = rng.random((200 * radii.shape[0] + 1000, 2))
+    pos, placed = _place(radii, L, u, 100_000)
+    if placed < radii.shape[0]:
+        raise InputError("random placement failed: initial solid fraction too high",
+                         key="packing.solid_fraction", value=phi, allowed="<= 0.55",
+                         source=scene.source)
+    nb = max(1, int(L // (2.0 * radii.max())))
+    b = np.minimum((pos / L * nb).astype(np.int64), nb - 1)
+    order = np.lexsort((b[:, 0], b[:, 1]))
+    return np.eye(2) * L, pos[order].copy(), radii[order].copy()
+
+
+def prepare_rate(scene, inertial_number: float) -> float:
+    """Strain rate [1/s] of an inertial number at p0: ``I sqrt(p0 / density) / d_mean``."""
+    p0 = scene.prepare.pressure
+    return inertial_number * math.sqrt(p0 / scene.particles.density) / scene.mean_diameter
+
+
+def relax(sim, target: float, *, tol: float, kinetic_ratio: float, unbalanced: float,
+          rate_max: float, max_steps: int, chunk: int = 200, drag: float = 0.0,
+          progress=None, what: str = "relaxation") -> RelaxReport:
+    """Hold an isotropic stress ``target`` until quasi-static (module docstring)."""
+    sim.set_program(isotropic_stress(target, what), rate_max)
+    sim.set_drag(drag)
+    start = sim.step_count
+    ok_streak = 0
+    while True:
+        sim.advance(chunk, until=isotropic_stress(target).until)
+        sim.update_servo_stiffness()
+        st = sim.stress()
+        en = sim.energies()
+        kr = en["energy_kinetic"] / max(en["energy_elastic"], 1e-300)
+        uf = sim.unbalanced_force_ratio()
+        p_ok = abs(st[0] - target) < tol * target and abs(st[1] - target) < tol * target
+        done = p_ok and kr < kinetic_ratio and uf < unbalanced
+        ok_streak = ok_streak + 1 if done else 0
+        if progress is not None:
+            progress(sim.step_count - start, max_steps, f"{what}: p={0.5 * (st[0] + st[1]):.4g}")
+        if ok_streak >= 2:
+            break
+        if sim.step_count - start >= max_steps:
+            raise UnstableError(
+                f"{what} did not reach a quasi-static state (p error "
+                f"{abs(0.5 * (st[0] + st[1]) - target) / target:.2e}, kinetic/elastic {kr:.2e}, "
+                f"unbalanced force {uf:.2e}); raise prepare.max_steps or loosen the criteria",
+                step=sim.step_count, method=what)
+    sim.set_drag(0.0)
+    sim.Hdot[:] = 0.0
+    cs = sim.contact_set()
+    return RelaxReport(sim.step_count - start, float(0.5 * (st[0] + st[1])), kr, uf,
+                       2.0 * cs.n / sim.n)
+
+
+def compress_and_relax(sim, scene, progress=None) -> RelaxReport:
+    """Isotropic compression to p0 at the preparation friction, then relaxation (see module)."""
+    pr = scene.prepare
+    sim.set_friction(pr.mu)
+    drag = pr.background_damping * math.sqrt(sim.kn / float(sim.m.min()))
+    return relax(sim, pr.pressure, tol=pr.pressure_tolerance, kinetic_ratio=pr.kinetic_ratio,
+                 unbalanced=pr.unbalanced_force, rate_max=prepare_rate(scene, pr.inertial_number),
+                 max_steps=pr.max_steps, drag=drag, progress=progress, what="preparation")

@@ -1,0 +1,235 @@
+"""Whole runs: loading programs of a scene, the output schedule, and the run file.
+
+:func:`loading_programs` turns ``[loading]`` into a list of
+:class:`~granfab_dem.control.ControlProgram`; :func:`output_points` gives the output strains
+(log-spaced from ``output.first`` with ``per_decade`` points a decade, then every
+``linear_step`` above ``linear_above``), measured along the strain path of the leading
+strain-controlled component (``integral |D_c| dt``, so cyclic loading keeps counting).
+:func:`run_programs` runs them and writes each output point through a
+:class:`granfab_dem.runfile.RunWriter`: the microstatistics of
+:class:`granfab_dem.recorder.MicroRecorder` plus time, step, strain, energies, the energy
+balance residual and the inertial number.
+
+Energy bookkeeping (all since the start of loading, J per unit thickness): ``work_boundary``
+``W = -integral A sigma:L dt`` (compression positive), ``dissipated_friction``,
+``dissipated_damping``; ``energy_residual = (E_el + E_kin) - (E_el + E_kin)_0 - W + D_f + D_d``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from granfab_dem import control as ctl
+from granfab_dem.errors import InputError
+from granfab_dem.prepare import prepare_rate, relax
+from granfab_dem.step import ACC_OUT_PATH, StepStatus
+
+ENGINE_SERIES_UNITS = {"energy_residual": "J/m", "servo_error": "1"}
+
+
+def loading_rate(scene) -> float:
+    """Axial strain rate [1/s]: explicit, or from the target inertial number at the held stress."""
+    lo = scene.loading
+    if lo.strain_rate is not None:
+        return lo.strain_rate
+    p = lo.lateral_stress
+    return lo.inertial_number * math.sqrt(p / scene.particles.density) / scene.mean_diameter
+
+
+def loading_programs(scene) -> list[ctl.ControlProgram]:
+    """The scene's loading as control programs (InputError for unusable load paths)."""
+    lo = scene.loading
+    rate = loading_rate(scene)
+    if lo.type == "drained_biaxial":
+        progs = ctl.drained_biaxial(rate, lo.lateral_stress, lo.axial_strain)
+    elif lo.type == "isochoric_biaxial":
+        progs = ctl.isochoric_biaxial(rate, lo.axial_strain)
+    elif lo.type == "isotropic":
+        progs = ctl.isotropic_strain(rate, lo.axial_strain)
+    elif lo.type == "cyclic_axial":
+        progs = ctl.cyclic_axial(rate, lo.amplitude, lo.cycles, lo.lateral_stress)
+    elif lo.type == "mixed":
+        progs = programs_from_path_file(lo.path, rate, scene)
+    else:
+        progs = []
+    ctl.check_reachable(progs, scene.source)
+    return progs
+
+
+def programs_from_path_file(path: str, rate: float, scene) -> list[ctl.ControlProgram]:
+    """Read a load-path file and map it onto control programs (stress starts at p0)."""
+    from granfab_dem.loadpath import load_path
+
+    lp = load_path(path)
+    p0 = scene.loading.lateral_stress
+    return ctl.programs_from_loadpath(lp, default_rate=rate, stress0=np.array([p0, p0, 0.0]),
+                                      source=str(path))
+
+
+def output_points(out, end: float) -> np.ndarray:
+    """Output strains in (0, end], increasing (see the module docstring); ``end`` included."""
+    pts = []
+    x = out.first
+    k = 0
+    while x < min(out.linear_above, end) * (1 - 1e-12):
+        pts.append(x)
+        k += 1
+        x = out.first * 10.0 ** (k / out.per_decade)
+    x = out.linear_above if out.linear_above > out.first else out.first
+    while x < end * (1 - 1e-12):
+        pts.append(x)
+        x += out.linear_step
+    pts.append(end)
+    return np.unique(np.array(pts))
+
+
+def path_length(programs) -> float:
+    """Total strain path of the leading strain-controlled components of the programs."""
+    total = 0.0
+    start = np.zeros(3)
+    for p in programs:
+        u = p.until
+        if u.component >= 0:
+            total += abs(u.strain - start[u.component])
+            start[u.component] = u.strain
+    return total
+
+
+def _leading_component(prog: ctl.ControlProgram) -> int:
+    best, comp = 0.0, -1
+    for c in range(3):
+        if prog.mode[c] == ctl.Mode.STRAIN_RATE and abs(prog.value[c]) > best:
+            best, comp = abs(prog.value[c]), c
+    return comp
+
+
+class RunRecorder:
+    """Writes output points (series, histograms, snapshots, checkpoints) of one run."""
+
+    def __init__(self, sim, scene, writer, recorder=None) -> None:
+        from granfab_dem.recorder import MicroRecorder
+
+        self.sim, self.scene, self.writer = sim, scene, writer
+        self.rec = recorder or MicroRecorder(sim.n, sim.r, mu=sim.mu, k_t=sim.kt)
+        self.index = 0
+        e = sim.energies()
+        self.e0 = e["energy_elastic"] + e["energy_kinetic"]
+        self.target = None
+        self.last_ckpt_step = sim.step_count
+        self.last_ckpt_time = time.monotonic()
+        if writer is not None:
+            writer.set_units(**ENGINE_SERIES_UNITS)
+            writer.set_hist_edges(**self.rec.edges())
+
+    def record(self) -> None:
+        sim = self.sim
+        cs = sim.contact_set()
+        series, hist = self.rec.record(cs, sim.positions(), sim.H)
+        e = sim.energies()
+        resid = (e["energy_elastic"] + e["energy_kinetic"] - self.e0 - e["work_boundary"]
+                 + e["dissipated_friction"] + e["dissipated_damping"])
+        err = 0.0
+        prog = sim.program
+        st = sim.stress()
+        for c in range(3):
+            if prog.mode[c] == ctl.Mode.STRESS:
+                ref = max(abs(prog.value[c]), 0.5 * abs(st[0] + st[1]), 1e-300)
+                err = max(err, abs(st[c] - prog.value[c]) / ref)
+        series = dict(series)
+        series.update(time=sim.time, step=sim.step_count, strain=sim.strain(), **e,
+                      energy_residual=resid, inertial_number=sim.inertial_number(),
+                      servo_error=err)
+        if self.writer is not None:
+            self.writer.append(series, hist)
+            snaps = self.scene.output.snapshots
+            if -1 in snaps or self.index in snaps:
+                self.writer.write_snapshot(
+                    self.index, positions=sim.positions(), radii=sim.r, cell=sim.H,
+                    velocities=sim.v, spins=sim.om, contacts=np.stack([cs.i, cs.j], axis=1),
+                    contact_forces=np.stack([cs.fn, cs.ft], axis=1))
+        self.last = series
+        sim.mark_output()
+        self.index += 1
+        self.maybe_checkpoint()
+
+    def maybe_checkpoint(self, force: bool = False) -> None:
+        out = self.scene.output
+        if self.writer is None:
+            return
+        due = force
+        steps = self.sim.step_count - self.last_ckpt_step
+        seconds = time.monotonic() - self.last_ckpt_time
+        if out.checkpoint_every and steps >= out.checkpoint_every:
+            due = True
+        if out.checkpoint_seconds and seconds >= out.checkpoint_seconds:
+            due = True
+        if due:
+            arrays, attrs = self.sim.state_dict()
+            attrs = dict(attrs, output_index=self.index, e0=self.e0)
+            self.writer.write_checkpoint(arrays, attrs)
+            self.last_ckpt_step = self.sim.step_count
+            self.last_ckpt_time = time.monotonic()
+
+
+def run_programs(sim, scene, programs, writer=None, progress=None, chunk: int = 20000):
+    """Run the programs from the current state, recording output points (module docstring).
+
+    Returns the :class:`RunRecorder` (its ``last`` attribute holds the last series row).
+    """
+    rate = max((p.strain_rate_scale() for p in programs), default=0.0)
+    rate_max = scene.engine.rate_cap * (rate if rate > 0 else loading_rate(scene))
+    if scene.loading.relax:
+        sim.set_friction(scene.contact.mu)
+        pr = scene.prepare
+        relax(sim, scene.loading.lateral_stress, tol=pr.pressure_tolerance,
+              kinetic_ratio=pr.kinetic_ratio, unbalanced=pr.unbalanced_force,
+              rate_max=prepare_rate(scene, pr.inertial_number), max_steps=pr.max_steps,
+              what="relaxation before loading")
+    sim.set_friction(scene.contact.mu)
+    sim.reset_loading_counters()
+    rec = RunRecorder(sim, scene, writer)
+    total = path_length(programs)
+    points = output_points(scene.output, total) if total > 0 else np.zeros(0)
+    k = 0
+    rec.record()
+    for prog in programs:
+        sim.set_program(prog, rate_max)
+        comp = _leading_component(prog)
+        steps_left = prog.until.steps
+        if comp < 0 and steps_left is None:
+            raise InputError("a loading segment without a strain-controlled component "
+                             "needs a step count", key=f"segment {prog.name!r}",
+                             value=None, allowed="steps > 0", source=scene.source)
+        while True:
+            if comp >= 0:
+                nxt = points[k] if k < len(points) else math.inf
+                n = chunk if steps_left is None else min(chunk, steps_left)
+                before = sim.step_count
+                status = sim.advance(n, out_comp=comp, out_next=nxt)
+            else:
+                every = scene.output.steps_per_output
+                n = every if steps_left is None else min(every, steps_left)
+                if n <= 0:
+                    break
+                before = sim.step_count
+                status = sim.advance(n)
+                if status == StepStatus.STEPS_DONE:
+                    status = StepStatus.OUTPUT
+            if steps_left is not None:
+                steps_left -= sim.step_count - before
+            sim.update_servo_stiffness()
+            if progress is not None:
+                progress(float(sim.acc[ACC_OUT_PATH]), total, prog.name)
+            if status in (StepStatus.OUTPUT, StepStatus.STOP):
+                rec.record()
+                while k < len(points) and points[k] <= sim.acc[ACC_OUT_PATH]:
+                    k += 1
+            if status == StepStatus.STOP or (steps_left is not None and steps_left <= 0):
+                break
+    if rec.last["step"] != sim.step_count:
+        rec.record()
+    rec.maybe_checkpoint(force=True)
+    return rec

@@ -1,0 +1,340 @@
+"""The time-stepping kernel: velocity Verlet in a deforming periodic cell, many steps per call.
+
+One call of :func:`advance` runs up to ``max_steps`` steps entirely in compiled code and returns
+a :class:`StepStatus` when Python has to act: the Verlet list needs a rebuild, an output point or
+a stop condition is reached, or the run became unstable. Each step is
+
+1. kick + drift (particles, parallel): ``v += dt/2 F/m``, ``omega += dt/2 T/I``,
+   ``s += dt H_mid^-1 v``, ``H += dt Hdot``; the largest fluctuating displacement since the last
+   rebuild decides whether the list is still valid (Verlet skin criterion, which also accounts
+   for the cell deformation ``|H H_ref^-1 - I| * cutoff``);
+2. pair forces (contact rows, parallel): geometry, the contact law
+   (:func:`granfab_dem.contact.linear_coulomb`) with the relative velocity including the affine
+   part ``L branch``, ``L = Hdot H_mid^-1``; per-row forces and dissipation accumulators;
+3. gather + kick (particles, parallel, race free through the particle -> row CSR);
+4. bookkeeping and control (serial): the contact virial gives the stress, the boundary work
+   ``W += -dt/2 L:(S_n^T + S_n+1^T)`` (trapezoid), the strain ``eps += D dt`` with
+   ``D = -sym(L)``, then the servo sets the next cell rate (:mod:`granfab_dem.control`).
+
+Parallel loops run over a fixed number of chunks (``N_CHUNKS``), each summing its own partials,
+so every result is bitwise independent of the thread count.
+
+Particles carry only the fluctuating velocity; the fictitious forces of the moving frame are
+neglected (quasi-static loading, ``|L| dt << 1``), which is what makes the energy balance close
+with the contact virial as the boundary power.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+import numpy as np
+from numba import njit, prange
+
+from granfab_dem.contact import linear_coulomb
+
+N_CHUNKS = 64
+
+
+class StepStatus(IntEnum):
+    """Why :func:`advance` returned."""
+
+    STEPS_DONE = 0
+    REBUILD = 1
+    OUTPUT = 2
+    STOP = 3
+    UNSTABLE_OVERLAP = 4
+    UNSTABLE_NAN = 5
+
+
+class Phase(IntEnum):
+    """Where in a step :func:`advance` starts."""
+
+    FULL = 0  # a normal step
+    AFTER_DRIFT = 1  # resume after a rebuild: forces, kick, bookkeeping
+    FORCES_ONLY = 2  # initial force evaluation, no time advance
+
+
+# Indices into the accumulator array ``acc`` (float64).
+ACC_TIME = 0
+ACC_WORK = 1
+ACC_STRAIN = 2  # 2, 3, 4: xx, yy, xy (compression positive, tensor shear)
+ACC_OUT_PATH = 5  # integral of |D_c| dt of the output component
+ACC_S_PREV = 6  # 6..9: virial Sxx, Sxy, Syx, Syy of the last force evaluation
+ACC_DRAG = 10  # energy removed by the background drag (preparation only)
+ACC_MAX_OVERLAP = 11  # largest overlap / smaller radius at the last force evaluation
+ACC_STRESS = 12  # 12, 13, 14: contact stress xx, yy, xy at the last force evaluation
+ACC_RATE = 15  # 15, 16, 17: strain rate D used in the last step
+N_ACC = 18
+
+# Control arrays (float64, (3,) each, Voigt): see granfab_dem.control.
+MODE_STRAIN_RATE = 0
+MODE_STRESS = 1
+
+
+@njit(cache=True, inline="always")
+def _inv2(a00, a01, a10, a11):
+    det = a00 * a11 - a01 * a10
+    return a11 / det, -a01 / det, -a10 / det, a00 / det
+
+
+@njit(cache=True, parallel=True)
+def advance(
+    s, v, om, frc, tq, r, inv_m, inv_I, s_ref,
+    H, Hdot, H_ref_inv,
+    pi, pj, kx, ky, c_n, xi, fn, fn_el, ft, fx, fy, slip, sliding, e_damp, e_fric,
+    adj_start, adj_row, adj_sign,
+    params, ctrl_mode, ctrl_value, ctrl_gain, ctrl_K, ctrl_rate_max, ctrl_integral,
+    acc, istate, part,
+    dt, max_steps, skin, cutoff, drag, overlap_limit,
+    out_comp, out_next, stop_comp, stop_value, stop_dir,
+):
+    """Run up to ``max_steps`` steps; returns a StepStatus value (see the module docstring).
+
+    ``istate`` (int64): [0] step counter, [1] phase (Phase) on entry and on exit.
+    ``part`` (N_CHUNKS, 8) float64 scratch for per-chunk partial sums.
+    All arrays are updated in place.
+    """
+    n = s.shape[0]
+    m = pi.shape[0]
+    C = part.shape[0]
+    for _it in range(max_steps):
+        phase = istate[1]
+        if phase == 0:
+            # 1. kick + drift
+            Hn00 = H[0, 0] + dt * Hdot[0, 0]
+            Hn01 = H[0, 1] + dt * Hdot[0, 1]
+            Hn10 = H[1, 0] + dt * Hdot[1, 0]
+            Hn11 = H[1, 1] + dt * Hdot[1, 1]
+            m00, m01, m10, m11 = _inv2(
+                0.5 * (H[0, 0] + Hn00), 0.5 * (H[0, 1] + Hn01),
+                0.5 * (H[1, 0] + Hn10), 0.5 * (H[1, 1] + Hn11),
+            )
+            keep = 1.0 / (1.0 + drag * dt)
+            for c in prange(C):
+                lo = c * n // C
+                hi = (c + 1) * n // C
+                dmax = 0.0
+                edrag = 0.0
+                for k in range(lo, hi):
+                    vx = v[k, 0] + 0.5 * dt * frc[k, 0] * inv_m[k]
+                    vy = v[k, 1] + 0.5 * dt * frc[k, 1] * inv_m[k]
+                    w = om[k] + 0.5 * dt * tq[k] * inv_I[k]
+                    if drag > 0.0:
+                        e0 = 0.5 * ((vx * vx + vy * vy) / inv_m[k] + w * w / inv_I[k])
+                        vx *= keep
+                        vy *= keep
+                        w *= keep
+                        edrag += e0 - 0.5 * ((vx * vx + vy * vy) / inv_m[k] + w * w / inv_I[k])
+                    v[k, 0] = vx
+                    v[k, 1] = vy
+                    om[k] = w
+                    s[k, 0] += dt * (m00 * vx + m01 * vy)
+                    s[k, 1] += dt * (m10 * vx + m11 * vy)
+                    dsx = s[k, 0] - s_ref[k, 0]
+                    dsy = s[k, 1] - s_ref[k, 1]
+                    ux = Hn00 * dsx + Hn01 * dsy
+                    uy = Hn10 * dsx + Hn11 * dsy
+                    d2 = ux * ux + uy * uy
+                    if d2 > dmax:
+                        dmax = d2
+                part[c, 0] = dmax
+                part[c, 1] = edrag
+            dmax = 0.0
+            for c in range(C):
+                if part[c, 0] > dmax:
+                    dmax = part[c, 0]
+                acc[ACC_DRAG] += part[c, 1]
+            H[0, 0] = Hn00
+            H[0, 1] = Hn01
+            H[1, 0] = Hn10
+            H[1, 1] = Hn11
+            e00 = Hn00 * H_ref_inv[0, 0] + Hn01 * H_ref_inv[1, 0] - 1.0
+            e01 = Hn00 * H_ref_inv[0, 1] + Hn01 * H_ref_inv[1, 1]
+            e10 = Hn10 * H_ref_inv[0, 0] + Hn11 * H_ref_inv[1, 0]
+            e11 = Hn10 * H_ref_inv[0, 1] + Hn11 * H_ref_inv[1, 1] - 1.0
+            enorm = np.sqrt(e00 * e00 + e01 * e01 + e10 * e10 + e11 * e11)
+            if 2.0 * np.sqrt(dmax) + enorm * cutoff >= skin:
+                istate[1] = 1
+                return 1  # StepStatus.REBUILD
+        # 2. pair forces, with L = Hdot H_mid^-1 of the step just drifted
+        h00, h01, h10, h11 = H[0, 0], H[0, 1], H[1, 0], H[1, 1]
+        q00, q01, q10, q11 = _inv2(
+            h00 - 0.5 * dt * Hdot[0, 0], h01 - 0.5 * dt * Hdot[0, 1],
+            h10 - 0.5 * dt * Hdot[1, 0], h11 - 0.5 * dt * Hdot[1, 1],
+        )
+        if phase == 2:
+            L00 = L01 = L10 = L11 = 0.0
+        else:
+            L00 = Hdot[0, 0] * q00 + Hdot[0, 1] * q10
+            L01 = Hdot[0, 0] * q01 + Hdot[0, 1] * q11
+            L10 = Hdot[1, 0] * q00 + Hdot[1, 1] * q10
+            L11 = Hdot[1, 0] * q01 + Hdot[1, 1] * q11
+        dtf = dt if phase != 2 else 0.0
+        for c in prange(C):
+            lo = c * m // C
+            hi = (c + 1) * m // C
+            sxx = 0.0
+            sxy = 0.0
+            syx = 0.0
+            syy = 0.0
+            omax = 0.0
+            bad = 0.0
+            for p in range(lo, hi):
+                i = pi[p]
+                j = pj[p]
+                dx = s[j, 0] + kx[p] - s[i, 0]
+                dy = s[j, 1] + ky[p] - s[i, 1]
+                lx = h00 * dx + h01 * dy
+                ly = h10 * dx + h11 * dy
+                d2 = lx * lx + ly * ly
+                rs = r[i] + r[j]
+                if d2 >= rs * rs:
+                    if fn_el[p] != 0.0 or xi[p] != 0.0 or fn[p] != 0.0:
+                        fn_el[p] = 0.0
+                        fn[p] = 0.0
+                        ft[p] = 0.0
+                        fx[p] = 0.0
+                        fy[p] = 0.0
+                        xi[p] = 0.0
+                        sliding[p] = 0
+                    continue
+                d = np.sqrt(d2)
+                nx = lx / d
+                ny = ly / d
+                ov = rs - d
+                rmin = r[i] if r[i] < r[j] else r[j]
+                if ov > omax * rmin:
+                    omax = ov / rmin
+                vrx = v[j, 0] - v[i, 0] + L00 * lx + L01 * ly
+                vry = v[j, 1] - v[i, 1] + L10 * lx + L11 * ly
+                vn = vrx * nx + vry * ny
+                vt = -vrx * ny + vry * nx - r[i] * om[i] - r[j] * om[j]
+                f_el, f_n, f_t, xi_new, sl, dslip = linear_coulomb(
+                    params, ov, vn, vt, xi[p], dtf, c_n[p]
+                )
+                if not np.isfinite(f_n + f_t):
+                    bad = 1.0
+                fn_el[p] = f_el
+                fn[p] = f_n
+                ft[p] = f_t
+                xi[p] = xi_new
+                sliding[p] = 1 if sl else 0
+                slip[p] += dslip
+                e_damp[p] += (f_n - f_el) * (-vn) * dtf
+                e_fric[p] += abs(f_t) * dslip
+                gx = f_n * nx - f_t * ny
+                gy = f_n * ny + f_t * nx
+                fx[p] = gx
+                fy[p] = gy
+                sxx += lx * gx
+                sxy += lx * gy
+                syx += ly * gx
+                syy += ly * gy
+            part[c, 0] = sxx
+            part[c, 1] = sxy
+            part[c, 2] = syx
+            part[c, 3] = syy
+            part[c, 4] = omax
+            part[c, 5] = bad
+        # 3. gather + kick
+        for c in prange(C):
+            lo = c * n // C
+            hi = (c + 1) * n // C
+            for k in range(lo, hi):
+                gx = 0.0
+                gy = 0.0
+                t = 0.0
+                for a in range(adj_start[k], adj_start[k + 1]):
+                    row = adj_row[a]
+                    sg = adj_sign[a]
+                    gx += sg * fx[row]
+                    gy += sg * fy[row]
+                    t += ft[row]
+                t *= -r[k]
+                frc[k, 0] = gx
+                frc[k, 1] = gy
+                tq[k] = t
+                v[k, 0] += 0.5 * dtf * gx * inv_m[k]
+                v[k, 1] += 0.5 * dtf * gy * inv_m[k]
+                om[k] += 0.5 * dtf * t * inv_I[k]
+        # 4. bookkeeping (serial, fixed order)
+        Sxx = 0.0
+        Sxy = 0.0
+        Syx = 0.0
+        Syy = 0.0
+        omax = 0.0
+        bad = 0.0
+        for c in range(C):
+            Sxx += part[c, 0]
+            Sxy += part[c, 1]
+            Syx += part[c, 2]
+            Syy += part[c, 3]
+            if part[c, 4] > omax:
+                omax = part[c, 4]
+            bad += part[c, 5]
+        acc[ACC_MAX_OVERLAP] = omax
+        area = h00 * h11 - h01 * h10
+        acc[ACC_STRESS] = Sxx / area
+        acc[ACC_STRESS + 1] = Syy / area
+        acc[ACC_STRESS + 2] = 0.5 * (Sxy + Syx) / area
+        if bad > 0.0 or not np.isfinite(Sxx + Sxy + Syx + Syy):
+            return 5  # StepStatus.UNSTABLE_NAN
+        if omax > overlap_limit:
+            return 4  # StepStatus.UNSTABLE_OVERLAP
+        if phase == 2:
+            acc[ACC_S_PREV] = Sxx
+            acc[ACC_S_PREV + 1] = Sxy
+            acc[ACC_S_PREV + 2] = Syx
+            acc[ACC_S_PREV + 3] = Syy
+            istate[1] = 0
+            return 0
+        # boundary power -sum_ab L_ab S_ba, trapezoid over the step
+        p_old = -(L00 * acc[ACC_S_PREV] + L01 * acc[ACC_S_PREV + 2]
+                  + L10 * acc[ACC_S_PREV + 1] + L11 * acc[ACC_S_PREV + 3])
+        p_new = -(L00 * Sxx + L01 * Syx + L10 * Sxy + L11 * Syy)
+        acc[ACC_WORK] += 0.5 * dt * (p_old + p_new)
+        acc[ACC_S_PREV] = Sxx
+        acc[ACC_S_PREV + 1] = Sxy
+        acc[ACC_S_PREV + 2] = Syx
+        acc[ACC_S_PREV + 3] = Syy
+        D0 = -L00
+        D1 = -L11
+        D2 = -0.5 * (L01 + L10)
+        acc[ACC_RATE] = D0
+        acc[ACC_RATE + 1] = D1
+        acc[ACC_RATE + 2] = D2
+        acc[ACC_STRAIN] += D0 * dt
+        acc[ACC_STRAIN + 1] += D1 * dt
+        acc[ACC_STRAIN + 2] += D2 * dt
+        if out_comp >= 0:
+            acc[ACC_OUT_PATH] += abs(acc[ACC_RATE + out_comp]) * dt
+        acc[ACC_TIME] += dt
+        istate[0] += 1
+        istate[1] = 0
+        # servo: next strain rate per Voigt component, then Hdot = L H
+        Dn = np.empty(3)
+        for comp in range(3):
+            if ctrl_mode[comp] == 0:
+                Dn[comp] = ctrl_value[comp]
+            else:
+                e = (ctrl_value[comp] - acc[ACC_STRESS + comp]) / ctrl_K[comp]
+                integ = ctrl_integral[comp] + e
+                rate = (ctrl_gain[0] * e + ctrl_gain[1] * integ) / dt
+                cap = ctrl_rate_max[comp]
+                if rate > cap:
+                    rate = cap
+                elif rate < -cap:
+                    rate = -cap
+                else:
+                    ctrl_integral[comp] = integ  # anti-windup: integrate only when unsaturated
+                Dn[comp] = rate
+        Hdot[0, 0] = -(Dn[0] * h00 + Dn[2] * h10)
+        Hdot[0, 1] = -(Dn[0] * h01 + Dn[2] * h11)
+        Hdot[1, 0] = -(Dn[2] * h00 + Dn[1] * h10)
+        Hdot[1, 1] = -(Dn[2] * h01 + Dn[1] * h11)
+        if stop_comp >= 0 and stop_dir * (acc[ACC_STRAIN + stop_comp] - stop_value) >= 0.0:
+            return 3  # StepStatus.STOP
+        if out_comp >= 0 and acc[ACC_OUT_PATH] >= out_next:
+            return 2  # StepStatus.OUTPUT
+    return 0  # StepStatus.STEPS_DONE

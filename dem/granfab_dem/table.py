@@ -1,0 +1,148 @@
+"""The contact table: near pairs and their per-contact history, owned by the engine (pattern 2).
+
+Every near pair of the Verlet list has one row; a row is a *contact* while its overlap is > 0.
+Rows are sorted by the stable contact key of :mod:`granfab_dem.contactset` (pair + periodic image
+relative to unwrapped positions), so on a neighbour rebuild the history of persisting pairs is
+carried over by a sorted merge (:func:`transfer_history`), and contact events can be derived by
+diffing two contact sets.
+
+History carried across rebuilds: ``xi`` (tangential spring elongation [m]), ``slip`` (|plastic
+slip| since the last output [m]) and ``sliding``. Per-row accumulators ``e_damp`` and ``e_fric``
+(energy dissipated by the dashpot and by friction since the last flush [J per unit thickness])
+are summed into the engine's totals at each rebuild and output, which keeps the step loop free of
+reductions and the totals independent of the thread count.
+
+A particle -> row CSR (``adj_start``, ``adj_row``, ``adj_sign``) lets the force gather run in
+parallel without races: each particle sums its own rows (sign -1 for ``i``, +1 for ``j``).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from granfab_dem.contactset import IMAGE_RANGE
+
+
+class ContactTable(NamedTuple):
+    """Struct of arrays, M rows (M near pairs), plus the particle -> row CSR."""
+
+    key: np.ndarray  # (M,) int64 stable contact key, increasing
+    pi: np.ndarray  # (M,) int32, pi < pj
+    pj: np.ndarray  # (M,) int32
+    kx: np.ndarray  # (M,) int32 image of j relative to the wrapped positions at the last rebuild
+    ky: np.ndarray  # (M,) int32
+    c_n: np.ndarray  # (M,) normal dashpot coefficient [kg/s]
+    xi: np.ndarray  # (M,) tangential spring elongation [m] (history)
+    fn: np.ndarray  # (M,) total normal force [N/m]
+    fn_el: np.ndarray  # (M,) spring part of the normal force [N/m]; > 0 iff in contact
+    ft: np.ndarray  # (M,) tangential force on j along t [N/m]
+    fx: np.ndarray  # (M,) force on j, x [N/m]
+    fy: np.ndarray  # (M,) force on j, y [N/m]
+    slip: np.ndarray  # (M,) |plastic slip| since the last output [m]
+    sliding: np.ndarray  # (M,) uint8, 1 while at the Coulomb limit
+    e_damp: np.ndarray  # (M,) dashpot dissipation since the last flush [J/m]
+    e_fric: np.ndarray  # (M,) friction dissipation since the last flush [J/m]
+    adj_start: np.ndarray  # (N+1,) int64
+    adj_row: np.ndarray  # (2M,) int32
+    adj_sign: np.ndarray  # (2M,) float64, -1 for i, +1 for j
+
+    @property
+    def n_rows(self) -> int:
+        return int(self.key.shape[0])
+
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in self)
+
+
+def new_table(pi, pj, kx, ky, key, c_n, n_particles: int) -> ContactTable:
+    """A table for the given pairs with empty history."""
+    m = key.shape[0]
+    start, row, sign = particle_rows(pi, pj, n_particles)
+    z = np.zeros
+    return ContactTable(
+        key.copy(), pi.copy(), pj.copy(), kx.copy(), ky.copy(), c_n, z(m), z(m), z(m), z(m),
+        z(m), z(m), z(m), np.zeros(m, dtype=np.uint8), z(m), z(m), start, row, sign,
+    )
+
+
+@njit(cache=True)
+def particle_rows(pi, pj, n):
+    """CSR of the rows each particle takes part in (rows in increasing order per particle)."""
+    m = pi.shape[0]
+    start = np.zeros(n + 1, dtype=np.int64)
+    for p in range(m):
+        start[pi[p] + 1] += 1
+        start[pj[p] + 1] += 1
+    for k in range(n):
+        start[k + 1] += start[k]
+    fill = start[:-1].copy()
+    row = np.empty(2 * m, dtype=np.int32)
+    sign = np.empty(2 * m, dtype=np.float64)
+    for p in range(m):
+        a = pi[p]
+        row[fill[a]] = p
+        sign[fill[a]] = -1.0
+        fill[a] += 1
+        b = pj[p]
+        row[fill[b]] = p
+        sign[fill[b]] = 1.0
+        fill[b] += 1
+    return start, row, sign
+
+
+@njit(cache=True)
+def _merge(old_key, new_key):
+    """For each new row, the old row with the same key, or -1 (both sorted increasing)."""
+    src = np.full(new_key.shape[0], -1, dtype=np.int64)
+    a = 0
+    for b in range(new_key.shape[0]):
+        k = new_key[b]
+        while a < old_key.shape[0] and old_key[a] < k:
+            a += 1
+        if a < old_key.shape[0] and old_key[a] == k:
+            src[b] = a
+    return src
+
+
+def transfer_history(old: ContactTable, new: ContactTable) -> int:
+    """Copy the history (xi, slip, sliding, forces) of persisting pairs from ``old`` into ``new``.
+
+    Returns the number of *contacts* (rows with fn_el > 0) of ``old`` that found no row in
+    ``new``; it must be 0 (a contact cannot leave the near list between two force evaluations).
+    """
+    src = _merge(old.key, new.key)
+    hit = src >= 0
+    s = src[hit]
+    for name in ("xi", "slip", "sliding", "fn", "fn_el", "ft", "fx", "fy"):
+        getattr(new, name)[hit] = getattr(old, name)[s]
+    kept = np.zeros(old.n_rows, dtype=bool)
+    kept[s] = True
+    return int(np.count_nonzero((old.fn_el > 0) & ~kept))
+
+
+def unwrapped_image(table: ContactTable, w: np.ndarray) -> np.ndarray:
+    """(M, 2) int64 image of j relative to the unwrapped positions, decoded from the key."""
+    half = IMAGE_RANGE // 2
+    iy = table.key % IMAGE_RANGE - half
+    ix = (table.key // IMAGE_RANGE) % IMAGE_RANGE - half
+    return np.stack([ix, iy], axis=1).astype(np.int64)
+
+
+def history_arrays(table: ContactTable) -> dict[str, np.ndarray]:
+    """The per-contact history of the rows in contact, for checkpoints and prepared packings."""
+    on = table.fn_el > 0
+    return {"contact_keys": table.key[on].copy(), "contact_xi": table.xi[on].copy()}
+
+
+def restore_history(table: ContactTable, keys: np.ndarray, xi: np.ndarray) -> int:
+    """Put tangential history back by key; returns how many keys found no row."""
+    order = np.argsort(keys, kind="stable")
+    keys = np.asarray(keys, dtype=np.int64)[order]
+    xi = np.asarray(xi, dtype=np.float64)[order]
+    src = _merge(keys, table.key)
+    hit = src >= 0
+    table.xi[hit] = xi[src[hit]]
+    return int(keys.shape[0] - np.count_nonzero(hit))
