@@ -227,7 +227,10 @@ def _err(msg: str, key: str, value: Any, allowed: str, source: str) -> InputErro
 def _number(v: Any, key: str, source: str, positive: bool = False) -> float:
     if isinstance(v, bool) or not isinstance(v, int | float):
         raise _err("must be a number", key, v, "a real number", source)
-    x = float(v)
+    try:
+        x = float(v)
+    except OverflowError:  # a TOML integer beyond the float range
+        x = math.inf
     if not math.isfinite(x) or (positive and x <= 0.0):
         raise _err("out of range", key, v, "a finite number" + (" > 0" if positive else ""),
                    source)
@@ -530,9 +533,11 @@ def load_path(file: str | Path, controls: dict[str, str] | None = None) -> LoadP
     """Read a path from a TOML file or a CSV table (by suffix). Raises InputError."""
     p = Path(file)
     try:
-        text = p.read_text()
+        text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise InputError(f"cannot read load path: {exc.strerror}", source=str(p)) from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"not a UTF-8 text file ({exc.reason})", source=str(p)) from None
     if p.suffix.lower() == ".csv":
         return _read_csv(text, str(p), controls)
     try:
