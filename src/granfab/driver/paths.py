@@ -1,0 +1,166 @@
+"""Where a driver path comes from: files (TOML, CSV, DEM run files) and laboratory presets.
+
+Presets build :class:`~granfab_dem.loadpath.LoadPath` objects for the usual tests, in the
+conventions of DESIGN §3 (x axial, compression positive, tensor shear). The p–q variables are
+``p = (σxx + σyy)/2``, ``q = (σxx − σyy)/2``, ``ε_v = εxx + εyy``, ``ε_q = (εxx − εyy)/2``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from granfab_dem.loadpath import (
+    Control,
+    ControlKind,
+    LoadPath,
+    Segment,
+    StopEvent,
+    from_series,
+    load_path,
+)
+
+from granfab.errors import InputError
+
+_E = {"xx": (1.0, 0.0, 0.0), "yy": (0.0, 1.0, 0.0), "xy": (0.0, 0.0, 1.0),
+      "ev": (1.0, 1.0, 0.0), "eq": (0.5, -0.5, 0.0)}
+_S = {"xx": (1.0, 0.0, 0.0), "yy": (0.0, 1.0, 0.0), "xy": (0.0, 0.0, 1.0),
+      "p": (0.5, 0.5, 0.0), "q": (0.5, -0.5, 0.0)}
+
+
+def strain(var: str, increment: float | None = None, target: float | None = None) -> Control:
+    """A strain row (``xx``, ``yy``, ``xy``, ``ev``, ``eq``): an increment or a target."""
+    return Control(var, ControlKind.STRAIN, target=target,
+                   increment=None if target is not None else float(increment or 0.0),
+                   row=_E[var])
+
+
+def stress(var: str, increment: float | None = None, target: float | None = None) -> Control:
+    """A stress row (``xx``, ``yy``, ``xy``, ``p``, ``q``); no value: held."""
+    return Control(var, ControlKind.STRESS, target=target,
+                   increment=None if target is not None else float(increment or 0.0),
+                   row=_S[var])
+
+
+def _stops(stop: dict[str, float] | None) -> tuple[StopEvent, ...]:
+    out = []
+    for k, v in (stop or {}).items():
+        qty, _, side = k.rpartition("_")
+        if side not in ("above", "below"):
+            raise InputError("unknown stop event", key=f"stop.{k}", value=v,
+                             allowed="<quantity>_above or <quantity>_below")
+        out.append(StopEvent(qty, 1 if side == "above" else -1, float(v)))
+    return tuple(out)
+
+
+def _path(name: str, *segments: Segment) -> LoadPath:
+    return LoadPath(name=name, segments=tuple(segments), source=f"<preset {name}>")
+
+
+def drained_biaxial(axial_strain: float = 2e-3, steps: int = 200,
+                    stop: dict[str, float] | None = None) -> LoadPath:
+    """σ_yy and σ_xy held, ε_xx increased (compression): the drained biaxial test."""
+    return _path("drained biaxial", Segment(
+        "shear", (strain("xx", axial_strain), stress("yy"), strain("xy")), steps=steps,
+        stop=_stops(stop)))
+
+
+def isochoric_biaxial(axial_strain: float = 2e-3, steps: int = 200,
+                      stop: dict[str, float] | None = None) -> LoadPath:
+    """ε_v = 0 (undrained in a dry granular sense): ε_q increased at constant volume."""
+    return _path("isochoric biaxial", Segment(
+        "shear", (strain("ev", 0.0), strain("eq", axial_strain / 2.0), strain("xy")),
+        steps=steps, stop=_stops(stop)))
+
+
+def constant_p_biaxial(axial_strain: float = 2e-3, steps: int = 200,
+                       stop: dict[str, float] | None = None) -> LoadPath:
+    """p held, ε_q increased (a p–q path)."""
+    return _path("constant-p biaxial", Segment(
+        "shear", (strain("eq", axial_strain / 2.0), stress("p"), strain("xy")), steps=steps,
+        stop=_stops(stop)))
+
+
+def isotropic(p_target: float, steps: int = 100) -> LoadPath:
+    """σ_xx = σ_yy ramped to ``p_target`` (both stress controlled), σ_xy held."""
+    return _path("isotropic compression", Segment(
+        "compress", (stress("xx", target=p_target), stress("yy", target=p_target),
+                     stress("xy")), steps=steps))
+
+
+def oedometric(axial_strain: float = 1e-3, steps: int = 100) -> LoadPath:
+    """ε_yy = 0 (lateral confinement), ε_xx increased, σ_xy held."""
+    return _path("oedometric", Segment(
+        "compress", (strain("xx", axial_strain), strain("yy"), stress("xy")), steps=steps))
+
+
+def simple_shear(shear_strain: float = 1e-3, steps: int = 100) -> LoadPath:
+    """ε_xy increased (tensor shear), ε_xx = 0, σ_yy held (constant normal stress)."""
+    return _path("simple shear", Segment(
+        "shear", (strain("xx"), stress("yy"), strain("xy", shear_strain)), steps=steps))
+
+
+def cyclic_axial(amplitude: float = 1e-4, cycles: int = 3, steps: int = 50,
+                 drained: bool = True) -> LoadPath:
+    """ε_xx cycled 0 → +A → −A → +A ... (targets), σ_yy held (or ε_v = 0 if not drained)."""
+    def seg(name: str, target: float) -> Segment:
+        lateral = stress("yy") if drained else strain("ev", 0.0)
+        return Segment(name, (strain("xx", target=target), lateral, strain("xy")), steps=steps)
+
+    segs = [seg("load", amplitude)]
+    for c in range(cycles):
+        segs.append(seg(f"unload {c + 1}", -amplitude))
+        segs.append(seg(f"reload {c + 1}", amplitude))
+    return _path(f"cyclic axial strain {amplitude:g}", *segs)
+
+
+PRESETS = {
+    "drained_biaxial": drained_biaxial,
+    "isochoric_biaxial": isochoric_biaxial,
+    "constant_p_biaxial": constant_p_biaxial,
+    "isotropic": isotropic,
+    "oedometric": oedometric,
+    "simple_shear": simple_shear,
+    "cyclic_axial": cyclic_axial,
+}
+
+
+def path_from_run(file: str | Path, controls: dict[str, str] | str | None = None,
+                  steps_per_row: int = 1, every: int = 1) -> LoadPath:
+    """The measured path of a DEM run file: by default axial strain imposed and the lateral
+    stress imposed as measured (``controls`` as in :func:`granfab_dem.loadpath.from_series`)."""
+    from granfab_dem.runfile import open_run
+
+    with open_run(file) as run:
+        eps = np.asarray(run.series("strain"), float)[::every]
+        sig = np.asarray(run.series("stress"), float)[::every]
+    # the driver measures strain from the start of the path
+    eps = eps - eps[0]
+    path = from_series(eps, sig, controls, steps_per_row, name=f"measured: {Path(file).name}",
+                       source=str(file))
+    return path
+
+
+def _is_hdf5(p: Path) -> bool:
+    try:
+        with open(p, "rb") as fh:
+            return fh.read(8) == b"\x89HDF\r\n\x1a\n"
+    except OSError:
+        return False
+
+
+def resolve_path(path: Any) -> LoadPath:
+    """A LoadPath from an object or a file (TOML, CSV, or HDF5 run file by signature)."""
+    if isinstance(path, LoadPath):
+        return path
+    if isinstance(path, str | Path):
+        p = Path(path)
+        if not p.exists():
+            raise InputError("no such load path file", key="path", value=str(p),
+                             allowed="a path TOML, a CSV table or a DEM run file")
+        if _is_hdf5(p):
+            return path_from_run(p)
+        return load_path(p)
+    raise InputError("not a load path", key="path", value=type(path).__name__,
+                     allowed="a LoadPath, or a TOML / CSV / run file")

@@ -1,0 +1,109 @@
+"""What a drive returns: arrays, counters, an Enum status and a message (like an OdeResult)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import IntEnum
+from typing import Any
+
+import numpy as np
+
+from granfab.driver import _kernels as kn
+
+
+class DriveStatus(IntEnum):
+    """Outcome of a drive (values shared with the compiled kernels)."""
+
+    SUCCESS = kn.OK
+    LAW_FAILURE = kn.LAW_FAILURE
+    OUT_OF_BOUNDS = kn.OUT_OF_BOUNDS
+    NON_FINITE = kn.NON_FINITE
+    NEWTON_FAILED = kn.NEWTON_FAILED
+    UNCONTROLLABLE = kn.UNCONTROLLABLE
+    STEP_TOO_SMALL = kn.STEP_TOO_SMALL
+    BUFFER_FULL = kn.BUFFER_FULL
+    MIXED_NOT_CONVERGED = kn.MIXED_NOT_CONVERGED
+
+
+COUNTER_NAMES = {
+    kn.C_STEPS: "n_substeps",
+    kn.C_RHS: "n_rhs",
+    kn.C_REJECTED: "n_rejected",
+    kn.C_NEWTON: "n_newton",
+    kn.C_JAC: "n_jac",
+    kn.C_CUTBACKS: "n_cutbacks",
+    kn.C_TANGENT: "n_tangent",
+    kn.C_STIFF_STEPS: "n_stiff_steps",
+    kn.C_MAX_STIFF_RUN: "max_stiff_run",
+    kn.C_EVENT_ITER: "n_event_iterations",
+    kn.C_ROWS: "n_rows",
+    kn.C_MIXED_ITER: "n_mixed_iterations",
+}
+
+
+@dataclass
+class DriveResult:
+    """Result of :func:`granfab.driver.drive`.
+
+    Attributes:
+        y: states, (K, n_state) for one point or (P, K, n_state) for P points (K = 2: start and
+            end only, when ``record="final"``).
+        segment, n_steps, n_rhs, err_est: per row (K,) or (P, K): the segment index, the
+            substeps and rate evaluations spent on the row, the largest accepted error estimate.
+        status: :class:`DriveStatus` (one point) or (P,) int array; ``message``: one line.
+        counters: totals (dict of int, or of (P,) arrays).
+        failed_step, failed_state: the path step that failed and the state before it.
+        stiff, advice: whether an explicit scheme ran stiff, and which method to use instead.
+    """
+
+    law: Any
+    params: np.ndarray
+    integrator: Any
+    path: Any
+    y: np.ndarray
+    segment: np.ndarray
+    n_steps: np.ndarray
+    n_rhs: np.ndarray
+    err_est: np.ndarray
+    status: Any
+    message: str
+    counters: dict[str, Any]
+    failed_step: int | None = None
+    failed_state: np.ndarray | None = None
+    failed_control: np.ndarray | None = None
+    stiff: bool = False
+    advice: str = ""
+    compile_seconds: float = 0.0
+    run_seconds: float = 0.0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        return bool(np.all(np.asarray(self.status) == 0))
+
+    @property
+    def final(self) -> np.ndarray:
+        """The final state, (n_state,) or (P, n_state)."""
+        return self.y[..., -1, :]
+
+    def series(self) -> dict[str, np.ndarray]:
+        """Named series (run-file names): strain, stress (.., 3), p, q, eta, the law's outputs
+        and state variables, n_steps, n_rhs, err_est."""
+        y = self.y
+        out: dict[str, np.ndarray] = {"strain": y[..., 0:3], "stress": y[..., 3:6]}
+        derived = self.law.derived(self.params if self.params.ndim == 1
+                                   else self.params[:, None, :], y)
+        for name, arr in derived.items():
+            out[name] = np.asarray(arr)
+        for k, v in enumerate(self.law.state_variables):
+            out.setdefault(v.name, y[..., 6 + k])
+        p = 0.5 * (y[..., 3] + y[..., 4])
+        out.setdefault("p", p)
+        q = np.hypot(0.5 * (y[..., 3] - y[..., 4]), y[..., 5])
+        out.setdefault("q", q)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out.setdefault("eta", np.where(p != 0.0, out["q"] / p, np.nan))
+        out["n_steps"] = self.n_steps
+        out["n_rhs"] = self.n_rhs
+        out["err_est"] = self.err_est
+        return out

@@ -1,0 +1,350 @@
+"""``drive``: follow a load path with a law at one material point or many.
+
+The Python side resolves names (law, card, path, integrator), packs the path into arrays, calls
+the compiled per-law module once (:mod:`granfab.driver.codegen`) and turns its status codes into
+a :class:`~granfab.driver.result.DriveResult` or an :class:`~granfab.errors.UnstableError` whose
+``result`` attribute carries the arrays up to the failure, the step and the state.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from granfab_dem.loadpath import LoadPath
+
+from granfab.driver import _kernels as kn
+from granfab.driver.card import DriveCard, bind, load_card
+from granfab.driver.codegen import kernels_for
+from granfab.driver.integrators import Integrator, Reference, get_integrator
+from granfab.driver.packing import PackedPath, pack_path
+from granfab.driver.paths import resolve_path
+from granfab.driver.result import COUNTER_NAMES, DriveResult, DriveStatus
+from granfab.errors import InputError, UnstableError
+
+
+def state_bounds(law) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds every accepted state must keep: the law's declared variable bounds (angles are
+    left free: they wrap)."""
+    lo = np.full(law.n_state, -np.inf)
+    hi = np.full(law.n_state, np.inf)
+    for k, v in enumerate(law.state_variables):
+        if v.name.startswith("theta"):
+            continue
+        lo[6 + k] = v.lower
+        hi[6 + k] = v.upper
+    return lo, hi
+
+
+def error_floors(law, y0: np.ndarray) -> np.ndarray:
+    """Floors of the relative error measures: strain 1e-9, stress 1e-9 max(|σ0|, 1 Pa),
+    internal variables 1e-6 max(|y0|, 1)."""
+    y0 = np.asarray(y0, float)
+    f = np.empty(y0.shape)
+    f[..., 0:3] = 1e-9
+    s = np.maximum(np.linalg.norm(y0[..., 3:6], axis=-1, keepdims=True), 1.0)
+    f[..., 3:6] = 1e-9 * s
+    f[..., 6:] = 1e-6 * np.maximum(np.abs(y0[..., 6:]), 1.0)
+    return f
+
+
+def _cause(status: int, law, params, y, info, finfo, integ: Integrator, lo, hi) -> str:
+    st = DriveStatus(status)
+    idx = int(info[kn.I_INDEX])
+    if st is DriveStatus.LAW_FAILURE:
+        return law.explain(int(info[kn.I_LAW_STATUS]), params, y, np.zeros(3))
+    if st is DriveStatus.OUT_OF_BOUNDS:
+        name = law.state_names[idx]
+        return (f"{name} = {finfo[kn.F_VALUE]:.6g} left its bounds [{lo[idx]:g}, {hi[idx]:g}] "
+                f"even with the step cut {integ.max_cutbacks} times (overshoot)")
+    if st is DriveStatus.NON_FINITE:
+        return f"{law.state_names[idx]} became {finfo[kn.F_VALUE]} (non-finite)"
+    if st is DriveStatus.NEWTON_FAILED:
+        return f"Newton did not converge in {integ.newton_maxit} iterations"
+    if st is DriveStatus.UNCONTROLLABLE:
+        return ("loss of controllability: the mixed-control matrix E + S D is singular or its "
+                f"determinant changed sign (cond = {finfo[kn.F_COND]:.3g}); the imposed stress "
+                "cannot be carried (peak passed)")
+    if st is DriveStatus.STEP_TOO_SMALL:
+        return f"the adaptive substep fell below dt_min = {integ.dt_min:g}"
+    if st is DriveStatus.MIXED_NOT_CONVERGED:
+        return f"the mixed-control iteration did not converge in {integ.mixed_maxit} iterations"
+    return st.name.lower()
+
+
+def _failure_message(result: DriveResult, step: int, seg: int, cause: str) -> str:
+    name = result.path.segments[seg].name if seg < len(result.path.segments) else "?"
+    return f"step {step} (segment {seg + 1} {name!r}): {cause}"
+
+
+def _warm(mod, method: int, law, n_params: int, parallel: bool) -> float:
+    """Compile (or load from cache) the kernel for these argument types; return the seconds."""
+    t0 = time.perf_counter()
+    n = law.n_state
+    empty = PackedPath(np.zeros((0, 3, 3)), np.zeros((0, 3), np.int64), np.zeros((0, 3)),
+                       np.zeros((0, 3), np.int64), np.zeros((0, 3)), np.zeros(0, np.int64),
+                       np.zeros(0, np.int64), np.zeros(0), np.zeros((0, 1), np.int64),
+                       np.zeros((0, 1), np.int64), np.zeros((0, 1)), np.zeros(0, np.int64), 2)
+    opt = np.zeros(kn.N_OPTIONS)
+    lo, hi = np.zeros(n), np.zeros(n)
+    if parallel:
+        P = 1
+        mod.drive_points(method, np.zeros((P, n_params)), np.zeros((P, n)), *empty.arrays(),
+                         opt, np.ones((P, n)), lo, hi, np.zeros((P, 2, n)),
+                         np.zeros((P, 2), np.int64), np.zeros((P, 2), np.int64),
+                         np.zeros((P, 2), np.int64), np.zeros((P, 2)),
+                         np.zeros((P, kn.N_COUNTERS), np.int64), np.zeros((P, kn.N_INFO),
+                                                                         np.int64),
+                         np.zeros((P, kn.N_FINFO)), np.zeros((P, n)),
+                         np.zeros((P, kn.N_CTL)), np.zeros(P, np.int64), np.zeros(P, np.int64))
+    else:
+        mod.drive_point(method, np.zeros(n_params), np.zeros(n), *empty.arrays(), opt,
+                        np.ones(n), lo, hi, np.zeros((2, n)), np.zeros(2, np.int64),
+                        np.zeros(2, np.int64), np.zeros(2, np.int64), np.zeros(2),
+                        np.zeros(kn.N_COUNTERS, np.int64), np.zeros(kn.N_INFO, np.int64),
+                        np.zeros(kn.N_FINFO), np.zeros(n), np.zeros(kn.N_CTL))
+    return time.perf_counter() - t0
+
+
+def _points_arrays(card: DriveCard, points: Any) -> tuple[np.ndarray, np.ndarray]:
+    """(P, n_params) parameters and (P, n_state) initial states from ``points``.
+
+    ``points`` is an int P (P copies), a mapping of parameter or initial-state names to arrays
+    of length P (the rest as in the card), or a dict with ``params`` (P, n_params) and/or ``y0``
+    (P, n_state) arrays.
+    """
+    law = card.law
+    if isinstance(points, int | np.integer) and not isinstance(points, bool):
+        P = int(points)
+        if P < 1:
+            raise InputError("must be at least 1", key="points", value=points, allowed=">= 1")
+        return np.tile(card.params, (P, 1)), np.tile(card.y0, (P, 1))
+    if not isinstance(points, Mapping):
+        raise InputError("unknown form", key="points", value=type(points).__name__,
+                         allowed="an int, or a mapping of names to arrays")
+    pts = dict(points)
+    params = pts.pop("params", None)
+    y0 = pts.pop("y0", None)
+    sizes = {len(np.atleast_1d(v)) for v in pts.values()}
+    if params is not None:
+        sizes.add(len(params))
+    if y0 is not None:
+        sizes.add(len(y0))
+    if len(sizes) != 1:
+        raise InputError("arrays of different lengths", key="points", value=sorted(sizes),
+                         allowed="one length P for every array")
+    P = sizes.pop()
+    Pm = (np.tile(card.params, (P, 1)) if params is None
+          else np.array(params, float).reshape(P, len(card.params)))
+    pnames = law.parameter_names
+    for name in list(pts):
+        if name in pnames:
+            values = np.asarray(pts.pop(name), float).reshape(P)
+            for k in range(P):
+                law.pack_parameters(law.unpack_parameters(Pm[k]) | {name: float(values[k])},
+                                    "points")
+            Pm[:, pnames.index(name)] = values
+    if y0 is not None:
+        Y = np.array(y0, float).reshape(P, law.n_state)
+    elif pts:
+        unknown = [k for k in pts if k not in law.state_names and k not in card.initial
+                   and k not in ("stress", "strain")]
+        Y = np.empty((P, law.n_state))
+        for k in range(P):
+            initial = dict(card.initial) | {name: np.asarray(v)[k] for name, v in pts.items()}
+            Y[k] = law.initial_state(Pm[k], initial)
+        if unknown and np.all(Y == Y[0]):
+            raise InputError("not a parameter or initial-state name of the law",
+                             key=f"points.{unknown[0]}", value="...",
+                             allowed=", ".join([*pnames, *law.state_names]))
+    else:
+        Y = np.empty((P, law.n_state))
+        for k in range(P):
+            Y[k] = law.initial_state(Pm[k], card.initial) if card.initial else card.y0
+    return Pm, Y
+
+
+def _resolve(law_or_card, params, initial) -> DriveCard:
+    if isinstance(law_or_card, DriveCard):
+        return law_or_card
+    if isinstance(law_or_card, str) and law_or_card.endswith(".toml"):
+        return load_card(law_or_card)
+    if hasattr(law_or_card, "__fspath__"):
+        return load_card(law_or_card)
+    return bind(law_or_card, params, initial)
+
+
+def drive(
+    law_or_card: Any,
+    path: LoadPath | str | Any,
+    integrator: str | Integrator | type = "rk4",
+    rtol: float | None = None,
+    points: Any = None,
+    *,
+    params: dict | np.ndarray | None = None,
+    initial: dict | np.ndarray | None = None,
+    steps: int | None = None,
+    record: str | None = None,
+    check: bool = True,
+    case_file: str | None = None,
+    **options: Any,
+) -> DriveResult:
+    """Follow ``path`` with a law and return the states along it.
+
+    Args:
+        law_or_card: a model card (file or :class:`DriveCard`) or a law (name, class, instance)
+            with ``params`` (dict or packed vector) and ``initial`` (the law's initial table or
+            a state vector).
+        path: a :class:`~granfab_dem.loadpath.LoadPath`, a path TOML or CSV file, or a DEM run
+            file (its measured path: axial strain and lateral stress imposed).
+        integrator: ``forward_euler``, ``heun``, ``rk4``, ``adaptive``, ``backward_euler``,
+            ``reference``, or an :class:`Integrator`; ``rtol`` and ``options`` set its fields.
+        points: None (one point), an int P, or a mapping of parameter / initial-state names to
+            arrays of length P (a sweep): the path is followed at every point in parallel.
+        steps: overrides the number of steps of every segment.
+        record: ``"all"`` (a row per step; default for one point) or ``"final"`` (start and end
+            only; default for many points, memory O(P x n_state)).
+        check: raise :class:`UnstableError` (with ``.result``) when the drive fails.
+        case_file: where to write a replayable case file when a step fails.
+    """
+    card = _resolve(law_or_card, params, initial)
+    lp = resolve_path(path)
+    integ = get_integrator(integrator, rtol=rtol, **options)
+    record = record or ("all" if points is None else "final")
+    if record not in ("all", "final"):
+        raise InputError("unknown record mode", key="record", value=record,
+                         allowed="all, final")
+    if isinstance(integ, Reference):
+        if points is not None:
+            raise InputError("the reference integrator runs one point at a time", key="points",
+                             value=points, allowed="None with integrator='reference'")
+        from granfab.driver.reference import drive_reference
+
+        result = drive_reference(card, lp, integ, steps)
+    elif points is None:
+        result = _drive_single(card, lp, integ, steps, record == "all")
+    else:
+        result = _drive_many(card, lp, integ, steps, record == "all", points)
+    if result.stiff:
+        warnings.warn(result.advice, RuntimeWarning, stacklevel=2)
+    if not result.success and case_file and result.failed_state is not None:
+        from granfab.driver.cases import write_case
+
+        write_case(case_file, card, lp, integ, result)
+        result.extra["case_file"] = str(case_file)
+    if check and not result.success:
+        err = UnstableError(result.message, step=result.failed_step, method=integ.name)
+        err.result = result
+        raise err
+    return result
+
+
+def _stiff_advice(integ: Integrator, counters: dict) -> tuple[bool, str]:
+    run = int(np.max(counters["max_stiff_run"]))
+    if math.isfinite(integ.stability_bound) and run >= integ.stiff_run:
+        return True, (f"{integ.name}: the path looks stiff: h|lambda| exceeded the stability "
+                      f"bound {integ.stability_bound} on {run} consecutive steps "
+                      f"({int(np.sum(counters['n_stiff_steps']))} in all); use "
+                      f"{integ.suggest_instead}")
+    return False, ""
+
+
+def _drive_single(card, lp, integ, steps, record_all, rows=None) -> DriveResult:
+    law = card.law
+    mod = kernels_for(law)
+    n = law.n_state
+    packed = pack_path(lp, law, card.y0, steps)
+    K = (rows or packed.n_rows) if record_all else 2
+    compile_s = _warm(mod, integ.method_id, law, len(card.params), False)
+    lo, hi = state_bounds(law)
+    out_y = np.zeros((K, n))
+    out_seg = np.zeros(K, np.int64)
+    out_sub = np.zeros(K, np.int64)
+    out_rhs = np.zeros(K, np.int64)
+    out_err = np.zeros(K)
+    cnt = np.zeros(kn.N_COUNTERS, np.int64)
+    info = np.zeros(kn.N_INFO, np.int64)
+    finfo = np.zeros(kn.N_FINFO)
+    fail_y = np.zeros(n)
+    fail_ctl = np.zeros(kn.N_CTL)
+    t0 = time.perf_counter()
+    st, nrow = mod.drive_point(integ.method_id, card.params, card.y0, *packed.arrays(),
+                               integ.options_vector(), error_floors(law, card.y0), lo, hi,
+                               out_y, out_seg, out_sub, out_rhs, out_err, cnt, info, finfo,
+                               fail_y, fail_ctl)
+    run_s = time.perf_counter() - t0
+    if st == kn.BUFFER_FULL:
+        return _drive_single(card, lp, integ, steps, record_all, rows=2 * K)
+    counters = {name: int(cnt[i]) for i, name in COUNTER_NAMES.items()}
+    stiff, advice = _stiff_advice(integ, counters)
+    res = DriveResult(law, card.params, integ, lp, out_y[:nrow], out_seg[:nrow],
+                      out_sub[:nrow], out_rhs[:nrow], out_err[:nrow], DriveStatus(st), "",
+                      counters, stiff=stiff, advice=advice, compile_seconds=compile_s,
+                      run_seconds=run_s)
+    if st != kn.OK:
+        res.failed_step = int(info[kn.I_STEP])
+        res.failed_state = fail_y.copy()
+        res.failed_control = fail_ctl.copy()
+        cause = _cause(st, law, card.params, fail_y, info, finfo, integ, lo, hi)
+        if stiff:
+            cause += f"; {advice}"
+        res.message = _failure_message(res, res.failed_step, int(info[kn.I_SEGMENT]), cause)
+    else:
+        res.message = "the path was followed to its end" + (f"; {advice}" if stiff else "")
+    return res
+
+
+def _drive_many(card, lp, integ, steps, record_all, points, rows=None) -> DriveResult:
+    law = card.law
+    mod = kernels_for(law)
+    n = law.n_state
+    Pm, Y = _points_arrays(card, points)
+    P = len(Pm)
+    packed = pack_path(lp, law, Y[0], steps)
+    K = (rows or packed.n_rows) if record_all else 2
+    compile_s = _warm(mod, integ.method_id, law, Pm.shape[1], True)
+    lo, hi = state_bounds(law)
+    out_y = np.zeros((P, K, n))
+    out_seg = np.zeros((P, K), np.int64)
+    out_sub = np.zeros((P, K), np.int64)
+    out_rhs = np.zeros((P, K), np.int64)
+    out_err = np.zeros((P, K))
+    cnt = np.zeros((P, kn.N_COUNTERS), np.int64)
+    info = np.zeros((P, kn.N_INFO), np.int64)
+    finfo = np.zeros((P, kn.N_FINFO))
+    fail_y = np.zeros((P, n))
+    fail_ctl = np.zeros((P, kn.N_CTL))
+    status = np.zeros(P, np.int64)
+    nrows = np.zeros(P, np.int64)
+    t0 = time.perf_counter()
+    mod.drive_points(integ.method_id, Pm, Y, *packed.arrays(), integ.options_vector(),
+                     error_floors(law, Y), lo, hi, out_y, out_seg, out_sub, out_rhs, out_err,
+                     cnt, info, finfo, fail_y, fail_ctl, status, nrows)
+    run_s = time.perf_counter() - t0
+    if np.any(status == kn.BUFFER_FULL):
+        return _drive_many(card, lp, integ, steps, record_all, points, rows=2 * K)
+    counters = {name: cnt[:, i].copy() for i, name in COUNTER_NAMES.items()}
+    stiff, advice = _stiff_advice(integ, counters)
+    kmax = int(nrows.max())
+    res = DriveResult(law, Pm, integ, lp, out_y[:, :kmax], out_seg[:, :kmax],
+                      out_sub[:, :kmax], out_rhs[:, :kmax], out_err[:, :kmax], status, "",
+                      counters, stiff=stiff, advice=advice, compile_seconds=compile_s,
+                      run_seconds=run_s, extra={"n_rows": nrows})
+    bad = np.flatnonzero(status != kn.OK)
+    if len(bad):
+        k = int(bad[0])
+        res.failed_step = int(info[k, kn.I_STEP])
+        res.failed_state = fail_y[k].copy()
+        res.failed_control = fail_ctl[k].copy()
+        res.extra["failed_point"] = k
+        cause = _cause(int(status[k]), law, Pm[k], fail_y[k], info[k], finfo[k], integ, lo, hi)
+        res.message = (f"{len(bad)} of {P} points failed; first, point {k}: "
+                       + _failure_message(res, res.failed_step, int(info[k, kn.I_SEGMENT]),
+                                          cause))
+    else:
+        res.message = f"the path was followed to its end at all {P} points"
+    return res
