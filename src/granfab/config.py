@@ -1,0 +1,223 @@
+"""Model cards: TOML files that say which evolution law to use, with which options, parameters
+and initial state (DESIGN.md §4), read into frozen dataclasses and validated.
+
+A card::
+
+    law = "loss_gain"                 # a registered law name (``granfab laws`` lists them)
+    description = "free text"         # optional
+    [options]                         # structural options: constructor keywords of the law
+    bins = 72
+    pdf = "exponential"
+    [parameters]                      # numeric parameters (defaults fill the rest)
+    omega_n = 0.8
+    [initial]                         # initial state: strain, stress (Voigt [xx, yy, xy],
+    stress = [1.0e5, 1.0e5, 0.0]      # compression positive), Z, a_c, theta_c ...
+    Z = 4.0
+
+Everything is checked when the card is read: unknown keys, wrong types, NaN or infinite values,
+values out of range, options and parameters the law does not accept. Every failure is an
+:class:`~granfab.errors.InputError` naming the file, the key (dotted: ``parameters.omega_n``),
+the value and what is allowed. :func:`load_card` returns a :class:`ModelCard`;
+:meth:`ModelCard.build` gives the law instance, the packed parameter vector and the initial
+state vector the driver integrates. :func:`card_text` writes a card (calibration output).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from granfab.errors import InputError
+from granfab.laws import EvolutionLaw, get_law
+
+TOP_KEYS = ("law", "description", "options", "parameters", "initial")
+
+
+@dataclass(frozen=True)
+class ModelCard:
+    """A validated model card (read-only mappings)."""
+
+    law: str
+    options: Mapping[str, Any]
+    parameters: Mapping[str, float]
+    initial: Mapping[str, Any]
+    description: str = ""
+    source: str = "<string>"
+    text: str = field(default="", repr=False)
+
+    def make_law(self) -> EvolutionLaw:
+        """A fresh law instance with the card's options."""
+        return _with_source(lambda: get_law(self.law, **dict(self.options)), self.source,
+                            "options")
+
+    def build(self) -> tuple[EvolutionLaw, np.ndarray, np.ndarray]:
+        """(law, params, y0): the law, its packed parameter vector and the initial state."""
+        law = self.make_law()
+        params = _with_source(lambda: law.pack_parameters(dict(self.parameters),
+                                                          source=self.source),
+                              self.source, "parameters")
+        y0 = _with_source(lambda: law.initial_state(params, _thaw(self.initial)), self.source,
+                          "initial")
+        if y0.shape != (law.n_state,) or not np.all(np.isfinite(y0)):
+            raise InputError("the initial state is not a finite vector of the law's size",
+                             key="initial", value=dict(self.initial),
+                             allowed=f"{law.n_state} finite numbers", source=self.source)
+        return law, params, y0
+
+
+def load_card(path: str | Path) -> ModelCard:
+    """Read and validate a model card file (InputError names the file, key and value)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot read the model card: {exc.strerror}", key="card",
+                         value=str(path), allowed="a readable TOML file") from None
+    return loads_card(text, source=str(path))
+
+
+def loads_card(text: str, source: str = "<string>") -> ModelCard:
+    """Parse and validate a model card from its TOML text."""
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"not valid TOML: {exc}", source=source) from None
+    return parse_card(raw, source=source, text=text)
+
+
+def parse_card(raw: Mapping[str, Any], source: str = "<dict>", text: str = "") -> ModelCard:
+    """Validate a card given as a mapping (the parsed TOML)."""
+    for key in raw:
+        if key not in TOP_KEYS:
+            raise InputError("unknown key in a model card", key=key, value=raw[key],
+                             allowed=", ".join(TOP_KEYS), source=source)
+    if "law" not in raw:
+        raise InputError("a model card must name its law", key="law", value=None,
+                         allowed="a registered law name (see `granfab laws`)", source=source)
+    law = raw["law"]
+    if not isinstance(law, str):
+        raise InputError("must be a string", key="law", value=law,
+                         allowed="a registered law name", source=source)
+    description = raw.get("description", "")
+    if not isinstance(description, str):
+        raise InputError("must be a string", key="description", value=description,
+                         allowed="text", source=source)
+    tables = {}
+    for key in ("options", "parameters", "initial"):
+        table = raw.get(key, {})
+        if not isinstance(table, Mapping):
+            raise InputError("must be a table", key=key, value=table,
+                             allowed=f"a TOML table [{key}]", source=source)
+        tables[key] = dict(table)
+    for key, value in tables["options"].items():
+        if not isinstance(value, bool | int | str) or isinstance(value, float):
+            raise InputError("an option must be a string, an integer or a boolean",
+                             key=f"options.{key}", value=value,
+                             allowed="string, integer, true/false", source=source)
+    for key, value in tables["parameters"].items():
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise InputError("must be a number", key=f"parameters.{key}", value=value,
+                             allowed="a finite real number", source=source)
+        if not math.isfinite(float(value)):
+            raise InputError("must be finite", key=f"parameters.{key}", value=value,
+                             allowed="a finite real number", source=source)
+    for key, value in tables["initial"].items():
+        _check_initial_value(f"initial.{key}", value, source)
+    card = ModelCard(
+        law=law,
+        options=MappingProxyType(tables["options"]),
+        parameters=MappingProxyType({k: float(v) for k, v in tables["parameters"].items()}),
+        initial=MappingProxyType({k: _freeze(v) for k, v in tables["initial"].items()}),
+        description=description,
+        source=source,
+        text=text,
+    )
+    card.build()  # validates the options, parameters and initial state against the law
+    return card
+
+
+def card_text(law: str, options: Mapping[str, Any] | None = None,
+              parameters: Mapping[str, float] | None = None,
+              initial: Mapping[str, Any] | None = None, description: str = "") -> str:
+    """TOML text of a card (round-trips through :func:`loads_card`)."""
+    lines = [f"law = {_toml_value(law)}"]
+    if description:
+        lines.append(f"description = {_toml_value(description)}")
+    for name, table in (("options", options), ("parameters", parameters),
+                        ("initial", initial)):
+        if table:
+            lines.append("")
+            lines.append(f"[{name}]")
+            lines.extend(f"{k} = {_toml_value(v)}" for k, v in table.items())
+    return "\n".join(lines) + "\n"
+
+
+# -- helpers ------------------------------------------------------------------------------------
+def _check_initial_value(key: str, value: Any, source: str) -> None:
+    values = value if isinstance(value, list) else [value]
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(float(v)):
+            raise InputError("must be a finite number or a list of finite numbers", key=key,
+                             value=value, allowed="finite real numbers", source=source)
+
+
+def _freeze(v: Any) -> Any:
+    return tuple(float(x) for x in v) if isinstance(v, list) else float(v)
+
+
+def _thaw(m: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: (list(v) if isinstance(v, tuple) else v) for k, v in m.items()}
+
+
+def _with_source(fn, source: str, table: str):
+    """Run ``fn``; re-raise an InputError with the card's file and a dotted key."""
+    try:
+        return fn()
+    except InputError as exc:
+        if exc.source and exc.key and "." in exc.key:
+            raise
+        key = exc.key
+        if key and "." not in key and key != "law":
+            key = f"{table}.{key}"
+        raise InputError(_bare_message(exc), key=key, value=exc.value, allowed=exc.allowed,
+                         source=source) from None
+
+
+def _bare_message(exc: InputError) -> str:
+    msg = str(exc)
+    if exc.source and msg.startswith(f"{exc.source}:"):
+        msg = msg[len(exc.source) + 2:]
+    if exc.key is not None:
+        prefix = f"{exc.key} = {exc.value!r}: "
+        if msg.startswith(prefix):
+            msg = msg[len(prefix):]
+    if exc.allowed:
+        suffix = f" (allowed: {exc.allowed})"
+        if msg.endswith(suffix):
+            msg = msg[: -len(suffix)]
+    return msg
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int | np.integer):
+        return str(int(v))
+    if isinstance(v, float | np.floating):
+        if not math.isfinite(float(v)):
+            raise InputError("cannot write a non-finite number to a card", value=v,
+                             allowed="finite numbers")
+        return repr(float(v))
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, list | tuple | np.ndarray):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise InputError("cannot write this value to a card", value=v,
+                     allowed="numbers, strings, booleans, lists")
