@@ -274,7 +274,10 @@ def _check_value(table: str, name: str, key: Key, value: Any, source: str) -> An
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise InputError("wrong type", key=dotted, value=value, allowed="a number",
                              source=source)
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:  # a TOML integer beyond the float range
+            value = math.inf
         if not math.isfinite(value):
             raise InputError("not a finite number", key=dotted, value=value,
                              allowed="a finite number", source=source)
@@ -337,6 +340,9 @@ def parse_scene(text: str, source: str = "<string>", seed: int | None = None,
                          value=con["kn"], allowed="kn > 0 or kappa > 0, not both", source=source)
     p0 = pre["pressure"]
     kn = con["kn"] if con["kn"] is not None else con["kappa"] * p0
+    if not math.isfinite(kn):
+        raise InputError("kappa * prepare.pressure overflows", key="contact.kappa",
+                         value=con["kappa"], allowed="kappa * pressure < 1.8e308", source=source)
     if con["damping"] == "critical_fraction" and con["damping_value"] >= 1.0:
         raise InputError("damping fraction must be below critical", key="contact.damping_value",
                          value=con["damping_value"], allowed="[0, 1)", source=source)
@@ -379,6 +385,8 @@ def load_scene(path: str | Path, seed: int | None = None) -> Scene:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise InputError(f"cannot read scene file: {exc.strerror}", source=str(path)) from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"not a UTF-8 text file ({exc.reason})", source=str(path)) from None
     return parse_scene(text, source=str(path), seed=seed, base=path.parent)
 
 
