@@ -40,6 +40,11 @@ class LossGainFamily(EvolutionLaw):
         Variable("f0", "N/m", "direction-averaged normal force (needs the geometry)"),
     )
     supports_stress_control = True
+    option_doc: ClassVar[dict[str, str]] = {
+        "pdf": "force PDF: exponential (default) | linear | power_exp | gamma | delta",
+        "closure": "tangential closure: omega_n (default) | kappa | best_fit",
+        "stiffness": "stress rate from strain: direct (K, G; default) | hs (beta x HS moduli)",
+    }
 
     def __init__(self, pdf: str | None = None, closure: str | None = None,
                  stiffness: str = "direct", **options: Any) -> None:

@@ -24,3 +24,4 @@ class GainOnlyLaw(LossGainLaw):
     name = "gain_only"
     description = "ablation of loss_gain: contact gains only, no losses"
     mechanisms = ("gains",)
+    option_doc = {k: v for k, v in LossGainLaw.option_doc.items() if k not in ("pdf", "closure")}

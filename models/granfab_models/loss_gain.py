@@ -461,6 +461,12 @@ class LossGainLaw(LossGainFamily):
     name = "loss_gain"
     description = ("contact loss (force PDF, SFF closure) and gain (gap statistics) on an "
                    "angular grid of K bins over [0, pi)")
+    option_doc = {
+        "bins": "number K of angular bins on [0, pi) (default 72)",
+        **LossGainFamily.option_doc,
+        "reservoir": "true: recently lost contacts are regained first (default false)",
+        "project_second_order": "true: project the bin rates on the 2nd-order form",
+    }
 
     def __init__(self, bins: int = 72, reservoir: bool = False,
                  project_second_order: bool = False, **options: Any) -> None:

@@ -1,8 +1,9 @@
-"""``granfab laws``: list the installed evolution-law plugins and their parameters."""
+"""``granfab laws``: list the installed evolution-law plugins, their options and parameters."""
 
 from __future__ import annotations
 
 import json
+import math
 
 from granfab.laws import available_laws
 
@@ -13,25 +14,33 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def _bound(x: float) -> float | str:
+    """JSON has no infinity: unbounded limits are written as the strings "inf" / "-inf"."""
+    return x if math.isfinite(x) else ("inf" if x > 0 else "-inf")
+
+
 def run(args) -> int:
     laws = available_laws()
     if args.json:
         payload = {
             name: {
                 "description": cls.description,
+                "options": dict(getattr(cls, "option_doc", {})),
                 "parameters": {
-                    p.name: {"default": p.default, "unit": p.unit, "lower": p.lower,
-                             "upper": p.upper, "doc": p.doc}
+                    p.name: {"default": _bound(p.default), "unit": p.unit,
+                             "lower": _bound(p.lower), "upper": _bound(p.upper), "doc": p.doc}
                     for p in cls.parameters
                 },
             }
             for name, cls in laws.items()
         }
-        print(json.dumps(payload, allow_nan=False, default=str))
+        print(json.dumps(payload, allow_nan=False))
         return 0
     for name, cls in laws.items():
         print(f"{name}: {cls.description}")
+        for key, doc in getattr(cls, "option_doc", {}).items():
+            print(f"    option {key:<21} {doc}")
         for p in cls.parameters:
-            print(f"    {p.name:<12} = {p.default:<12g} [{p.unit}]  in [{p.lower:g}, {p.upper:g}]"
+            print(f"    {p.name:<14} = {p.default:<10g} [{p.unit}]  in [{p.lower:g}, {p.upper:g}]"
                   f"  {p.doc}")
     return 0
