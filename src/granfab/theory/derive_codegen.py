@@ -12,6 +12,8 @@ module turns such a list into the source text of one Python module of plain
 * piecewise expressions become conditional expressions, ``math.`` functions are used
   throughout, and a few special functions (regularised incomplete gamma) come from the
   hand-written :mod:`granfab.theory.special`;
+* kernels are compiled with ``error_model="numpy"``: they never raise, a division by zero
+  gives inf or NaN, which callers check (the law protocol turns it into a status code);
 * scalar kernels return a tuple (or one float); matrix kernels (Jacobians) write into an
   ``out`` array given as the last argument and return nothing;
 * the top of the file carries the sha256 of the derivation (sympy ``srepr`` of every
@@ -31,6 +33,9 @@ from sympy.printing.pycode import PythonCodePrinter
 
 GENERATOR_VERSION = "granfab.theory.codegen/1"
 SPECIAL_FUNCTIONS = ("gammainc_p",)
+# numpy error model: a division by zero gives inf/nan (which the laws turn into a status code)
+# instead of raising inside compiled code; it also drops the zero-division checks.
+NJIT = '@njit(cache=True, error_model="numpy")'
 
 
 @dataclass(frozen=True)
@@ -131,7 +136,7 @@ def _kernel_source(spec: KernelSpec, printer: KernelPrinter) -> str:
     gen = sp.numbered_symbols("t", start=0)
     repl, reduced = sp.cse(exprs, symbols=(s for s in gen if s.name not in taken),
                            order="canonical")
-    out = ["@njit(cache=True)", f"def {spec.name}({signature}):", _docstring(spec)]
+    out = [NJIT, f"def {spec.name}({signature}):", _docstring(spec)]
     for sym, expr in repl:
         out.append(f"    {sym.name} = {printer.doprint(expr)}")
     if spec.matrix:

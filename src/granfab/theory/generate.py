@@ -25,6 +25,8 @@ DERIVATIONS = (
     "granfab.theory.derive_loss",
     "granfab.theory.derive_gain",
     "granfab.theory.derive_moduli",
+    "granfab.theory.derive_integrals",
+    "granfab.theory.derive_second_order",
 )
 GENERATED_DIR = Path(__file__).resolve().parent / "_generated"
 

@@ -12,7 +12,7 @@ from granfab.theory.special import gammainc_p
 
 __all__ = ["exponential_pdf", "exponential_cdf", "exponential_residual", "exponential_p0", "radjai_pdf", "radjai_cdf", "radjai_residual", "radjai_p0", "gamma_pdf", "gamma_cdf", "gamma_residual", "gamma_p0", "delta_pdf", "delta_cdf", "delta_residual", "delta_p0", "radjai_constants"]
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def exponential_pdf(x):
     """PDF of the exponential force family (unit area, unit mean).
 
@@ -25,7 +25,7 @@ def exponential_pdf(x):
     return math.exp(-x)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def exponential_cdf(x):
     """CDF of the exponential force family: the first-order loss fraction λ = C_P(x) (H2, H3).
 
@@ -38,7 +38,7 @@ def exponential_cdf(x):
     return 1.0 - math.exp(-x)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def exponential_residual(u):
     """Mean residual of the exponential family: a uniform shift u keeps T'/T = R(u) (H3).
 
@@ -51,7 +51,7 @@ def exponential_residual(u):
     return math.exp(-u)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def exponential_p0():
     """P(0) of the exponential family: the coefficient of the linear (rate-form) loss law.
 
@@ -64,7 +64,7 @@ def exponential_p0():
     return 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def radjai_pdf(x, alpha):
     """PDF of the radjai force family (unit area, unit mean).
 
@@ -81,7 +81,7 @@ def radjai_pdf(x, alpha):
     return ((t2*x**(-alpha)) if (x < 1.0) else (t2*math.exp(t1*(1.0 - x))))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def radjai_cdf(x, alpha):
     """CDF of the radjai force family: the first-order loss fraction λ = C_P(x) (H2, H3).
 
@@ -101,7 +101,7 @@ def radjai_cdf(x, alpha):
     return ((-t5*x**(-t0)) if (x <= 1.0) else (t3*t4 - t3*t4*math.exp(-t2*(x - 1.0)) - t5))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def radjai_residual(u, alpha):
     """Mean residual of the radjai family: a uniform shift u keeps T'/T = R(u) (H3).
 
@@ -123,7 +123,7 @@ def radjai_residual(u, alpha):
     return (((-t0*t1*t2 + t7*u**(-t0))/(t0*t1)) if (u <= 1.0) else (t4*t7*math.exp(-t2*t6)/t5))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def radjai_p0(alpha):
     """P(0) of the radjai family: the coefficient of the linear (rate-form) loss law.
 
@@ -137,7 +137,7 @@ def radjai_p0(alpha):
     return (((1.0/((1.0/math.sqrt(t0*(2.0 - alpha))) + (1.0/t0)))) if (alpha == 0.0) else (math.inf))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def gamma_pdf(x, k_g):
     """PDF of the gamma force family (unit area, unit mean).
 
@@ -151,7 +151,7 @@ def gamma_pdf(x, k_g):
     return k_g**k_g*x**(k_g - 1.0)*math.exp(-k_g*x)/math.gamma(k_g)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def gamma_cdf(x, k_g):
     """CDF of the gamma force family: the first-order loss fraction λ = C_P(x) (H2, H3).
 
@@ -165,7 +165,7 @@ def gamma_cdf(x, k_g):
     return gammainc_p(k_g, k_g*x)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def gamma_residual(u, k_g):
     """Mean residual of the gamma family: a uniform shift u keeps T'/T = R(u) (H3).
 
@@ -180,7 +180,7 @@ def gamma_residual(u, k_g):
     return -u*(1.0 - gammainc_p(k_g, t0)) - gammainc_p(k_g + 1.0, t0) + 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def gamma_p0(k_g):
     """P(0) of the gamma family: the coefficient of the linear (rate-form) loss law.
 
@@ -193,7 +193,7 @@ def gamma_p0(k_g):
     return ((0.0) if (k_g > 1.0) else (1.0) if (k_g == 1.0) else (math.inf))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def delta_pdf(x):
     """PDF of the delta force family (unit area, unit mean); the delta family has no density, 0 is returned.
 
@@ -206,7 +206,7 @@ def delta_pdf(x):
     return 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def delta_cdf(x):
     """CDF of the delta force family: the first-order loss fraction λ = C_P(x) (H2, H3).
 
@@ -219,7 +219,7 @@ def delta_cdf(x):
     return ((0.0) if (x < 1.0) else (1.0))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def delta_residual(u):
     """Mean residual of the delta family: a uniform shift u keeps T'/T = R(u) (H3).
 
@@ -232,7 +232,7 @@ def delta_residual(u):
     return ((1.0 - u) if (u < 1.0) else (0.0))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def delta_p0():
     """P(0) of the delta family: the coefficient of the linear (rate-form) loss law.
 
@@ -245,7 +245,7 @@ def delta_p0():
     return 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def radjai_constants(alpha):
     """β and k of the Radjai family, fixed by unit area and unit mean.
 

@@ -10,7 +10,7 @@ from numba import njit
 
 __all__ = ["eps_nn", "gain_bin", "gain_bin_sharp", "gain_bin_capped"]
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def eps_nn(theta, de_xx, de_yy, de_xy):
     """Normal strain along θ (homogeneous-strain approach per unit ℓ̄).
 
@@ -28,7 +28,7 @@ def eps_nn(theta, de_xx, de_yy, de_xy):
     return de_xx*t0**2 + 2.0*de_xy*t0*t1 + de_yy*t1**2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def gain_bin(theta, de_xx, de_yy, de_xy, rho_hat, a_g, theta_g, chi_g, ell_over_d, s_g):
     """Gains per particle per unit angle with approach scatter (THEORY §4.2).
 
@@ -55,7 +55,7 @@ def gain_bin(theta, de_xx, de_yy, de_xy, rho_hat, a_g, theta_g, chi_g, ell_over_
     return (0.25)*rho_hat*(a_g*math.cos(2.0*theta - 2.0*theta_g) + 1.0)*((((t3) if (t3 > 0.0) else (0.0))) if (s_g <= 0.0) else (s_g*t4*math.exp(-0.5*chi_g**2*ell_over_d**2*t2**2/s_g**2)/math.sqrt(math.pi) + t3*(1.0 - 0.5*math.erfc(t3*t4/s_g))))/math.pi
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def gain_bin_sharp(theta, de_xx, de_yy, de_xy, rho_hat, a_g, theta_g, chi_g, ell_over_d):
     """s_g → 0 limit: ½ E_g ρ̂_g χ_g (ℓ̄/d̄) ⟨Δε_nn⟩₊ (THEORY §4.2).
 
@@ -79,7 +79,7 @@ def gain_bin_sharp(theta, de_xx, de_yy, de_xy, rho_hat, a_g, theta_g, chi_g, ell
     return (0.25)*rho_hat*(a_g*math.cos(2.0*theta - 2.0*theta_g) + 1.0)*((t2) if (t2 > 0.0) else (0.0))/math.pi
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def gain_bin_capped(theta, de_xx, de_yy, de_xy, rho_hat, a_g, theta_g, chi_g, ell_over_d, s_g, avail):
     """gain_bin capped by the available near neighbours in the direction.
 

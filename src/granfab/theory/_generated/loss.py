@@ -10,7 +10,7 @@ from numba import njit
 
 __all__ = ["dlnT_rate", "dT_over_T", "T_density", "smoothed_positive_part", "loss_fraction_fluct", "p0_directional", "loss_rate_bin", "loss_rate_bin_jac", "loss_rate_bin_fluct", "loss_rate_bin_fluct_jac"]
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def dlnT_rate(theta, p, snd, snxy, dp, dsnd, dsnxy, depsv):
     """Rate of the log directional normal force (H1), general non-coaxial form.
 
@@ -33,7 +33,7 @@ def dlnT_rate(theta, p, snd, snxy, dp, dsnd, dsnxy, depsv):
     return -depsv + (dp + dsnd*t1 + dsnxy*t2)/(p + snd*t1 + snxy*t2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def dT_over_T(theta, p, snd, snxy, dp, dsnd, dsnxy, depsv):
     """Finite-increment ΔT/T (H1); the d* arguments are increments here.
 
@@ -56,7 +56,7 @@ def dT_over_T(theta, p, snd, snxy, dp, dsnd, dsnxy, depsv):
     return -1.0 + (dp + p + t1*(dsnd + snd) + t2*(dsnxy + snxy))*math.exp(-depsv)/(p + snd*t1 + snxy*t2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def T_density(theta, p, snd, snxy, area, ell):
     """T(θ) = A/(π ℓ̄)[p + 2 n·s^n·n] (THEORY §1.4).
 
@@ -75,7 +75,7 @@ def T_density(theta, p, snd, snxy, area, ell):
     return area*(p + 2.0*snd*math.cos(t0) + 2.0*snxy*math.sin(t0))/(math.pi*ell)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def smoothed_positive_part(v, sig):
     """Expected positive part E⟨v + ζ⟩₊ of a Gaussian ζ ~ N(0, σ²); ⟨v⟩₊ at σ = 0.
 
@@ -96,7 +96,7 @@ def smoothed_positive_part(v, sig):
     return (((((v) if t0 else (0.0))) if t1 else (sig*t4 + t3*v)), ((((1.0) if t0 else (0.0))) if t1 else (t3)), ((0.0) if t1 else (t4)))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def loss_fraction_fluct(dToT, sx, P0):
     """Loss fraction with Gaussian force-increment scatter (THEORY §3.4); P0 ⟨−ΔT/T⟩₊ as sx → 0.
 
@@ -113,7 +113,7 @@ def loss_fraction_fluct(dToT, sx, P0):
     return P0*((((-dToT) if (dToT < 0.0) else (0.0))) if (sx <= 0.0) else ((0.5)*sx*t0*math.exp(-0.5*dToT**2/sx**2)/math.sqrt(math.pi) - t1*math.erfc(t0*t1/sx)))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def p0_directional(P0, b, theta, theta_ref):
     """Direction-dependent P(0|θ) = P0 [1 + b cos 2(θ − θ_ref)] (relaxes H2).
 
@@ -129,7 +129,7 @@ def p0_directional(P0, b, theta, theta_ref):
     return P0*(b*math.cos(2.0*theta - 2.0*theta_ref) + 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def loss_rate_bin(N, P0, theta, p, snd, snxy, dp, dsnd, dsnxy, depsv):
     """Per-bin loss rate dN/ds = −P(0) N ⟨−d ln T/ds⟩₊ (H1–H3; exact for the exponential PDF).
 
@@ -155,7 +155,7 @@ def loss_rate_bin(N, P0, theta, p, snd, snxy, dp, dsnd, dsnxy, depsv):
     return -N*P0*((t3) if (t3 > 0.0) else (0.0))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def loss_rate_bin_jac(N, P0, theta, p, snd, snxy, dp, dsnd, dsnxy, depsv, out):
     """Gradient of loss_rate_bin (Heaviside convention: zero on the switching surface).
 
@@ -195,7 +195,7 @@ def loss_rate_bin_jac(N, P0, theta, p, snd, snxy, dp, dsnd, dsnxy, depsv, out):
     out[0, 7] = -t9*((1.0) if t7 else (0.0))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def loss_rate_bin_fluct(N, P0, sx, theta, p, snd, snxy, dp, dsnd, dsnxy, depsv):
     """Per-bin loss rate with force-increment scatter: −P0 N S(−d ln T/ds, sx), sx a spread rate (THEORY §3.4).
 
@@ -223,7 +223,7 @@ def loss_rate_bin_fluct(N, P0, sx, theta, p, snd, snxy, dp, dsnd, dsnxy, depsv):
     return -N*P0*((((t3) if (t3 > 0.0) else (0.0))) if (sx <= 0.0) else (sx*t4*math.exp(-0.5*t3**2/sx**2)/math.sqrt(math.pi) + t3*(1.0 - 0.5*math.erfc(t3*t4/sx))))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def loss_rate_bin_fluct_jac(N, P0, sx, theta, p, snd, snxy, dp, dsnd, dsnxy, depsv, out):
     """Gradient of loss_rate_bin_fluct.
 

@@ -10,7 +10,7 @@ from numba import njit
 
 __all__ = ["hs_moduli", "hs_tangent"]
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def hs_moduli(Z, phi, R2, ell, kn, kt, beta_K, beta_G):
     """Homogeneous-strain moduli of an isotropic fabric with reduction factors.
 
@@ -32,7 +32,7 @@ def hs_moduli(Z, phi, R2, ell, kn, kt, beta_K, beta_G):
     return ((0.125)*beta_K*kn*t0, (0.0625)*beta_G*t0*(kn + kt))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def hs_tangent(Z, phi, R2, ell, kn, kt, a_c, theta_c, beta_K, beta_G, out):
     """Reduced homogeneous-strain tangent for the second-order fabric (Voigt [xx, yy, xy], tensor shear).
 

@@ -10,7 +10,7 @@ from numba import njit
 
 __all__ = ["sff_invert_omega", "normal_deviator_omega_jac", "sff_invert_kappa", "normal_deviator_kappa_jac", "sff_invert_best_fit", "normal_deviator_best_fit_jac", "omega_from_kappa", "sff_coaxial_omega", "sff_coaxial_kappa", "sff_coaxial_best_fit"]
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sff_invert_omega(p, sd, sxy, Z, phi, R2, ell, a_c, theta_c, omega_n):
     """Invert the SFF relation for a general (non-coaxial) state with the ω_n closure (s^n = ω_n s).
 
@@ -52,7 +52,7 @@ def sff_invert_omega(p, sd, sxy, Z, phi, R2, ell, a_c, theta_c, omega_n):
     return (8.0*math.pi*R2*t9/(Z*ell*phi), omega_n*sd*t0*t8 - t2, omega_n*sxy*t0*t8 - t5, t11, t12, t3, t6, -t9*(t11*t5 - t12*t2))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def normal_deviator_omega_jac(p, sd, sxy, Z, phi, R2, ell, a_c, theta_c, omega_n, out):
     """Jacobian of s^n = (snd, snxy) under the ω_n closure (s^n = ω_n s) with respect to the stress and fabric: multiply by their rates to get ds^n/ds.
 
@@ -84,7 +84,7 @@ def normal_deviator_omega_jac(p, sd, sxy, Z, phi, R2, ell, a_c, theta_c, omega_n
     out[1, 4] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sff_invert_kappa(p, sd, sxy, Z, phi, R2, ell, a_c, theta_c, kappa):
     """Invert the SFF relation for a general (non-coaxial) state with the κ closure (a_t e^{2iθ_t} = κ a_n e^{2iθ_n}).
 
@@ -127,7 +127,7 @@ def sff_invert_kappa(p, sd, sxy, Z, phi, R2, ell, a_c, theta_c, kappa):
     return (8.0*math.pi*R2*t8/(Z*ell*phi), t11, t12, kappa*t11, t13, t8*(t11 + t2), t8*(t12 + t5), -t8*(a_c*kappa*t10*t4*t9 - t13*t2))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def normal_deviator_kappa_jac(p, sd, sxy, Z, phi, R2, ell, a_c, theta_c, kappa, out):
     """Jacobian of s^n = (snd, snxy) under the κ closure (a_t e^{2iθ_t} = κ a_n e^{2iθ_n}) with respect to the stress and fabric: multiply by their rates to get ds^n/ds.
 
@@ -204,7 +204,7 @@ def normal_deviator_kappa_jac(p, sd, sxy, Z, phi, R2, ell, a_c, theta_c, kappa, 
     out[1, 4] = t25*(t10 + t16*(sxy*t3*t41 - t10)) + t42*t44
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sff_invert_best_fit(p, sd, sxy, Z, phi, R2, ell, a_c, theta_c):
     """Invert the SFF relation for a general (non-coaxial) state with the best-fit (minimum-norm) forces, a_t = a_n.
 
@@ -261,7 +261,7 @@ def sff_invert_best_fit(p, sd, sxy, Z, phi, R2, ell, a_c, theta_c):
     return (t17, t19, t22, t19, t22, t24*(sd*t23*t27 - 4.0*sd + sxy*t11*t26 - t25*t5), t24*(sd*t11*t26 + 2.0*sxy*t11 - sxy*t23*t27 - 4.0*sxy - t1*t25), -0.125*Z*ell*phi*t17*(t1*t19 - t22*t5)/(math.pi*R2), -t20 + t21)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def normal_deviator_best_fit_jac(p, sd, sxy, Z, phi, R2, ell, a_c, theta_c, out):
     """Jacobian of s^n = (snd, snxy) under the best-fit (minimum-norm) forces, a_t = a_n with respect to the stress and fabric: multiply by their rates to get ds^n/ds.
 
@@ -319,7 +319,7 @@ def normal_deviator_best_fit_jac(p, sd, sxy, Z, phi, R2, ell, a_c, theta_c, out)
     out[1, 4] = t5*(sxy*t24 - t1*t21 + t17*t23)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def omega_from_kappa(eta, a_c, kappa):
     """Normal share of the deviator implied by the κ closure (coaxial); κ = 1 is the best fit. Undefined (0/0) where a_c + (1 + κ) a_n = 0, i.e. at q = 0.
 
@@ -349,7 +349,7 @@ def omega_from_kappa(eta, a_c, kappa):
     return (t5*t7, t11*(-t1*t10 - t1*t8) + t7*(t10 + t8), t11*(-t1*t12 + t1*t3 - 1.0) + t7*(t12 - t3 + 1.0))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sff_coaxial_omega(p, q, Z, phi, R2, ell, a_c, omega_n):
     """Coaxial SFF inversion (THEORY §1.4) with the omega closure.
 
@@ -375,7 +375,7 @@ def sff_coaxial_omega(p, q, Z, phi, R2, ell, a_c, omega_n):
     return (8.0*math.pi*R2*p/(Z*ell*phi*t3), t2, t1*t3*(1.0 - omega_n))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sff_coaxial_kappa(p, q, Z, phi, R2, ell, a_c, kappa):
     """Coaxial SFF inversion (THEORY §1.4) with the kappa closure.
 
@@ -399,7 +399,7 @@ def sff_coaxial_kappa(p, q, Z, phi, R2, ell, a_c, kappa):
     return (8.0*math.pi*R2*p/(Z*ell*phi*(a_c*t1 + 2.0)), t1, kappa*t1)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sff_coaxial_best_fit(p, q, Z, phi, R2, ell, a_c):
     """Coaxial SFF inversion (THEORY §1.4) with the best_fit closure.
 
