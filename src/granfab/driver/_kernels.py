@@ -266,7 +266,10 @@ def mixed_rate(params, y, E, S, Rr, mode, Einv, gs, out, aux, cnt, opt, finfo, M
             a = E[i, 0] * deps[0] + E[i, 1] * deps[1] + E[i, 2] * deps[2]
             b = S[i, 0] * out[3] + S[i, 1] * out[4] + S[i, 2] * out[5]
             r[i] = a + b - Rr[i]
-            if abs(r[i]) > tol * (abs(a) + abs(b) + abs(Rr[i])) + 1e-300:
+            size = abs(Rr[i])  # the size of the row's terms before they cancel
+            for j in range(3):
+                size += abs(A[i, j] * deps[j])
+            if abs(r[i]) > tol * size:
                 done = False
         if done:
             for i in range(3):

@@ -78,7 +78,7 @@ def _cause(status: int, law, params, y, info, finfo, integ: Integrator, lo, hi) 
 
 def _failure_message(result: DriveResult, step: int, seg: int, cause: str) -> str:
     name = result.path.segments[seg].name if seg < len(result.path.segments) else "?"
-    return f"step {step} (segment {seg + 1} {name!r}): {cause}"
+    return f"segment {seg + 1} {name!r}: {cause}"
 
 
 def _warm(mod, method: int, law, n_params: int, parallel: bool) -> float:

@@ -1,0 +1,123 @@
+"""The reference integrator: scipy ``solve_ivp`` (Radau or LSODA) at tight tolerance.
+
+It follows the same path as the compiled schemes (same control rows, same compiled controlled
+rate :func:`granfab.driver._kernels.controlled_rate`), one segment at a time, over the
+pseudo-time ``t`` in [0, n] (n = the segment's steps), with output at every whole step and the
+stop events located by scipy's event finder. It is slow (a Python call per rate) and only
+meant as the yardstick of convergence tests and work-precision charts.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from granfab.driver import _kernels as kn
+from granfab.driver.codegen import kernels_for
+from granfab.driver.packing import pack_path
+from granfab.driver.result import COUNTER_NAMES, DriveResult, DriveStatus
+from granfab.driver.run import error_floors, state_bounds
+
+
+def _quantity(code: int, y: np.ndarray) -> float:
+    if code >= 0:
+        return float(y[code])
+    p = 0.5 * (y[3] + y[4])
+    q = float(np.hypot(0.5 * (y[3] - y[4]), y[5]))
+    return {-1: p, -2: q}.get(code, q / p if p else np.inf)
+
+
+def drive_reference(card, lp, integ, steps) -> DriveResult:
+    law = card.law
+    mod = kernels_for(law)
+    packed = pack_path(lp, law, card.y0, steps)
+    lo, hi = state_bounds(law)
+    opt = integ.options_vector()
+    cnt = np.zeros(kn.N_COUNTERS, np.int64)
+    finfo = np.zeros(kn.N_FINFO)
+    floor = error_floors(law, card.y0)
+    y = card.y0.copy()
+    rows, segs, nfev = [y.copy()], [0], [0]
+    status, message, failed = DriveStatus.SUCCESS, "the path was followed to its end", None
+    t_start = time.perf_counter()
+    nlu = njev = 0
+    gstep = 0
+    for s, seg in enumerate(lp.segments):
+        E, S, R = seg.linear_form(y[0:3], y[3:6])
+        nst = int(packed.seg_steps[s])
+        if packed.seg_inc[s] > 0:
+            nst = seg.n_steps(y[0:3], y[3:6], lp.default_steps)
+        mode = int(packed.seg_mode[s])
+        Rr = R / nst
+        gs = (np.asarray(seg.given_stress) - y[3:6]) / nst if mode == kn.GIVEN else np.zeros(3)
+        Einv = np.linalg.inv(E) if mode != kn.MIXED else np.zeros((3, 3))
+        aux = np.zeros(kn.N_AUX)
+        out = np.empty(law.n_state)
+        bad = {}
+
+        def fun(t, yy, E=E, S=S, Rr=Rr, mode=mode, Einv=Einv, gs=gs, aux=aux, out=out, bad=bad):
+            st = mod.controlled_rate(card.params, np.ascontiguousarray(yy), E, S, Rr, mode,
+                                     Einv, gs, out, aux, cnt, opt, finfo)
+            if st != kn.OK and not bad:
+                bad["status"] = st
+            return out.copy() if st == kn.OK else np.zeros_like(out)
+
+        events = []
+        for ev in seg.stop:
+            code = int(packed.stop_code[s, lp.segments[s].stop.index(ev)])
+
+            def g(t, yy, code=code, ev=ev):
+                return ev.direction * (_quantity(code, yy) - ev.value)
+
+            g.terminal, g.direction = True, 1
+            events.append(g)
+        if any(e(0.0, y) >= 0.0 for e in events):
+            if seg.on_stop == "end":
+                break
+            continue
+        atol = integ.atol * np.maximum(np.abs(y), floor * 1e6)
+        sol = solve_ivp(fun, (0.0, float(nst)), y, method=integ.method, rtol=integ.rtol,
+                        atol=atol, t_eval=np.arange(1.0, nst + 1.0), events=events or None)
+        cnt[kn.C_RHS] += sol.nfev
+        nlu += getattr(sol, "nlu", 0)
+        njev += getattr(sol, "njev", 0)
+        if bad or sol.status < 0:
+            status = DriveStatus(bad.get("status", kn.NON_FINITE))
+            message = (f"step {gstep} (segment {s + 1} {seg.name!r}): scipy {integ.method}: "
+                       f"{sol.message}; controlled rate status {status.name.lower()}")
+            failed = y.copy()
+            break
+        for k in range(sol.y.shape[1]):
+            rows.append(sol.y[:, k].copy())
+            segs.append(s)
+            nfev.append(0)
+        gstep += sol.y.shape[1]
+        stopped = bool(events) and any(len(te) for te in sol.t_events)
+        if stopped:
+            yev = next(ye[0] for ye in sol.y_events if len(ye))
+            rows.append(yev.copy())
+            segs.append(s)
+            nfev.append(0)
+        y = rows[-1].copy()
+        nfev[-1] = sol.nfev
+        if np.any(y < lo) or np.any(y > hi):
+            status = DriveStatus.OUT_OF_BOUNDS
+            message = f"segment {s + 1} {seg.name!r}: the state left its bounds"
+            failed = y.copy()
+            break
+        if stopped and seg.on_stop == "end":
+            break
+    counters = {name: int(cnt[i]) for i, name in COUNTER_NAMES.items()}
+    counters["n_rows"] = len(rows)
+    counters["n_lu"] = int(nlu)
+    counters["n_jac"] = int(njev)
+    Y = np.array(rows)
+    res = DriveResult(law, card.params, integ, lp, Y, np.array(segs), np.zeros(len(rows),
+                      np.int64), np.array(nfev), np.zeros(len(rows)), status, message, counters,
+                      run_seconds=time.perf_counter() - t_start)
+    if failed is not None:
+        res.failed_step = gstep
+        res.failed_state = failed
+    return res
