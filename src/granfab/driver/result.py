@@ -83,7 +83,10 @@ class DriveResult:
 
     @property
     def final(self) -> np.ndarray:
-        """The final state, (n_state,) or (P, n_state)."""
+        """The final state, (n_state,) or (P, n_state) (each point's own last row)."""
+        rows = self.extra.get("n_rows")
+        if self.y.ndim == 3 and rows is not None:
+            return self.y[np.arange(len(rows)), np.asarray(rows) - 1]
         return self.y[..., -1, :]
 
     def series(self) -> dict[str, np.ndarray]:
