@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import stat
+
 import h5py
 import numpy as np
 import pytest
@@ -87,3 +90,11 @@ def test_remove_stale_temporaries_only_touches_own_names(tmp_path):
     removed = remove_stale_temporaries(final)
     assert sorted(removed) == sorted(stale)
     assert other.exists() and final.exists()
+
+
+def test_final_file_mode_follows_umask(tmp_path):
+    umask = os.umask(0o022)
+    os.umask(umask)
+    final = tmp_path / "card.toml"
+    atomic_write_text(final, "a = 1\n")
+    assert stat.S_IMODE(final.stat().st_mode) == 0o666 & ~umask

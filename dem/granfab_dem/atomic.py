@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
+import secrets
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
@@ -52,9 +52,14 @@ def temporary_name(final: str | os.PathLike[str]) -> Path:
     result.
     """
     final = Path(final)
-    fd, name = tempfile.mkstemp(dir=final.parent, prefix=f".{final.name}.", suffix=TMP_SUFFIX)
-    os.close(fd)
-    return Path(name)
+    while True:
+        tmp = final.parent / f".{final.name}.{secrets.token_hex(6)}{TMP_SUFFIX}"
+        try:  # mode 0o666 & ~umask, like a file opened normally (mkstemp would give 0o600)
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        except FileExistsError:
+            continue
+        os.close(fd)
+        return tmp
 
 
 def fsync_path(path: str | os.PathLike[str]) -> None:

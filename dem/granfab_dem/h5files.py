@@ -30,21 +30,25 @@ def chunk_rows(row_shape: tuple[int, ...]) -> int:
 
 
 def create_dataset(
-    group: h5py.Group, name: str, data: np.ndarray, extendable: bool
+    group: h5py.Group, name: str, data: np.ndarray, extendable: bool, fit: bool = False
 ) -> h5py.Dataset:
     """Create ``group[name]`` from ``data`` without timestamps.
 
     ``extendable``: chunked with an unlimited first axis and :func:`chunk_rows` rows per chunk
-    (for series that grow by one row per output point); otherwise contiguous.
+    (for series that grow by one row per output point); with ``fit`` the chunk is no longer
+    than the data (a finished file: no empty chunk space); otherwise contiguous.
     """
     data = np.ascontiguousarray(data)
     if extendable:
         row = data.shape[1:]
+        rows = chunk_rows(row)
+        if fit:
+            rows = max(1, min(rows, data.shape[0]))
         return group.create_dataset(
             name,
             data=data,
             maxshape=(None, *row),
-            chunks=(chunk_rows(row), *row),
+            chunks=(rows, *row),
             track_times=False,
         )
     return group.create_dataset(name, data=data, track_times=False)
@@ -65,7 +69,7 @@ def copy_tree(src: h5py.Group, dst: h5py.Group, extendable: bool) -> None:
             copy_tree(item, dst.create_group(name), extendable)
         else:
             ext = extendable and item.maxshape[:1] == (None,)
-            ds = create_dataset(dst, name, item[()], ext)
+            ds = create_dataset(dst, name, item[()], ext, fit=True)
             copy_attrs(item.attrs, ds.attrs)
 
 
