@@ -43,11 +43,11 @@ def test_run_file_identities(run_file):
 
 
 def test_show_cli_writes_a_picture(run_file, tmp_path):
-    from granfab.cli import dem_show
+    from granfab_dem.show import register_show
 
     parser = argparse.ArgumentParser()
     dem_sub = parser.add_subparsers()
-    dem_show.register(dem_sub)
+    register_show(dem_sub)
     out = tmp_path / "fig.png"
     args = parser.parse_args(["show", str(run_file), "--from", "0", "--to", "0.016", "-o",
                               str(out)])
