@@ -108,9 +108,18 @@ def _loss_moments(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay
     kind, centre, hw = _arc(dp - depsv * p, 2.0 * (ddn - depsv * dn), 2.0 * (dsxyn - depsv * sxyn))
     if kind == 0:
         return 0.0, 0.0, 0.0
-    if kind == 2:
-        centre = math.pi
-        hw = math.pi
+    if kind == 2:  # losses everywhere: smooth and periodic, the trapezoidal rule
+        for j in range(_TRAP):
+            ph = _TWO_PI * j / _TRAP
+            c = math.cos(ph)
+            s = math.sin(ph)
+            v, _ = _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay,
+                               0.0, c, s)
+            I0 += v
+            Ic += v * c
+            Is += v * s
+        w = _TWO_PI / _TRAP
+        return I0 * w, Ic * w, Is * w
     cm = math.cos(centre)
     sm = math.sin(centre)
     for i in range(_GL_HALF):
@@ -156,9 +165,17 @@ def _gain_moments(params, deps):
     kind, centre, hw = _arc(-0.5 * depsv, -ded, -dexy)
     if kind == 0:
         return 0.0, 0.0, 0.0
-    if kind == 2:
-        centre = math.pi
-        hw = math.pi
+    if kind == 2:  # approach in every direction: a trigonometric polynomial, trapezoid is exact
+        for j in range(_TRAP):
+            ph = _TWO_PI * j / _TRAP
+            c = math.cos(ph)
+            s = math.sin(ph)
+            v = amp * (1.0 + wc * c + ws * s) * chi * (0.5 * depsv + ded * c + dexy * s)
+            I0 += v
+            Ic += v * c
+            Is += v * s
+        w = _TWO_PI / _TRAP
+        return I0 * w, Ic * w, Is * w
     cm = math.cos(centre)
     sm = math.sin(centre)
     for i in range(_GL_HALF):
