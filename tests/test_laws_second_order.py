@@ -1,0 +1,66 @@
+"""The second-order variant against the grid law: equal to first order, different later.
+
+Both start from the same second-order fabric, so their rates agree exactly at the start and the
+difference of the changes grows like the square of the loading (relative difference ~ eta).
+The difference at larger loading (the cos 4theta content the projection throws away, THEORY
+§7.2) is printed and recorded in the test report, not asserted away.
+"""
+
+import numpy as np
+from _laws_helpers import drained_stress_rate
+
+from granfab.laws import get_law
+
+VALUES = {"omega_n": 0.8, "rho_g": 5.0, "chi_g": 1.0}
+START = {"stress": [1.0, 1.0, 0.0], "Z": 4.0, "a_c": 0.05, "theta_c": 0.0}
+DEPS_PER_ETA = np.array([2e-3, -2e-3, 0.0])  # isochoric shear accompanying the stress path
+
+
+def _run(name, eta_end, n):
+    law = get_law(name, bins=360) if name == "loss_gain" else get_law(name)
+    params = law.pack_parameters(VALUES)
+    y = law.initial_state(params, START)
+    out = np.empty_like(y)
+
+    def f(state):
+        assert law.rate_kernel(params, state, DEPS_PER_ETA, drained_stress_rate(state), True,
+                               out) == 0
+        return out.copy()
+
+    h = eta_end / n
+    for _ in range(n):
+        k1 = f(y)
+        k2 = f(y + 0.5 * h * k1)
+        k3 = f(y + 0.5 * h * k2)
+        k4 = f(y + h * k3)
+        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    d = law.derived(params, y)
+    return float(d["Z"]), float(d["a_c"])
+
+
+def _relative_differences(eta):
+    zg, ag = _run("loss_gain", eta, 20)
+    z2, a2 = _run("loss_gain_2nd", eta, 20)
+    return abs(z2 - zg) / abs(zg - 4.0), abs(a2 - ag) / abs(ag - 0.05), (zg, ag, z2, a2)
+
+
+def test_second_order_variant_agrees_to_first_order(record_property):
+    small = [_relative_differences(e)[:2] for e in (0.02, 0.005)]
+    # the relative difference of the changes falls in proportion to the loading
+    for k in range(2):
+        assert small[0][k] < 0.02
+        assert small[1][k] < 0.4 * small[0][k]
+    record_property("second_order_rel_diff_eta_0.02", small[0])
+    record_property("second_order_rel_diff_eta_0.005", small[1])
+
+
+def test_second_order_difference_at_large_loading_is_reported(record_property, capsys):
+    dz, da, (zg, ag, z2, a2) = _relative_differences(0.45)
+    with capsys.disabled():
+        print(f"\n[loss_gain_2nd vs loss_gain at eta = 0.45] grid Z = {zg:.5f}, a_c = {ag:.5f}; "
+              f"2nd-order Z = {z2:.5f}, a_c = {a2:.5f}; relative difference of the changes: "
+              f"dZ {dz:.3%}, da_c {da:.3%}")
+    record_property("second_order_eta_0.45", {"grid": (zg, ag), "second_order": (z2, a2),
+                                               "rel_diff_dZ": dz, "rel_diff_da_c": da})
+    assert zg < 4.0 and z2 < 4.0 and ag > 0.05 and a2 > 0.05  # both lose lateral contacts
+    assert dz > 1e-4 or da > 1e-4  # the projection does change the result at large loading
