@@ -95,3 +95,33 @@ def test_shipped_cards_load(name):
     law, params, y0 = load_card(f"models/cards/{name}.toml").build()
     assert y0.shape == (law.n_state,)
     assert law.derived(params, y0)["Z"] == pytest.approx(4.0)
+
+
+FROZEN = 'law = "frozen"\n[initial]\nstress = [1.0, 1.0, 0.0]\n'
+
+
+@pytest.mark.parametrize(
+    ("extra", "key"),
+    [("strain = [1.0, 2.0]", "initial"), ("Zz = 4.0", "initial.Zz"), ("a_c = 5.0", "initial.a_c"),
+     ("theta_c = 7.0", "initial.theta_c"), ("Z = -1.0", "initial.Z"), ("Z = [1.0, 2.0]", "initial"),
+     ("G = " + "1" * 400, "initial.G")],
+)
+def test_initial_tables_of_any_law_are_checked(extra, key):
+    """Every law is covered: unknown keys, bounds of the state variables, shapes, overflow."""
+    with pytest.raises(InputError) as info:
+        loads_card(FROZEN + extra + "\n", source="frozen_card.toml")
+    assert info.value.key == key
+    assert "frozen_card.toml" in str(info.value)
+
+
+def test_card_text_escapes_control_characters():
+    text = card_text("frozen", {}, {"K": 1.0}, {"stress": [1.0, 1.0, 0.0]},
+                     description='tab\there "quoted" \\ \x1f end\nline')
+    assert loads_card(text).description == 'tab\there "quoted" \\ \x1f end\nline'
+
+
+def test_non_utf8_card(tmp_path):
+    bad = tmp_path / "latin1.toml"
+    bad.write_bytes('law = "frozen" # caf\xe9\n'.encode("latin-1"))
+    with pytest.raises(InputError, match="UTF-8"):
+        load_card(bad)

@@ -468,6 +468,8 @@ class LossGainLaw(LossGainFamily):
         "project_second_order": "true: project the bin rates on the 2nd-order form",
     }
 
+    initial_keys = (*LossGainFamily.initial_keys, "reservoir")
+
     def __init__(self, bins: int = 72, reservoir: bool = False,
                  project_second_order: bool = False, **options: Any) -> None:
         if isinstance(bins, bool) or not isinstance(bins, int) or not 4 <= bins <= 20000:

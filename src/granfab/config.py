@@ -58,17 +58,36 @@ class ModelCard:
                             "options")
 
     def build(self) -> tuple[EvolutionLaw, np.ndarray, np.ndarray]:
-        """(law, params, y0): the law, its packed parameter vector and the initial state."""
+        """(law, params, y0): the law, its packed parameter vector and the initial state.
+
+        The ``[initial]`` keys are checked against the law's ``initial_keys`` (default: strain,
+        stress and the names of its state variables), and the state against the bounds its
+        state variables declare.
+        """
         law = self.make_law()
         params = _with_source(lambda: law.pack_parameters(dict(self.parameters),
                                                           source=self.source),
                               self.source, "parameters")
-        y0 = _with_source(lambda: law.initial_state(params, _thaw(self.initial)), self.source,
-                          "initial")
+        allowed = tuple(getattr(law, "initial_keys", None) or
+                        ("strain", "stress") + tuple(v.name for v in law.state_variables))
+        for key, value in self.initial.items():
+            if key not in allowed:
+                raise InputError(f"not an initial-state key of law {law.name!r}",
+                                 key=f"initial.{key}", value=value,
+                                 allowed=", ".join(allowed), source=self.source)
+        y0 = _with_source(lambda: np.asarray(law.initial_state(params, _thaw(self.initial)),
+                                             dtype=float), self.source, "initial")
         if y0.shape != (law.n_state,) or not np.all(np.isfinite(y0)):
             raise InputError("the initial state is not a finite vector of the law's size",
                              key="initial", value=dict(self.initial),
                              allowed=f"{law.n_state} finite numbers", source=self.source)
+        for k, var in enumerate(law.state_variables):
+            v = y0[6 + k]
+            if not var.lower <= v <= var.upper:
+                key = f"initial.{var.name}" if var.name in self.initial else "initial"
+                raise InputError(f"the initial {var.name} is out of the law's bounds", key=key,
+                                 value=float(v), allowed=f"[{var.lower:g}, {var.upper:g}]",
+                                 source=self.source)
         return law, params, y0
 
 
@@ -80,6 +99,9 @@ def load_card(path: str | Path) -> ModelCard:
     except OSError as exc:
         raise InputError(f"cannot read the model card: {exc.strerror}", key="card",
                          value=str(path), allowed="a readable TOML file") from None
+    except UnicodeDecodeError:
+        raise InputError("not a UTF-8 text file", key="card", value=str(path),
+                         allowed="a TOML file in UTF-8") from None
     return loads_card(text, source=str(path))
 
 
@@ -125,7 +147,7 @@ def parse_card(raw: Mapping[str, Any], source: str = "<dict>", text: str = "") -
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise InputError("must be a number", key=f"parameters.{key}", value=value,
                              allowed="a finite real number", source=source)
-        if not math.isfinite(float(value)):
+        if not _finite(value):
             raise InputError("must be finite", key=f"parameters.{key}", value=value,
                              allowed="a finite real number", source=source)
     for key, value in tables["initial"].items():
@@ -163,9 +185,16 @@ def card_text(law: str, options: Mapping[str, Any] | None = None,
 def _check_initial_value(key: str, value: Any, source: str) -> None:
     values = value if isinstance(value, list) else [value]
     for v in values:
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(float(v)):
+        if isinstance(v, bool) or not isinstance(v, int | float) or not _finite(v):
             raise InputError("must be a finite number or a list of finite numbers", key=key,
                              value=value, allowed="finite real numbers", source=source)
+
+
+def _finite(v: int | float) -> bool:
+    try:
+        return math.isfinite(float(v))
+    except OverflowError:  # a TOML integer with hundreds of digits
+        return False
 
 
 def _freeze(v: Any) -> Any:
@@ -177,7 +206,8 @@ def _thaw(m: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _with_source(fn, source: str, table: str):
-    """Run ``fn``; re-raise an InputError with the card's file and a dotted key."""
+    """Run ``fn``; an InputError gets the card's file and a dotted key, and any other
+    TypeError/ValueError a law raises on bad input becomes an InputError naming the table."""
     try:
         return fn()
     except InputError as exc:
@@ -187,6 +217,10 @@ def _with_source(fn, source: str, table: str):
         if key and "." not in key and key != "law":
             key = f"{table}.{key}"
         raise InputError(_bare_message(exc), key=key, value=exc.value, allowed=exc.allowed,
+                         source=source) from None
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"rejected by the law: {exc}", key=table, value=None,
+                         allowed="see the law's parameters and state (granfab laws)",
                          source=source) from None
 
 
@@ -205,6 +239,15 @@ def _bare_message(exc: InputError) -> str:
     return msg
 
 
+def _toml_char(ch: str) -> str:
+    """One character of a TOML basic string: quote, backslash and control characters escaped."""
+    if ch in ('"', "\\"):
+        return "\\" + ch
+    if ord(ch) < 0x20 or ord(ch) == 0x7F:
+        return f"\\u{ord(ch):04x}"
+    return ch
+
+
 def _toml_value(v: Any) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
@@ -216,7 +259,7 @@ def _toml_value(v: Any) -> str:
                              allowed="finite numbers")
         return repr(float(v))
     if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        return '"' + "".join(_toml_char(ch) for ch in v) + '"'
     if isinstance(v, list | tuple | np.ndarray):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     raise InputError("cannot write this value to a card", value=v,
