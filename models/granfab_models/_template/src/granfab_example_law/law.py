@@ -1,0 +1,163 @@
+"""``example_relaxation``: a phenomenological law written as a granfab plugin (the template).
+
+Z relaxes towards a critical value and the fabric towards the direction of the deviatoric
+strain rate, both paced by the deviatoric strain (a Rothenburg & Kruyt 2004 style ODE, here only
+to show the plugin mechanics):
+
+    dZ/ds   = -c_Z (Z - Z_cs) |d gamma/ds|,
+    d a/ds  =  c_a (a_max e - a |d gamma/ds|),
+
+with ``a = (a_c cos 2 theta_c, a_c sin 2 theta_c)``, ``d gamma = ((de_xx - de_yy)/2, de_xy)``
+(tensor shear, compression positive), ``|d gamma|`` its norm and ``e = d gamma`` (so both rates
+are positively homogeneous of degree one, as the protocol requires). The stress rate is linear
+isotropic elasticity with K, G (or the given stress rate). Along a constant-direction shear path
+``Z(gamma) = Z_cs + (Z0 - Z_cs) exp(-c_Z gamma)`` exactly, which the template's test checks.
+
+What a plugin must provide (see ``granfab.laws.protocol``): class attributes ``name``,
+``description``, ``parameters``; the ``state_variables`` property; ``initial_state``; the njit
+``rate_kernel``; ``derived``. Optional: ``tangent_kernel``, ``jacobian_kernel``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from granfab.errors import InputError
+from granfab.laws import EvolutionLaw, LawStatus, Parameter, Variable
+
+_OK = int(LawStatus.OK)
+_NON_FINITE = int(LawStatus.NON_FINITE)
+_NEG_Z = int(LawStatus.NEGATIVE_COORDINATION)
+
+
+@njit(cache=True)
+def relaxation_tangent(params, y, deps, D):
+    """Isotropic tangent from K = params[0], G = params[1] (Voigt, tensor shear)."""
+    K = params[0]
+    G = params[1]
+    for i in range(3):
+        for j in range(3):
+            D[i, j] = 0.0
+    D[0, 0] = K + G
+    D[0, 1] = K - G
+    D[1, 0] = K - G
+    D[1, 1] = K + G
+    D[2, 2] = 2.0 * G
+    return _OK
+
+
+@njit(cache=True)
+def relaxation_rate(params, y, deps, dsig, stress_given, out):
+    """dy/ds of the example law; returns a LawStatus code (never raises)."""
+    K, G, c_Z, Z_cs, c_a, a_max = params[0], params[1], params[2], params[3], params[4], params[5]
+    for k in range(9):
+        if not math.isfinite(y[k]):
+            return _NON_FINITE
+    if y[6] <= 0.0:
+        return _NEG_Z
+    out[0] = deps[0]
+    out[1] = deps[1]
+    out[2] = deps[2]
+    if stress_given:
+        out[3] = dsig[0]
+        out[4] = dsig[1]
+        out[5] = dsig[2]
+    else:
+        out[3] = (K + G) * deps[0] + (K - G) * deps[1]
+        out[4] = (K - G) * deps[0] + (K + G) * deps[1]
+        out[5] = 2.0 * G * deps[2]
+    gx = 0.5 * (deps[0] - deps[1])
+    gy = deps[2]
+    g = math.sqrt(gx * gx + gy * gy)
+    out[6] = -c_Z * (y[6] - Z_cs) * g
+    out[7] = c_a * (a_max * gx - y[7] * g)
+    out[8] = c_a * (a_max * gy - y[8] * g)
+    return _OK
+
+
+@njit(cache=True)
+def relaxation_jacobian(params, y, deps, dsig, stress_given, J):
+    """J = d(rate)/dy: only the structure rows depend on the state, linearly."""
+    for i in range(J.shape[0]):
+        for j in range(J.shape[1]):
+            J[i, j] = 0.0
+    gx = 0.5 * (deps[0] - deps[1])
+    g = math.sqrt(gx * gx + deps[2] * deps[2])
+    J[6, 6] = -params[2] * g
+    J[7, 7] = -params[4] * g
+    J[8, 8] = -params[4] * g
+    return _OK
+
+
+class ExampleRelaxationLaw(EvolutionLaw):
+    """Coordination relaxation towards Z_cs, fabric towards the shear direction (example)."""
+
+    name = "example_relaxation"
+    description = "template plugin: Z relaxes to Z_cs and a_c to a_max with the shear strain"
+    parameters = (
+        Parameter("K", 1.0e6, "Pa", 0.0, math.inf, "2D bulk modulus"),
+        Parameter("G", 5.0e5, "Pa", 0.0, math.inf, "shear modulus"),
+        Parameter("c_Z", 300.0, "-", 0.0, 1.0e6, "relaxation rate of Z per unit shear strain"),
+        Parameter("Z_cs", 3.2, "-", 0.0, 12.0, "critical-state coordination number"),
+        Parameter("c_a", 300.0, "-", 0.0, 1.0e6, "relaxation rate of the fabric"),
+        Parameter("a_max", 0.4, "-", 0.0, 1.0, "fabric anisotropy reached in steady shear"),
+    )
+    outputs = (
+        Variable("p", "Pa", "mean stress"),
+        Variable("q", "Pa", "deviator radius"),
+        Variable("Z", "-", "coordination number"),
+        Variable("a_c", "-", "fabric anisotropy"),
+        Variable("theta_c", "rad", "major fabric direction"),
+    )
+    _state_variables = (
+        Variable("Z", "-", "coordination number", 0.0, math.inf),
+        Variable("a_c_x", "-", "a_c cos 2 theta_c", -1.0, 1.0),
+        Variable("a_c_y", "-", "a_c sin 2 theta_c", -1.0, 1.0),
+    )
+    initial_keys = ("strain", "stress", "Z", "a_c", "theta_c")
+
+    @property
+    def state_variables(self) -> tuple[Variable, ...]:
+        return self._state_variables
+
+    def initial_state(self, params: np.ndarray, initial: Mapping[str, Any]) -> np.ndarray:
+        y = np.zeros(self.n_state)
+        for key, sl in (("strain", slice(0, 3)), ("stress", slice(3, 6))):
+            v = np.asarray(initial.get(key, (0.0, 0.0, 0.0)), dtype=float)
+            if v.shape != (3,):
+                raise InputError("must be three numbers [xx, yy, xy]", key=f"initial.{key}",
+                                 value=initial.get(key), allowed="[xx, yy, xy]")
+            y[sl] = v
+        a_c = float(initial.get("a_c", 0.0))
+        th = float(initial.get("theta_c", 0.0))
+        y[6] = float(initial.get("Z", 4.0))
+        y[7] = a_c * math.cos(2.0 * th)
+        y[8] = a_c * math.sin(2.0 * th)
+        return y
+
+    @property
+    def rate_kernel(self):
+        return relaxation_rate
+
+    @property
+    def tangent_kernel(self):
+        return relaxation_tangent
+
+    @property
+    def jacobian_kernel(self):
+        return relaxation_jacobian
+
+    def derived(self, params: np.ndarray, y: np.ndarray) -> dict[str, np.ndarray]:
+        y = np.asarray(y, dtype=float)
+        return {
+            "p": 0.5 * (y[..., 3] + y[..., 4]),
+            "q": np.hypot(0.5 * (y[..., 3] - y[..., 4]), y[..., 5]),
+            "Z": y[..., 6],
+            "a_c": np.hypot(y[..., 7], y[..., 8]),
+            "theta_c": np.mod(0.5 * np.arctan2(y[..., 8], y[..., 7]), np.pi),
+        }
