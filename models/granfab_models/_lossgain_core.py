@@ -267,6 +267,21 @@ def stress_rate(params, Z, deps, dsig, stress_given, out):
     out[5] = 2.0 * G * deps[2]
 
 
+@njit(cache=True)
+def isotropic_tangent(params, Z, D):
+    """The 3x3 isotropic tangent (Voigt, tensor shear) of the law's stiffness at Z."""
+    K, G, _, _ = moduli(params, Z)
+    for i in range(3):
+        for j in range(3):
+            D[i, j] = 0.0
+    D[0, 0] = K + G
+    D[0, 1] = K - G
+    D[1, 0] = K - G
+    D[1, 1] = K + G
+    D[2, 2] = 2.0 * G
+    return _OK
+
+
 # -- closure: normal part of the deviator -------------------------------------------------------
 @njit(cache=True)
 def closure_kappa(params):

@@ -37,6 +37,7 @@ from numba import njit
 from granfab.errors import InputError
 from granfab.laws import LawStatus, Variable
 from granfab_models import _lossgain_core as core
+from granfab_models._grid_jacobian import grid_jacobian, grid_tangent
 from granfab_models._lossgain_base import LossGainFamily
 from granfab_models._lossgain_core import (
     FIXED_POINT_ITERATIONS,
@@ -525,6 +526,16 @@ class LossGainLaw(LossGainFamily):
     @property
     def rate_kernel(self):
         return grid_rate
+
+    @property
+    def tangent_kernel(self):
+        return grid_tangent
+
+    @property
+    def jacobian_kernel(self):
+        """Analytic for the omega_n closure; None (finite differences) for kappa closures,
+        whose fabric feedback goes through a fixed point."""
+        return grid_jacobian if self.closure is core.Closure.OMEGA_N else None
 
     @property
     def max_step_kernel(self):

@@ -28,6 +28,7 @@ from numba import njit
 from granfab.errors import InputError
 from granfab.laws import Variable
 from granfab_models import _lossgain_core as core
+from granfab_models._grid_jacobian import second_order_tangent
 from granfab_models._lossgain_base import LossGainFamily
 from granfab_models._lossgain_core import (
     FIXED_POINT_ITERATIONS,
@@ -338,6 +339,10 @@ class LossGain2ndLaw(LossGainFamily):
     @property
     def rate_kernel(self):
         return second_order_rate
+
+    @property
+    def tangent_kernel(self):
+        return second_order_tangent
 
     @property
     def max_step_kernel(self):

@@ -1,0 +1,105 @@
+"""Every analytic Jacobian (and tangent) equals central finite differences of the rate kernel."""
+
+import importlib
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from granfab.laws import get_law
+
+TEMPLATE_SRC = Path(__file__).resolve().parents[1] / "models/granfab_models/_template/src"
+K = 24
+
+CASES = [
+    ("frozen", {}, {"K": 3.0, "G": 2.0}, True),
+    ("loss_gain", {"bins": K}, {"omega_n": 0.85, "rho_g": 3.0}, True),
+    ("loss_gain", {"bins": K}, {"omega_n": 0.7, "s_f": 0.6, "P0_slope": 0.8, "rho_g": 1.0}, True),
+    ("loss_gain", {"bins": K, "stiffness": "hs", "pdf": "linear"},
+     {"P0": 0.6, "omega_n": 0.9, "k_n": 1e3, "k_t": 5e2, "beta_K": 0.5, "beta_G": 0.3}, False),
+    ("loss_gain", {"bins": K, "reservoir": True}, {"omega_n": 0.8, "rho_g": 2.0,
+                                                  "reservoir_gap": 0.01}, True),
+    ("loss_gain", {"bins": K, "project_second_order": True, "stiffness": "hs"},
+     {"omega_n": 0.8, "s_f": 0.3, "k_n": 1e3}, False),
+    ("loss_only", {"bins": K}, {"omega_n": 1.0}, True),
+]
+
+
+def _state(law, params):
+    init = {"stress": [1.3, 0.8, 0.15], "Z": 4.0, "a_c": 0.2, "theta_c": 0.3}
+    if getattr(law, "reservoir", False):
+        init["reservoir"] = 0.1
+    return law.initial_state(params, init)
+
+
+def _rate(law, params, y, deps, dsig, given):
+    out = np.empty_like(y)
+    assert law.rate_kernel(params, y, deps, dsig, given, out) == 0
+    return out
+
+
+@pytest.mark.parametrize(("name", "options", "values", "given"), CASES)
+def test_jacobian_equals_central_differences(name, options, values, given):
+    law = get_law(name, **options)
+    params = law.pack_parameters(values)
+    y = _state(law, params)
+    deps = np.array([1e-3, -6e-4, 2e-4])
+    dsig = np.array([0.2, -0.05, 0.03])
+    jac = law.jacobian_kernel
+    assert jac is not None
+    J = np.empty((law.n_state, law.n_state))
+    assert jac(params, y, deps, dsig, given, J) == 0
+    Jfd = np.empty_like(J)
+    for j in range(law.n_state):
+        h = 1e-6 * max(abs(y[j]), 1e-2)
+        e = np.zeros_like(y)
+        e[j] = h
+        Jfd[:, j] = (_rate(law, params, y + e, deps, dsig, given)
+                     - _rate(law, params, y - e, deps, dsig, given)) / (2 * h)
+    scale = np.abs(Jfd).max()
+    if name == "frozen":  # the structure is fixed and the stress rate state-free: J = 0
+        assert scale == 0.0 and np.all(J == 0.0)
+        return
+    assert scale > 0.0
+    np.testing.assert_allclose(J, Jfd, rtol=1e-5, atol=1e-7 * scale)
+
+
+@pytest.mark.parametrize("name", ["frozen", "loss_gain", "loss_gain_2nd"])
+def test_tangent_equals_the_stress_rate_derivative(name):
+    law = get_law(name, stiffness="hs") if name != "frozen" else get_law(name)
+    params = law.pack_parameters({"k_n": 1e6} if name != "frozen" else {"K": 3.0, "G": 2.0})
+    y = _state(law, params)
+    D = np.empty((3, 3))
+    assert law.tangent_kernel(params, y, np.array([1e-3, 0, 0]), D) == 0
+    for j in range(3):
+        e = np.zeros(3)
+        e[j] = 1e-6
+        col = (_rate(law, params, y, e, np.zeros(3), False)[3:6]
+               - _rate(law, params, y, -e, np.zeros(3), False)[3:6]) / 2e-6
+        np.testing.assert_allclose(D[:, j], col, rtol=1e-8)
+
+
+def test_template_jacobian_equals_central_differences(monkeypatch):
+    monkeypatch.syspath_prepend(str(TEMPLATE_SRC))
+    mod = importlib.import_module("granfab_example_law.law")
+    try:
+        law = mod.ExampleRelaxationLaw()
+        params = law.pack_parameters({})
+        y = law.initial_state(params, {"stress": [1.0, 1.0, 0.0], "Z": 4.0, "a_c": 0.1})
+        deps = np.array([1e-3, -2e-4, 3e-4])
+        J = np.empty((9, 9))
+        assert law.jacobian_kernel(params, y, deps, np.zeros(3), False, J) == 0
+        for j in range(9):
+            e = np.zeros(9)
+            e[j] = 1e-6
+            col = (_rate(law, params, y + e, deps, np.zeros(3), False)
+                   - _rate(law, params, y - e, deps, np.zeros(3), False)) / 2e-6
+            np.testing.assert_allclose(J[:, j], col, rtol=1e-7, atol=1e-9)
+    finally:
+        for m in [m for m in sys.modules if m.startswith("granfab_example_law")]:
+            del sys.modules[m]
+
+
+def test_kappa_closure_has_no_analytic_jacobian_so_the_driver_uses_differences():
+    assert get_law("loss_gain", closure="kappa").jacobian_kernel is None
