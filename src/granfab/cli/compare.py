@@ -1,0 +1,148 @@
+"""``granfab calibrate``, ``granfab compare`` and ``granfab chart work-precision``.
+
+* ``calibrate RUN.h5 [--law NAME] -o CARD.toml``: a model card from a DEM run.
+* ``compare RUN.h5 DRIVE.h5 [DRIVE2.h5 ...] -o FIG.png [--json]``: model against DEM, with the
+  errors of the changes of Z, a_c and eta at a few strains.
+* ``chart work-precision CARD.toml PATH -o FIG.png [--json] [--tolerance T]``: cost against
+  error for each integrator, the failures listed, and the cheapest setting meeting ``T``.
+With ``--json`` the last line of standard output is one JSON object.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from granfab.errors import InputError
+
+CHECK_STRAINS = (1e-4, 2e-4, 5e-4, 1e-3, 2e-3)
+
+
+def register(sub) -> None:
+    p = sub.add_parser("calibrate", help="a model card from a DEM run file")
+    p.add_argument("run", help="DEM run file (granfab.run/1)")
+    p.add_argument("--law", default="loss_gain_2nd", help="loss_gain_2nd (default) or loss_gain")
+    p.add_argument("--window", type=float, default=2e-4, help="axial strain fitted (2e-4)")
+    p.add_argument("--bins", type=int, default=72, help="angular bins of loss_gain (72)")
+    p.add_argument("-o", "--out", required=True, help="model card to write (TOML)")
+    p.add_argument("--json", action="store_true", help="one-line JSON summary last on stdout")
+    p.set_defaults(func=run_calibrate)
+
+    p = sub.add_parser("compare", help="model against DEM: figure and error metrics")
+    p.add_argument("run", help="DEM run file")
+    p.add_argument("drives", nargs="+", help="one or more drive files")
+    p.add_argument("-o", "--out", required=True, help="figure to write (PNG)")
+    p.add_argument("--json", action="store_true", help="one-line JSON summary last on stdout")
+    p.set_defaults(func=run_compare)
+
+    p = sub.add_parser("chart", help="speed-against-accuracy charts")
+    chart = p.add_subparsers(dest="chart", metavar="CHART", parser_class=sub._parser_class)
+    w = chart.add_parser("work-precision", help="cost against error for every integrator")
+    w.add_argument("card", help="model card TOML")
+    w.add_argument("path", help="load path TOML, CSV or DEM run file")
+    w.add_argument("-o", "--out", required=True, help="figure to write (PNG)")
+    w.add_argument("--tolerance", type=float, default=1e-4,
+                   help="report the cheapest setting with an end error below this (1e-4)")
+    w.add_argument("--repeats", type=int, default=3, help="timed repeats per setting (3)")
+    w.add_argument("--json", action="store_true", help="one-line JSON summary last on stdout")
+    w.set_defaults(func=run_work_precision)
+    p.set_defaults(func=lambda args: _missing_chart())
+
+
+def _missing_chart() -> int:
+    raise InputError("say which chart", key="chart", value=None, allowed="work-precision")
+
+
+def _finite(obj):
+    """JSON-safe copy: NaN and infinities become None."""
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, float | np.floating):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+def _out_folder_exists(path: str) -> None:
+    folder = Path(path).resolve().parent
+    if not folder.is_dir():
+        raise InputError("the output folder does not exist", key="--out", value=path,
+                         allowed="a path in an existing folder")
+
+
+def run_calibrate(args) -> int:
+    from granfab.compare.calibrate import calibrate
+
+    _out_folder_exists(args.out)
+    cal = calibrate(args.run, law=args.law, window=args.window, bins=args.bins)
+    cal.write(args.out)
+    summary = {"card": args.out, "law": cal.law, **cal.diagnostics}
+    if args.json:
+        print(json.dumps(_finite(summary)))
+    else:
+        print(f"wrote {args.out}: P0 = {cal.parameters['P0']:.4g}, chi_g = "
+              f"{cal.parameters['chi_g']:.4g}, omega_n = {cal.parameters['omega_n']:.4g}")
+    return 0
+
+
+def run_compare(args) -> int:
+    from granfab_dem.runfile import open_run
+
+    from granfab.compare.metrics import change_errors, path_errors
+    from granfab.compare.plots import plot_model_vs_dem
+    from granfab.io import read_drive
+
+    _out_folder_exists(args.out)
+    with open_run(args.run) as run:
+        dem = {k: np.asarray(run.series(k)) for k in ("strain", "stress", "Z", "a_c")}
+    dem["strain"] = dem["strain"] - dem["strain"][0]
+    models, metrics = {}, {}
+    for file in args.drives:
+        d = read_drive(file)
+        label = f"{d.law} ({Path(file).stem})"
+        models[label] = d.series
+        metrics[label] = {
+            "change_error": change_errors(dem, d.series, CHECK_STRAINS),
+            "path_error": path_errors(dem, d.series),
+        }
+    plot_model_vs_dem(dem, models, args.out, title=Path(args.run).name)
+    if args.json:
+        print(json.dumps(_finite({"figure": args.out, "metrics": metrics})))
+    else:
+        for label, m in metrics.items():
+            print(f"{label}: path error (rms of the change / max DEM change) " + ", ".join(
+                f"{k} {v:.3g}" for k, v in m["path_error"].items()))
+        print(f"wrote {args.out}")
+    return 0
+
+
+def run_work_precision(args) -> int:
+    from granfab.compare.work_precision import cheapest, plot_work_precision, work_precision
+    from granfab.config import load_card
+    from granfab.driver.card import bind
+    from granfab.driver.paths import resolve_path
+
+    _out_folder_exists(args.out)
+    if not (args.tolerance > 0 and math.isfinite(args.tolerance)):
+        raise InputError("must be a positive number", key="--tolerance", value=args.tolerance,
+                         allowed="> 0")
+    mc = load_card(args.card)
+    law, params, y0 = mc.build()
+    wp = work_precision(bind(law, params, y0), resolve_path(args.path), repeats=args.repeats)
+    plot_work_precision(wp, args.out, title=f"{mc.law} on {Path(args.path).name}")
+    pick = cheapest(wp, args.tolerance)
+    if args.json:
+        print(json.dumps(_finite({"figure": args.out, "tolerance": args.tolerance,
+                                  "cheapest": pick, **wp.as_dict()})))
+    else:
+        for o in wp.omissions:
+            print(f"omitted: {o['method']}: {o['reason']}")
+        print(f"cheapest within {args.tolerance:g}: {pick}")
+        print(f"wrote {args.out}")
+    return 0
