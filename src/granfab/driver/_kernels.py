@@ -153,14 +153,33 @@ def check_finite(v):
 
 
 @njit(cache=True)
-def tangent(params, y, deps, D, tmp, tmp2, zero, d, cnt):
-    """The law's tangent at (y, deps), or forward differences of its stress rate."""
+def tangent(params, y, deps, D, tmp, tmp2, zero, d, cnt, first):
+    """The law's tangent at (y, deps), or one built from its stress rate.
+
+    Without a tangent kernel: on the first mixed-control iteration the columns are the stress
+    rates of the unit strain rates (exact, with no differencing error, for a stress rate linear
+    in the strain rate, which is the common case; rate independence makes the scale free);
+    later iterations use forward differences about ``deps`` (the directional tangent of laws
+    whose stiffness depends on the loading direction).
+    """
     st = law_tangent(params, y, deps, D)
     cnt[C_TANGENT] += 1
     if st != NOT_PROVIDED:
         return st
     for i in range(3):
         zero[i] = 0.0  # the stress rate is unused with stress_given False
+    if first:
+        for j in range(3):
+            for i in range(3):
+                d[i] = 0.0
+            d[j] = 1.0
+            st = law_rate(params, y, d, zero, False, tmp2)
+            cnt[C_RHS] += 1
+            if st != 0:
+                return st
+            for i in range(3):
+                D[i, j] = tmp2[3 + i]
+        return 0
     for i in range(3):
         d[i] = deps[i]
     st = law_rate(params, y, d, zero, False, tmp)
@@ -213,7 +232,7 @@ def mixed_rate(params, y, E, S, Rr, mode, Einv, gs, out, aux, cnt, opt, finfo, M
     maxit = int(opt[O_MIXED_MAXIT])
     for it in range(maxit):
         cnt[C_MIXED_ITER] += 1
-        st = tangent(params, y, deps, D, work[0], work[1], M3[12], M3[13], cnt)
+        st = tangent(params, y, deps, D, work[0], work[1], M3[12], M3[13], cnt, it == 0)
         if st != 0:
             aux[A_LAW_STATUS] = st
             return LAW_FAILURE
