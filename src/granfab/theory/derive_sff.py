@@ -139,15 +139,18 @@ def coaxial(closure: str):
     return f0, an, at
 
 
-def _check_coaxial_reduction():
-    """The general inversions reduce to the coaxial formulas at θ_c = 0, sxy = 0."""
-    sub = {theta_c: 0, sxy: 0, sd: q}
-    for closure, gen in (("omega", general_omega), ("kappa", general_kappa),
-                         ("best_fit", general_best_fit)):
-        out = gen()
-        f0c, anc, atc = coaxial(closure)
-        for a, b in ((out[0], f0c), (out[1], anc), (out[3], atc)):
-            assert sp.simplify(a.subs(sub) - b) == 0, closure
+def _check_coaxial_reduction(general):
+    """The general inversions reduce to the coaxial formulas at θ_c = 0, sxy = 0 (checked in
+    exact rational arithmetic at two points)."""
+    for point in ({p: sp.Rational(3, 2), q: sp.Rational(2, 5), a_c: sp.Rational(1, 7)},
+                  {p: sp.Rational(1, 1), q: -sp.Rational(1, 3), a_c: -sp.Rational(2, 9)}):
+        sub = {theta_c: 0, sxy: 0, sd: q, Z: 4, phi: sp.Rational(4, 5), R2: sp.Rational(1, 3),
+               ell: sp.Rational(3, 2), omega_n: sp.Rational(7, 8), kappa: sp.Rational(1, 6)}
+        for closure, out in general.items():
+            f0c, anc, atc = coaxial(closure)
+            for a, b in ((out[0], f0c), (out[1], anc), (out[3], atc)):
+                diff = (a.subs(sub).subs(point) - b.subs(sub).subs(point))
+                assert sp.nsimplify(sp.simplify(diff)) == 0, closure
 
 
 GENERAL_OUT = (
@@ -163,16 +166,18 @@ GENERAL_OUT = (
 
 
 def kernel_specs():
-    _check_coaxial_reduction()
+    general = {"omega": general_omega(), "kappa": general_kappa(),
+               "best_fit": general_best_fit()}
+    _check_coaxial_reduction(general)
     base = (p, sd, sxy, Z, phi, R2, ell, a_c, theta_c)
     specs = []
-    for name, gen, extra, what in (
-        ("omega", general_omega, (omega_n,), "ω_n closure (s^n = ω_n s)"),
-        ("kappa", general_kappa, (kappa,), "κ closure (a_t e^{2iθ_t} = κ a_n e^{2iθ_n})"),
-        ("best_fit", general_best_fit, (), "best-fit (minimum-norm) forces, a_t = a_n"),
+    for name, extra, what in (
+        ("omega", (omega_n,), "ω_n closure (s^n = ω_n s)"),
+        ("kappa", (kappa,), "κ closure (a_t e^{2iθ_t} = κ a_n e^{2iθ_n})"),
+        ("best_fit", (), "best-fit (minimum-norm) forces, a_t = a_n"),
     ):
         args = tuple((s, ARG_DOC[s]) for s in base + extra)
-        exprs = gen()
+        exprs = general[name]
         outs = [(n, e, d) for (n, d), e in zip(GENERAL_OUT, exprs)]
         if name == "best_fit":
             outs.append(("ft0", exprs[8], "uniform tangential force from the skew part [N/m]"))

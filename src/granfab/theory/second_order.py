@@ -74,17 +74,20 @@ def pos_part_integrals(A, B, a):
 
 @njit(cache=True)
 def _regularised(p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy):
-    """Half-widths, with a tiny deviatoric amplitude where a driver has none (see module)."""
+    """Half-widths, and a tiny deviatoric amplitude where a driver has none (see module).
+
+    The half-width is computed from the unperturbed driver, so a driver that is zero or negative
+    everywhere contributes exactly zero.
+    """
     A_L = -(dp - depsv * p)
     sdd, sdxy = dsnd - depsv * snd, dsnxy - depsv * snxy
+    phis_L = positive_half_width(A_L, 2.0 * math.hypot(sdd, sdxy))
     if sdd == 0.0 and sdxy == 0.0:
         dsnd = depsv * snd + max(0.5e-13 * abs(A_L), 1e-150)
-        sdd = dsnd - depsv * snd
-    phis_L = positive_half_width(A_L, 2.0 * math.hypot(sdd, sdxy))
     A_G = 0.5 * depsv
+    phis_G = positive_half_width(A_G, math.hypot(de_d, de_xy))
     if de_d == 0.0 and de_xy == 0.0:
         de_d = max(1e-13 * abs(A_G), 1e-150)
-    phis_G = positive_half_width(A_G, math.hypot(de_d, de_xy))
     return dsnd, de_d, phis_L, phis_G
 
 
