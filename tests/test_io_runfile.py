@@ -297,3 +297,33 @@ def test_working_file_is_hidden_until_close(tmp_path):
     assert names and all(n.startswith(".run.h5.") and n.endswith(".tmp") for n in names)
     w.close()
     assert os.listdir(tmp_path) == ["run.h5"]
+
+
+def test_kill_during_checkpoint_keeps_previous_checkpoint(tmp_path):
+    """SIGKILL while the new sidecar is being written: the old sidecar survives and resumes."""
+    out = tmp_path / "run.h5"
+    script = textwrap.dedent(
+        f"""
+        import os, signal, sys
+        sys.path.insert(0, {str(Path(__file__).parent)!r})
+        from granfab_dem import runfile
+        from test_io_runfile import RunWriter, SCENE, THETA, np, output, state, write_outputs
+        w = RunWriter({str(out)!r}, scene_text=SCENE, seed=7, attrs={{"n_particles": 4}})
+        w.set_hist_edges(theta_edges=THETA, force_edges=np.linspace(0, 4, 6))
+        write_outputs(w, 0, 2)
+        w.append(*output(2))
+        w.write_snapshot(2, **__import__("test_io_runfile").snapshot(2))
+        def die(*args, **kwargs):
+            os.kill(os.getpid(), signal.SIGKILL)
+        runfile._write_checkpoint_group = die     # dies after the copy, before the rename
+        w.write_checkpoint(*state(2))
+        """
+    )
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, timeout=60)
+    assert proc.returncode == -9, proc.stderr.decode()
+    with open_run(checkpoint_path(out)) as ck:
+        assert ck.n_outputs == 2 and ck.checkpoint()[1] == state(1)[1]
+    with RunWriter.resume(out) as w:
+        write_outputs(w, 2, 5)
+    (tmp_path / "ref").mkdir()
+    assert run_digest(out) == run_digest(write_run(tmp_path / "ref" / "run.h5"))
