@@ -112,6 +112,10 @@ UNITS: dict[str, str] = {
     "contacts": "1", "contact_forces": "N/m",
 }  # fmt: skip
 
+#: output rows buffered in memory before they are written (a kill loses at most these, and
+#: resume never needs them: it starts from the last checkpoint, which flushes)
+FLUSH_ROWS = 64
+
 RESERVED_ATTRS = frozenset(
     {
         "schema", "granfab_version", "created", "scene", "seed", "numpy_version",
@@ -229,6 +233,7 @@ class RunWriter:
         self.resumed_checkpoint: tuple[dict[str, np.ndarray], dict[str, Any]] | None = None
         self._closed = False
         self._units: dict[str, str] = {}
+        self._pending: list[tuple[dict, dict]] = []  # output rows not yet in the working file
 
     # -- resume ------------------------------------------------------------------------------
 
@@ -399,20 +404,31 @@ class RunWriter:
             raise ValueError("run file: give hist at every output point or at none")
         srows, sspec = self._rows("series", series, self._series_spec)
         hrows, hspec = self._rows("hist", hist, self._hist_spec) if hist else ({}, None)
-        for group, rows in (("series", srows), ("hist", hrows)):
+        self._pending.append((srows, hrows))
+        self._series_spec, self._hist_spec = sspec, hspec
+        self._n += 1
+        if len(self._pending) >= FLUSH_ROWS:
+            self._flush()
+        return self._n - 1
+
+    def _flush(self) -> None:
+        """Write the buffered output rows (one resize and write per dataset)."""
+        if not self._pending:
+            return
+        n0 = self._n - len(self._pending)
+        for slot, group in enumerate(("series", "hist")):
             g = self._f[group]
-            for name, row in rows.items():
+            for name in self._pending[0][slot]:
+                block = np.stack([rows[slot][name] for rows in self._pending])
                 if name not in g:
-                    ds = create_dataset(g, name, row[None][:0], extendable=True)
+                    ds = create_dataset(g, name, block[:0], extendable=True)
                     if self._unit(name):
                         ds.attrs["units"] = self._unit(name)
                 ds = g[name]
-                ds.resize(self._n + 1, axis=0)
-                ds[self._n] = row
-        self._series_spec, self._hist_spec = sspec, hspec
-        self._n += 1
+                ds.resize(self._n, axis=0)
+                ds[n0 : self._n] = block
         self._f.attrs["n_outputs"] = self._n
-        return self._n - 1
+        self._pending.clear()
 
     def write_snapshot(
         self,
@@ -492,6 +508,7 @@ class RunWriter:
         for key, value in arrs.items():
             if value.dtype.kind not in "biuf":
                 raise ValueError(f"checkpoint array {key!r}: dtype {value.dtype} not numeric")
+        self._flush()
         self._f.close()
         side = checkpoint_path(self.path)
         try:
@@ -517,6 +534,7 @@ class RunWriter:
         status = RunStatus(status)
         if status is RunStatus.RUNNING:
             raise ValueError("close: status 'running' is not a final status")
+        self._flush()
         self._f.attrs["status"] = status.value
         self._f.attrs["message"] = str(message)
         self._f.attrs["n_outputs"] = self._n
