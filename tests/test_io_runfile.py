@@ -327,3 +327,8 @@ def test_kill_during_checkpoint_keeps_previous_checkpoint(tmp_path):
         write_outputs(w, 2, 5)
     (tmp_path / "ref").mkdir()
     assert run_digest(out) == run_digest(write_run(tmp_path / "ref" / "run.h5"))
+
+
+def test_output_folder_missing_is_an_input_error(tmp_path):
+    with pytest.raises(InputError, match="folder does not exist"):
+        RunWriter(tmp_path / "no" / "run.h5", scene_text=SCENE, seed=1)

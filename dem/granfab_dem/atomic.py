@@ -52,6 +52,7 @@ def temporary_name(final: str | os.PathLike[str]) -> Path:
     result.
     """
     final = Path(final)
+    check_output_path(final)
     while True:
         tmp = final.parent / f".{final.name}.{secrets.token_hex(6)}{TMP_SUFFIX}"
         try:  # mode 0o666 & ~umask, like a file opened normally (mkstemp would give 0o600)
@@ -97,7 +98,8 @@ def _remove_quietly(path: Path) -> None:
         path.unlink()
 
 
-def _check_folder(final: Path) -> None:
+def check_output_path(final: Path) -> None:
+    """InputError unless ``final`` can be written: its folder exists and it is not a folder."""
     from granfab_dem.errors import InputError
 
     if not final.parent.is_dir():
@@ -125,7 +127,6 @@ def atomic_path(final: str | os.PathLike[str]) -> Iterator[Path]:
         InputError: the folder of ``final`` does not exist, or ``final`` is a folder.
     """
     final = Path(final)
-    _check_folder(final)
     tmp = temporary_name(final)
     try:
         yield tmp
