@@ -86,10 +86,14 @@ def _rose(ax, edges, counts, colour, title):
     c = np.concatenate([counts, counts])
     ax.bar(theta, c, width=np.concatenate([width, width]), color=colour, alpha=0.8,
            edgecolor="white", linewidth=0.5)
-    ax.set_title(title, fontsize=9)
+    ax.set_title(title, fontsize=9, pad=12)
     ax.set_xticks(np.deg2rad([0, 45, 90, 135, 180, 225, 270, 315]))
     ax.set_xticklabels(["x", "", "y", "", "", "", "", ""], fontsize=8)
-    ax.tick_params(axis="y", labelsize=6)
+    from matplotlib.ticker import MaxNLocator
+
+    ax.yaxis.set_major_locator(MaxNLocator(3, integer=True))
+    ax.set_rlabel_position(112.5)
+    ax.tick_params(axis="y", labelsize=6, colors="0.35")
 
 
 def draw_packing(ax, snap, lost_pairs, gained_pairs, *, max_width: float = 3.0):
@@ -109,19 +113,25 @@ def draw_packing(ax, snap, lost_pairs, gained_pairs, *, max_width: float = 3.0):
     if "contact_forces" in snap and len(pairs):
         fn = np.asarray(snap["contact_forces"], dtype=float)[:, 0]
         mean = fn[fn > 0].mean() if np.any(fn > 0) else 1.0
-        lw = np.clip(fn / mean, 0.0, 4.0) * (max_width / 4.0)
-        ax.add_collection(LineCollection(seg, linewidths=lw, colors=CHAIN_COLOUR,
-                                         capstyle="round"))
+        xi = np.clip(fn / mean, 0.0, 4.0)
+        grey = np.clip(0.75 - 0.25 * xi, 0.0, 0.75)  # strong chains dark, weak ones light
+        ax.add_collection(LineCollection(seg, linewidths=xi * (max_width / 4.0) + 0.15,
+                                         colors=np.stack([grey] * 3, axis=1),
+                                         capstyle="round", zorder=2))
     for p, colour in ((lost_pairs, LOST_COLOUR), (gained_pairs, GAINED_COLOUR)):
         if len(p):
             s, _ = _segments(snap, np.asarray(p, dtype=np.int64).reshape(-1, 2))
-            ax.add_collection(LineCollection(s, linewidths=1.4, colors=colour, alpha=0.9))
+            ax.add_collection(LineCollection(s, linewidths=2.2, colors=colour, zorder=3))
+            ends = s.reshape(-1, 2)
+            ax.plot(ends[:, 0], ends[:, 1], "o", ms=2.0, color=colour, zorder=3)
     pad = 0.03 * float(np.max(np.abs(corners)))
     ax.set_xlim(corners[:, 0].min() - pad, corners[:, 0].max() + pad)
     ax.set_ylim(corners[:, 1].min() - pad, corners[:, 1].max() + pad)
     ax.set_aspect("equal")
     ax.set_xticks([])
     ax.set_yticks([])
+    for spine in ax.spines.values():
+        spine.set_visible(False)
 
 
 def show_run(run_path, a: float, b: float, out, *, dpi: int = 150) -> dict:
@@ -162,8 +172,8 @@ def show_run(run_path, a: float, b: float, out, *, dpi: int = 150) -> dict:
         lost_dir = _dirs(snap_b, lost_pairs)
         gained_dir = _dirs(snap_b, gained_pairs)
 
-    fig = plt.figure(figsize=(12.5, 7.5))
-    grid = fig.add_gridspec(3, 2, width_ratios=[2.6, 1.0], hspace=0.45, wspace=0.08)
+    fig = plt.figure(figsize=(11.5, 8.0))
+    grid = fig.add_gridspec(3, 2, width_ratios=[3.0, 1.0], hspace=0.5, wspace=0.02)
     ax = fig.add_subplot(grid[:, 0])
     draw_packing(ax, snap_b, lost_pairs, gained_pairs)
     ea, eb = strain[ka, 0], strain[kb, 0]
