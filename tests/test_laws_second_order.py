@@ -7,6 +7,7 @@ The difference at larger loading (the cos 4theta content the projection throws a
 """
 
 import numpy as np
+import pytest
 from _laws_helpers import drained_stress_rate
 
 from granfab.laws import get_law
@@ -64,3 +65,34 @@ def test_second_order_difference_at_large_loading_is_reported(record_property, c
                                                "rel_diff_dZ": dz, "rel_diff_da_c": da})
     assert zg < 4.0 and z2 < 4.0 and ag > 0.05 and a2 > 0.05  # both lose lateral contacts
     assert dz > 1e-4 or da > 1e-4  # the projection does change the result at large loading
+
+
+@pytest.mark.parametrize("closure", ["omega_n", "kappa"])
+@pytest.mark.parametrize("s_f", [0.0, 0.5])
+def test_second_order_rates_equal_the_grid_at_a_second_order_state(closure, s_f):
+    """At a state the grid can hold exactly (a second-order density), both laws integrate the
+    same directional rates; the grid's midpoint rule with 8000 bins is the reference."""
+    values = {"rho_g": 2.0, "a_g": 0.3, "theta_g": 0.7, "chi_g": 1.3, "s_f": s_f,
+              "P0_slope": 0.5, **({"omega_n": 0.8} if closure == "omega_n" else {"kappa": 0.3})}
+    init = {"stress": [1.4, 0.8, 0.2], "Z": 4.0, "a_c": 0.25, "theta_c": 0.4}
+    deps = np.array([1e-3, -7e-4, 3e-4])
+    dsig = np.array([0.3, -0.1, 0.05])
+    rates = {}
+    for name in ("loss_gain", "loss_gain_2nd"):
+        law = get_law(name, bins=8000, closure=closure) if name == "loss_gain" else \
+            get_law(name, closure=closure)
+        params = law.pack_parameters(values)
+        y = law.initial_state(params, init)
+        out = np.empty_like(y)
+        assert law.rate_kernel(params, y, deps, dsig, True, out) == 0
+        if name == "loss_gain":
+            e = np.exp(2j * law.bin_centres)
+            dZ, dW = out[6:].sum(), 2 * (out[6:] * e).sum()
+        else:
+            Z = y[6]
+            dZ = out[6]
+            dW = out[6] * (y[7] + 1j * y[8]) + Z * (out[7] + 1j * out[8])
+        rates[name] = (dZ, dW)
+    (zg, wg), (z2, w2) = rates["loss_gain"], rates["loss_gain_2nd"]
+    assert z2 == pytest.approx(zg, rel=1e-6)
+    assert abs(w2 - wg) < 1e-6 * abs(wg)

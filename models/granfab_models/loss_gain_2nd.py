@@ -9,7 +9,8 @@ theta_c))``; the same rate-form loss and gain laws as ``loss_gain`` (see its doc
 :mod:`granfab_models._lossgain_core`) are integrated over direction, and the harmonics 0 and 2 of
 the result give ``dZ`` and ``d(Z a_c e^{2i theta_c})`` (THEORY §5.1). The loss sector is the arc
 where ``dg - d eps_v g < 0`` (a single harmonic, so its ends are exact); the smooth integrand on
-it is integrated by Gauss-Legendre (10 nodes), and so is the gain sector (``d eps_nn > 0``).
+it is integrated by Romberg's rule on 32 equal steps (nodes by rotation, no transcendental
+function per node), and so is the gain sector (``d eps_nn > 0``).
 With scatter (``s_f > 0`` or ``s_g > 0``) the integrand is smooth on the whole circle and the
 periodic trapezoidal rule (48 nodes) is used. What the projection loses (the cos 4 theta content
 that sector-shaped losses create, THEORY §7.2) is the price of the two variables; the tests
@@ -50,30 +51,72 @@ from granfab_models._lossgain_core import (
 )
 
 _OK = core._OK
-_GL_T, _GL_W = np.polynomial.legendre.leggauss(10)
-_GL_HALF = 5
 _TRAP = 48
 _TWO_PI = 2.0 * math.pi
+_TRAP_C = math.cos(_TWO_PI / _TRAP)
+_TRAP_S = math.sin(_TWO_PI / _TRAP)
+
+
+def _romberg_weights(n_levels: int = 4) -> np.ndarray:
+    """Weights of Romberg's rule with 2**n_levels equal intervals on [-1, 1] (all levels used)."""
+    n = 2**n_levels
+    weights = []
+    for j in range(n + 1):
+        f = np.zeros(n + 1)
+        f[j] = 1.0
+        table = []
+        for k in range(n_levels + 1):
+            m = 2**k
+            v = f[:: n // m]
+            table.append(2.0 / m * (v.sum() - 0.5 * (v[0] + v[-1])))
+        for level in range(1, n_levels + 1):
+            table = [(4**level * table[i + 1] - table[i]) / (4**level - 1)
+                     for i in range(len(table) - 1)]
+        weights.append(table[0])
+    return np.array(weights)
+
+
+_LEVELS = 5
+_ROMBERG = _romberg_weights(_LEVELS)  # 33 nodes, 32 equal steps
+_N_ARC = _ROMBERG.shape[0] - 1
+_HALVINGS = _LEVELS - 1  # step = 2 hw / 2**_LEVELS = hw / 2**_HALVINGS
 
 
 @njit(cache=True)
 def _arc(H0, H1, H2):
-    """Where H0 + H1 cos phi + H2 sin phi < 0: (kind, centre, half-width); kind 0 none,
-    1 arc, 2 whole circle."""
-    R = math.hypot(H1, H2)
+    """Where H0 + H1 cos phi + H2 sin phi < 0, without transcendental functions.
+
+    Returns (kind, cos a, sin a, cos step, sin step, unused): kind 0 nowhere, 1 an arc
+    [a, a + 2 hw] cut into 2**_LEVELS equal steps, 2 the whole circle. The arc is centred on
+    -(H1, H2)/R with cos hw = H0/R; the step follows from repeated half-angle formulas.
+    """
+    R = math.sqrt(H1 * H1 + H2 * H2)
     if R <= 1e-300 * (1.0 + abs(H0)):
-        return (2 if H0 < 0.0 else 0), 0.0, 0.0
+        return (2 if H0 < 0.0 else 0), 1.0, 0.0, 1.0, 0.0, math.pi
     c = -H0 / R
     if c >= 1.0:
-        return 2, 0.0, 0.0
+        return 2, 1.0, 0.0, 1.0, 0.0, math.pi
     if c <= -1.0:
-        return 0, 0.0, 0.0
-    return 1, math.atan2(H2, H1) + math.pi, math.pi - math.acos(c)
+        return 0, 1.0, 0.0, 1.0, 0.0, 0.0
+    cc = -H1 / R  # centre direction
+    sc = -H2 / R
+    ch = -c  # cos hw, hw in (0, pi)
+    sh = math.sqrt(max(1.0 - c * c, 0.0))
+    ca = cc * ch + sc * sh  # start a = centre - hw
+    sa = sc * ch - cc * sh
+    cs = ch
+    ss = sh
+    # halve the angle: cos(x/2) = sqrt((1 + cos x)/2), sin(x/2) = sin x/(2 cos(x/2))
+    for _ in range(_HALVINGS):
+        c2 = math.sqrt(0.5 * (1.0 + cs))
+        ss = ss / (2.0 * c2)
+        cs = c2
+    return 1, ca, sa, cs, ss, 0.0
 
 
 @njit(cache=True)
 def _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay, spread, c, s):
-    """(status, lost-rate density at phi, m) with weight 1 + ax cos phi + ay sin phi."""
+    """(lost-rate density at phi, m) with weight 1 + ax cos phi + ay sin phi."""
     g = p + 2.0 * (dn * c + sxyn * s)
     m = (dp + 2.0 * (ddn * c + dsxyn * s)) / g - depsv
     br, _, _ = loss_bracket(m, spread)
@@ -89,58 +132,51 @@ def _loss_moments(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay
     sf = params[I_SF]
     if sf > 0.0:
         m2 = 0.0
-        for j in range(_TRAP):
-            ph = _TWO_PI * j / _TRAP
+        c = 1.0
+        s = 0.0
+        for _ in range(_TRAP):
             _, m = _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay,
-                               0.0, math.cos(ph), math.sin(ph))
+                               0.0, c, s)
             m2 += m * m
+            c, s = c * _TRAP_C - s * _TRAP_S, s * _TRAP_C + c * _TRAP_S
         spread = sf * math.sqrt(m2 / _TRAP)
-        for j in range(_TRAP):
-            ph = _TWO_PI * j / _TRAP
-            c = math.cos(ph)
-            s = math.sin(ph)
+        kind = 2
+    else:
+        spread = 0.0
+        kind, ca, sa, cs, ss, _ = _arc(dp - depsv * p, 2.0 * (ddn - depsv * dn),
+                                       2.0 * (dsxyn - depsv * sxyn))
+    if kind == 0:
+        return 0.0, 0.0, 0.0
+    if kind == 2:  # losses everywhere: smooth and periodic, the trapezoidal rule
+        c = 1.0
+        s = 0.0
+        for _ in range(_TRAP):
             v, _ = _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay,
                                spread, c, s)
             I0 += v
             Ic += v * c
             Is += v * s
+            c, s = c * _TRAP_C - s * _TRAP_S, s * _TRAP_C + c * _TRAP_S
         w = _TWO_PI / _TRAP
         return I0 * w, Ic * w, Is * w
-    kind, centre, hw = _arc(dp - depsv * p, 2.0 * (ddn - depsv * dn), 2.0 * (dsxyn - depsv * sxyn))
-    if kind == 0:
-        return 0.0, 0.0, 0.0
-    if kind == 2:  # losses everywhere: smooth and periodic, the trapezoidal rule
-        for j in range(_TRAP):
-            ph = _TWO_PI * j / _TRAP
-            c = math.cos(ph)
-            s = math.sin(ph)
-            v, _ = _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay,
-                               0.0, c, s)
-            I0 += v
-            Ic += v * c
-            Is += v * s
-        w = _TWO_PI / _TRAP
-        return I0 * w, Ic * w, Is * w
-    cm = math.cos(centre)
-    sm = math.sin(centre)
-    for i in range(_GL_HALF):
-        ct = math.cos(hw * _GL_T[i])
-        st = math.sin(hw * _GL_T[i])
-        for sign in (1.0, -1.0):
-            c = cm * ct - sign * sm * st
-            s = sm * ct + sign * cm * st
-            v, _ = _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay,
-                               0.0, c, s)
-            v *= _GL_W[i]
-            I0 += v
-            Ic += v * c
-            Is += v * s
+    # an arc: Romberg on equal steps (the integrand is smooth on the closed arc)
+    c = ca
+    s = sa
+    for j in range(_N_ARC + 1):
+        v, _ = _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay,
+                           0.0, c, s)
+        v *= _ROMBERG[j]
+        I0 += v
+        Ic += v * c
+        Is += v * s
+        c, s = c * cs - s * ss, s * cs + c * ss
+    hw = _N_ARC / 2 * math.atan2(ss, cs)  # the step is 2 hw / _N_ARC
     return I0 * hw, Ic * hw, Is * hw
 
 
 @njit(cache=True)
 def _gain_moments(params, deps):
-    """Integrals over phi of the gain-rate density (per 2 pi) times 1, cos phi, sin phi."""
+    """Integrals over phi of the gain-rate density times 1, cos phi, sin phi."""
     amp, wc, ws = gain_weights(params)
     chi = params[I_CHIG]
     depsv = deps[0] + deps[1]
@@ -151,45 +187,33 @@ def _gain_moments(params, deps):
     Is = 0.0
     spread = params[I_SG] * chi * math.sqrt(deps[0] ** 2 + deps[1] ** 2 + 2.0 * deps[2] ** 2)
     if spread > 0.0:
-        for j in range(_TRAP):
-            ph = _TWO_PI * j / _TRAP
-            c = math.cos(ph)
-            s = math.sin(ph)
+        kind = 2
+    else:  # gains where d eps_nn > 0, i.e. where -d eps_nn < 0
+        kind, ca, sa, cs, ss, _ = _arc(-0.5 * depsv, -ded, -dexy)
+    if kind == 0:
+        return 0.0, 0.0, 0.0
+    if kind == 2:  # smooth and periodic (or a trigonometric polynomial): the trapezoidal rule
+        c = 1.0
+        s = 0.0
+        for _ in range(_TRAP):
             gm, _, _ = gain_bracket(chi * (0.5 * depsv + ded * c + dexy * s), spread)
             v = amp * (1.0 + wc * c + ws * s) * gm
             I0 += v
             Ic += v * c
             Is += v * s
+            c, s = c * _TRAP_C - s * _TRAP_S, s * _TRAP_C + c * _TRAP_S
         w = _TWO_PI / _TRAP
         return I0 * w, Ic * w, Is * w
-    # gains where d eps_nn > 0, i.e. where -d eps_nn < 0
-    kind, centre, hw = _arc(-0.5 * depsv, -ded, -dexy)
-    if kind == 0:
-        return 0.0, 0.0, 0.0
-    if kind == 2:  # approach in every direction: a trigonometric polynomial, trapezoid is exact
-        for j in range(_TRAP):
-            ph = _TWO_PI * j / _TRAP
-            c = math.cos(ph)
-            s = math.sin(ph)
-            v = amp * (1.0 + wc * c + ws * s) * chi * (0.5 * depsv + ded * c + dexy * s)
-            I0 += v
-            Ic += v * c
-            Is += v * s
-        w = _TWO_PI / _TRAP
-        return I0 * w, Ic * w, Is * w
-    cm = math.cos(centre)
-    sm = math.sin(centre)
-    for i in range(_GL_HALF):
-        ct = math.cos(hw * _GL_T[i])
-        st = math.sin(hw * _GL_T[i])
-        for sign in (1.0, -1.0):
-            c = cm * ct - sign * sm * st
-            s = sm * ct + sign * cm * st
-            v = _GL_W[i] * amp * (1.0 + wc * c + ws * s) * chi * max(
-                0.5 * depsv + ded * c + dexy * s, 0.0)
-            I0 += v
-            Ic += v * c
-            Is += v * s
+    c = ca
+    s = sa
+    for j in range(_N_ARC + 1):
+        v = _ROMBERG[j] * amp * (1.0 + wc * c + ws * s) * chi * max(
+            0.5 * depsv + ded * c + dexy * s, 0.0)
+        I0 += v
+        Ic += v * c
+        Is += v * s
+        c, s = c * cs - s * ss, s * cs + c * ss
+    hw = _N_ARC / 2 * math.atan2(ss, cs)
     return I0 * hw, Ic * hw, Is * hw
 
 
