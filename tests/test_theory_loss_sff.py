@@ -214,3 +214,34 @@ def test_hs_tangent_against_quadrature_and_isotropic_moduli():
     p = Z * phi * 2 * R / (4 * np.pi * R**2) * 1.0  # p for f0 = 1
     _, G1 = k.hs_moduli(Z, phi, R**2, 2 * R, 1e3 * p, 0.5e3 * p, 1.0, 1.0)
     assert G1 / p == pytest.approx(Z * phi * 1e3 * 1.5 / (4 * np.pi), rel=1e-12)
+
+
+def test_angle_variants_equal_the_theta_kernels():
+    rng = np.random.Generator(np.random.PCG64(34))
+    for _ in range(10):
+        th = rng.uniform(0, np.pi)
+        c2, s2 = math.cos(2 * th), math.sin(2 * th)
+        p = rng.uniform(0.5, 2)
+        st = (p, *(rng.uniform(-0.2, 0.2, 2) * p), *rng.normal(size=3), rng.normal() * 0.01)
+        N, P0, sx = rng.uniform(0.1, 1, 3)
+        assert k.dlnT_rate_cs(c2, s2, *st) == pytest.approx(k.dlnT_rate(th, *st), rel=1e-12)
+        assert k.loss_rate_bin_cs(N, P0, c2, s2, *st) == pytest.approx(
+            k.loss_rate_bin(N, P0, th, *st), rel=1e-12, abs=1e-300)
+        assert k.loss_rate_bin_fluct_cs(N, P0, sx, c2, s2, *st) == pytest.approx(
+            k.loss_rate_bin_fluct(N, P0, sx, th, *st), rel=1e-12)
+        a, b = np.zeros((1, 8)), np.zeros((1, 8))
+        k.loss_rate_bin_jac(N, P0, th, *st, a)
+        k.loss_rate_bin_cs_jac(N, P0, c2, s2, *st, b)
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
+        a, b = np.zeros((1, 9)), np.zeros((1, 9))
+        k.loss_rate_bin_fluct_jac(N, P0, sx, th, *st, a)
+        k.loss_rate_bin_fluct_cs_jac(N, P0, sx, c2, s2, *st, b)
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
+        de = rng.normal(size=3) * 1e-3
+        a_g, th_g = rng.uniform(-0.5, 0.5), rng.uniform(0, np.pi)
+        gx, gy = a_g * math.cos(2 * th_g), a_g * math.sin(2 * th_g)
+        g = (5.0, 1.9, 1.05)
+        assert k.gain_bin_cs(c2, s2, *de, g[0], gx, gy, g[1], g[2], 2e-4) == pytest.approx(
+            k.gain_bin(th, *de, g[0], a_g, th_g, g[1], g[2], 2e-4), rel=1e-12)
+        assert k.gain_bin_sharp_cs(c2, s2, *de, g[0], gx, gy, g[1], g[2]) == pytest.approx(
+            k.gain_bin_sharp(th, *de, g[0], a_g, th_g, g[1], g[2]), rel=1e-12, abs=1e-300)

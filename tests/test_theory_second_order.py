@@ -186,3 +186,43 @@ def test_jacobian_equals_central_differences():
                   - np.array(so.second_order_rates(*xm))[:5]) / (2 * h)
             np.testing.assert_allclose(out[:, j], fd, rtol=2e-5, atol=2e-7,
                                        err_msg=f"column {j}")
+
+
+def _to_cartesian(x):
+    """Map the 20 polar inputs to those of second_order_rates_xy."""
+    y = list(x)
+    for i_a, i_t in ((1, 2), (13, 14), (16, 17)):
+        a, t = x[i_a], x[i_t]
+        y[i_a], y[i_t] = a * math.cos(2 * t), a * math.sin(2 * t)
+    return y
+
+
+def test_cartesian_state_variant_equals_the_polar_one_and_its_jacobian_is_exact():
+    rng = np.random.Generator(np.random.PCG64(25))
+    out = np.zeros((5, so.N_SECOND_ORDER_INPUTS))
+    for trial in range(5):
+        x = _random_inputs(rng)
+        r = so.second_order_rates(*x)
+        y = np.array(_to_cartesian(x))
+        rx = so.second_order_rates_xy(*y)
+        assert rx[0] == pytest.approx(r[0], rel=1e-12)
+        np.testing.assert_allclose(rx[3:], r[3:], rtol=1e-11, atol=1e-14)
+        # d(a_c e^{2i theta_c}) = (da_c + 2i a_c dtheta_c) e^{2i theta_c}
+        dc = (r[1] + 2j * x[1] * r[2]) * np.exp(2j * x[2])
+        assert complex(rx[1], rx[2]) == pytest.approx(dc, rel=1e-10, abs=1e-14)
+        if trial < 3:
+            so.second_order_rates_xy_jac(*y, out)
+            for j in range(y.size):
+                h = 1e-6 * max(1.0, abs(y[j]))
+                yp, ym = y.copy(), y.copy()
+                yp[j] += h
+                ym[j] -= h
+                fd = (np.array(so.second_order_rates_xy(*yp))[:5]
+                      - np.array(so.second_order_rates_xy(*ym))[:5]) / (2 * h)
+                np.testing.assert_allclose(out[:, j], fd, rtol=2e-5, atol=2e-7,
+                                           err_msg=f"column {j}")
+    # regular at a_c = 0, where the polar form needs dtheta_c := 0
+    x = _random_inputs(rng)
+    x[1] = 0.0
+    y = _to_cartesian(x)
+    assert np.all(np.isfinite(so.second_order_rates_xy(*y)))

@@ -57,6 +57,19 @@ class KernelSpec:
     matrix: bool = field(default=False)
 
 
+def variant(spec: KernelSpec, name: str, replace: dict, subs: dict, doc: str) -> KernelSpec:
+    """A copy of ``spec`` named ``name`` whose argument ``old`` is replaced by the (symbol,
+    description) pairs ``replace[old]`` and whose expressions get ``subs`` applied."""
+    args = []
+    for sym, desc in spec.args:
+        args.extend(replace.get(sym, ((sym, desc),)))
+    outs = tuple((n, e.subs(subs), d) for n, e, d in spec.outputs)
+    gone = set(replace)
+    for _, e, _ in outs:
+        assert not (e.free_symbols & gone), f"{name}: {gone} left in the expression"
+    return KernelSpec(name, tuple(args), outs, f"{spec.doc} {doc}", spec.matrix)
+
+
 class KernelPrinter(PythonCodePrinter):
     """Python printer with float literals and small integer powers, numba friendly."""
 

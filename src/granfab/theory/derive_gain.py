@@ -32,6 +32,7 @@ rho_hat, chi_g, ell_over_d = sp.symbols("rho_hat chi_g ell_over_d", nonnegative=
 a_g = sp.Symbol("a_g", real=True)
 s_g = sp.Symbol("s_g", nonnegative=True)
 avail = sp.Symbol("avail", nonnegative=True)
+c2, s2, agx, agy = sp.symbols("c2 s2 agx agy", real=True)
 
 DOC = {
     theta: "pair direction θ [rad]",
@@ -59,12 +60,30 @@ def gain_density(spread=s_g):
     return Eg * rho_hat * smoothed_positive_part(vbar, spread) / 2
 
 
+def gain_density_cs(spread=s_g):
+    """gain_density in terms of (cos 2θ, sin 2θ) and (a_g cos 2θ_g, a_g sin 2θ_g)."""
+    Eg = (1 + agx * c2 + agy * s2) / (2 * sp.pi)
+    e_nn = (de_xx + de_yy) / 2 + (de_xx - de_yy) / 2 * c2 + de_xy * s2
+    return Eg * rho_hat * smoothed_positive_part(chi_g * ell_over_d * e_nn, spread) / 2
+
+
 def kernel_specs():
     base = (theta, de_xx, de_yy, de_xy, rho_hat, a_g, theta_g, chi_g, ell_over_d)
     args = tuple((s, DOC[s]) for s in (*base, s_g))
     g = gain_density()
     g0 = gain_density(sp.Integer(0))
+    cs_doc = {c2: "cos 2θ [-]", s2: "sin 2θ [-]", agx: "a_g cos 2θ_g [-]", agy: "a_g sin 2θ_g [-]"}
+    cs_base = (c2, s2, de_xx, de_yy, de_xy, rho_hat, agx, agy, chi_g, ell_over_d)
+    cs_args = tuple((s, cs_doc.get(s) or DOC[s]) for s in (*cs_base, s_g))
     return [
+        KernelSpec("gain_bin_cs", cs_args,
+                   (("gamma", gain_density_cs(), "gains per particle per rad [1/rad]"),),
+                   "gain_bin with (cos 2θ, sin 2θ) and the Cartesian near-pair anisotropy "
+                   "(no transcendental call per bin)."),
+        KernelSpec("gain_bin_sharp_cs", cs_args[:-1],
+                   (("gamma", gain_density_cs(sp.Integer(0)), "gains per particle per rad "
+                     "[1/rad]"),),
+                   "gain_bin_sharp with (cos 2θ, sin 2θ) and the Cartesian near-pair anisotropy."),
         KernelSpec("eps_nn", tuple((s, DOC[s]) for s in (theta, de_xx, de_yy, de_xy)),
                    (("e_nn", eps_nn(), "normal strain n·Δε·n along θ [-]"),),
                    "Normal strain along θ (homogeneous-strain approach per unit ℓ̄)."),

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from granfab.theory.derive_codegen import KernelSpec
+from granfab.theory.derive_codegen import KernelSpec, variant
 
 TITLE = "Directional loss driver, loss fractions and per-bin loss rates (THEORY §3)."
 SOURCE = "granfab.theory.derive_loss"
@@ -43,6 +43,11 @@ sx, b = sp.symbols("sx b", real=True)
 v, sig = sp.symbols("v sig", real=True)
 dToT = sp.Symbol("dToT", real=True)
 area, ell = sp.symbols("area ell", positive=True)
+c2, s2 = sp.symbols("c2 s2", real=True)
+ANGLE_ARGS = {theta: ((c2, "cos 2θ of the contact direction [-]"),
+                      (s2, "sin 2θ of the contact direction [-]"))}
+ANGLE_SUBS = {sp.cos(2 * theta): c2, sp.sin(2 * theta): s2}
+ANGLE_DOC = "Variant taking (cos 2θ, sin 2θ) instead of θ (no transcendental call per bin)."
 
 DOC = {
     theta: "contact direction θ from +x, counter-clockwise [rad]",
@@ -158,4 +163,9 @@ def kernel_specs():
         (("jac", sp.Matrix([[fl]]).jacobian(sp.Matrix((*wrt, sx))),
           "row d(dN/ds)/d(N, p, snd, snxy, dp, dsnd, dsnxy, depsv, sx)"),),
         "Gradient of loss_rate_bin_fluct.", matrix=True))
+    by_name = {spec.name: spec for spec in specs}
+    for name in ("dlnT_rate", "loss_rate_bin", "loss_rate_bin_jac", "loss_rate_bin_fluct",
+                 "loss_rate_bin_fluct_jac"):
+        cs_name = name.replace("_jac", "_cs_jac") if name.endswith("_jac") else name + "_cs"
+        specs.append(variant(by_name[name], cs_name, ANGLE_ARGS, ANGLE_SUBS, ANGLE_DOC))
     return specs

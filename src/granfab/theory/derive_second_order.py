@@ -47,6 +47,7 @@ a_n, theta_n, a_g, theta_g = sp.symbols("a_n theta_n a_g theta_g", real=True)
 rho_hat, chi_g, ell_over_d = sp.symbols("rho_hat chi_g ell_over_d", nonnegative=True)
 phis_L, phis_G = sp.symbols("phis_L phis_G", nonnegative=True)
 eta, omega_n = sp.symbols("eta omega_n", positive=True)
+acx, acy, anx, any_, agx, agy = sp.symbols("acx acy anx any agx agy", real=True)
 
 INPUTS = (
     (Z, "coordination number Z [-]"),
@@ -70,6 +71,12 @@ INPUTS = (
     (chi_g, "approach efficiency χ_g [-]"),
     (ell_over_d, "ℓ̄/d̄ [-]"),
 )
+CARTESIAN = {a_c: (acx, "a_c cos 2θ_c [-]"), theta_c: (acy, "a_c sin 2θ_c [-]"),
+             a_n: (anx, "a_n cos 2θ_n for the 1/f̄_n weight [-]"),
+             theta_n: (any_, "a_n sin 2θ_n [-]"),
+             a_g: (agx, "a_g cos 2θ_g [-]"), theta_g: (agy, "a_g sin 2θ_g [-]")}
+INPUTS_XY = tuple(CARTESIAN.get(s, (s, d)) for s, d in INPUTS)
+OUT_NAMES_XY = ("dZ", "dacx", "dacy", "dWx", "dWy", "dZ_loss", "dZ_gain")
 HALF_WIDTHS = (
     (phis_L, "loss half-width φ*_L ∈ [0, π] (from second_order.positive_half_width) [rad]"),
     (phis_G, "gain half-width φ*_G ∈ [0, π] [rad]"),
@@ -77,12 +84,12 @@ HALF_WIDTHS = (
 OUT_NAMES = ("dZ", "da_c", "dtheta_c", "dWx", "dWy", "dZ_loss", "dZ_gain")
 
 
-def moments(A_, Bc, Bs, w, alpha, ps):
-    """(M0, Re M2, Im M2) for ⟨A + Bc cos φ + Bs sin φ⟩₊ (1 + w cos(φ−α)) at half-width ps."""
+def moments(A_, Bc, Bs, wx, wy, ps):
+    """(M0, Re M2, Im M2) for ⟨A + Bc cos φ + Bs sin φ⟩₊ (1 + wx cos φ + wy sin φ) at ps."""
     B_ = sp.sqrt(Bc**2 + Bs**2)
     cpsi, spsi = Bc / B_, Bs / B_
-    wc = w * (sp.cos(alpha) * cpsi + sp.sin(alpha) * spsi)  # w cos δ
-    ws = w * (sp.sin(alpha) * cpsi - sp.cos(alpha) * spsi)  # w sin δ
+    wc = wx * cpsi + wy * spsi  # w cos δ, δ = α − ψ
+    ws = wy * cpsi - wx * spsi  # w sin δ
     I_, J_, _ = core_integrals(A_, B_, wc, ps)
     _, _, K_ = core_integrals(A_, B_, 0, ps)
     m2x = cpsi * J_ - spsi * ws * K_
@@ -90,19 +97,29 @@ def moments(A_, Bc, Bs, w, alpha, ps):
     return I_, m2x, m2y
 
 
-def rates():
+def rates(cartesian=False):
+    """Rates for the (Z, a_c, θ_c) state, or for (Z, acx, acy) with every anisotropy given by
+    its Cartesian components (``cartesian``: a_c, a_n, a_g → (x, y) = a (cos 2θ, sin 2θ))."""
+    if cartesian:
+        cx, cy, nx, ny, gx, gy = acx, acy, anx, any_, agx, agy
+    else:
+        cx, cy = a_c * sp.cos(2 * theta_c), a_c * sp.sin(2 * theta_c)
+        nx, ny = a_n * sp.cos(2 * theta_n), a_n * sp.sin(2 * theta_n)
+        gx, gy = a_g * sp.cos(2 * theta_g), a_g * sp.sin(2 * theta_g)
     pdot = dp - depsv * p
     sdd, sdxy = dsnd - depsv * snd, dsnxy - depsv * snxy
-    cn = 1 + a_c * a_n * sp.cos(2 * (theta_c - theta_n)) / 2
-    m0, m2x, m2y = moments(-pdot, -2 * sdd, -2 * sdxy, -a_n, 2 * theta_n, phis_L)
+    cn = 1 + (cx * nx + cy * ny) / 2
+    m0, m2x, m2y = moments(-pdot, -2 * sdd, -2 * sdxy, -nx, -ny, phis_L)
     dZ_L = -P0 * Z * cn * m0 / (2 * sp.pi * p)
     dWx_L, dWy_L = (-P0 * Z * cn * m / (sp.pi * p) for m in (m2x, m2y))
-    g0, g2x, g2y = moments(depsv / 2, de_d, de_xy, a_g, 2 * theta_g, phis_G)
+    g0, g2x, g2y = moments(depsv / 2, de_d, de_xy, gx, gy, phis_G)
     gain = rho_hat * chi_g * ell_over_d
     dZ_G = gain * g0 / (2 * sp.pi)
     dWx_G, dWy_G = gain * g2x / sp.pi, gain * g2y / sp.pi
     dZ = dZ_L + dZ_G
     dWx, dWy = dWx_L + dWx_G, dWy_L + dWy_G
+    if cartesian:
+        return (dZ, (dWx - acx * dZ) / Z, (dWy - acy * dZ) / Z, dWx, dWy, dZ_L, dZ_G)
     c2, s2 = sp.cos(2 * theta_c), sp.sin(2 * theta_c)
     w_par = dWx * c2 + dWy * s2
     w_perp = -dWx * s2 + dWy * c2
@@ -143,7 +160,20 @@ def kernel_specs():
     jac = sp.Matrix(outs[:5]).jacobian(wrt)
     zr, ac = benchmark()
     _check_benchmark_against_theory(zr, ac)
+    outs_xy = rates(cartesian=True)
+    docs_xy = (docs[0], "d(a_c cos 2θ_c)/ds [per unit s]", "d(a_c sin 2θ_c)/ds [per unit s]",
+               *docs[3:])
+    jac_xy = sp.Matrix(outs_xy[:5]).jacobian(sp.Matrix([s for s, _ in INPUTS_XY]))
     return [
+        KernelSpec("second_order_rates_xy_core", INPUTS_XY + HALF_WIDTHS,
+                   tuple((n, e, d) for n, e, d in zip(OUT_NAMES_XY, outs_xy, docs_xy)),
+                   "second_order_rates_core for the Cartesian state (Z, a_c cos 2θ_c, "
+                   "a_c sin 2θ_c), regular at a_c = 0; anisotropies a_n, a_g Cartesian too."),
+        KernelSpec("second_order_rates_xy_core_jac", INPUTS_XY + HALF_WIDTHS,
+                   (("jac", jac_xy, "rows (dZ, dacx, dacy, dWx, dWy), columns d/d(the 20 "
+                     "inputs before phis_L, in order)"),),
+                   "Jacobian of second_order_rates_xy_core (half-widths fixed: exact by Leibniz).",
+                   matrix=True),
         KernelSpec("second_order_rates_core", args,
                    tuple((n, e, d) for n, e, d in zip(OUT_NAMES, outs, docs)),
                    "Closed-form (Z, a_c, θ_c) rates of the second-order representation "

@@ -41,14 +41,26 @@ from granfab.theory._generated.distributions import (
     radjai_pdf,
     radjai_residual,
 )
-from granfab.theory._generated.gain import eps_nn, gain_bin, gain_bin_capped, gain_bin_sharp
+from granfab.theory._generated.gain import (
+    eps_nn,
+    gain_bin,
+    gain_bin_capped,
+    gain_bin_cs,
+    gain_bin_sharp,
+    gain_bin_sharp_cs,
+)
 from granfab.theory._generated.loss import (
     T_density,
     dlnT_rate,
+    dlnT_rate_cs,
     dT_over_T,
     loss_fraction_fluct,
     loss_rate_bin,
+    loss_rate_bin_cs,
+    loss_rate_bin_cs_jac,
     loss_rate_bin_fluct,
+    loss_rate_bin_fluct_cs,
+    loss_rate_bin_fluct_cs_jac,
     loss_rate_bin_fluct_jac,
     loss_rate_bin_jac,
     p0_directional,
@@ -76,7 +88,9 @@ __all__ = [
     "exponential_pdf", "exponential_residual", "gamma_cdf", "gamma_p0", "gamma_pdf",
     "gamma_residual", "radjai_cdf", "radjai_constants", "radjai_p0", "radjai_pdf",
     "radjai_residual",
-    "eps_nn", "gain_bin", "gain_bin_capped", "gain_bin_sharp",
+    "eps_nn", "gain_bin", "gain_bin_capped", "gain_bin_sharp", "gain_bin_cs", "gain_bin_sharp_cs",
+    "dlnT_rate_cs", "loss_rate_bin_cs", "loss_rate_bin_cs_jac", "loss_rate_bin_fluct_cs",
+    "loss_rate_bin_fluct_cs_jac",
     "T_density", "dlnT_rate", "dT_over_T", "loss_fraction_fluct", "loss_rate_bin",
     "loss_rate_bin_fluct", "loss_rate_bin_fluct_jac", "loss_rate_bin_jac", "p0_directional",
     "smoothed_positive_part",

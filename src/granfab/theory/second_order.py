@@ -9,6 +9,9 @@ the equations are in their module docstrings and in docs/theory.md):
 * :func:`second_order_rates` — (dZ, da_c, dθ_c, dWx, dWy, dZ_loss, dZ_gain) per unit
   pseudo-time for the state (Z, a_c, θ_c) (losses H1–H3 with a first-order a_n weight, gains
   §4.2 with s_g → 0), and :func:`second_order_rates_jac`, its exact Jacobian (5 × 20);
+* :func:`second_order_rates_xy` and :func:`second_order_rates_xy_jac` — the same for the
+  Cartesian state (Z, a_c cos 2θ_c, a_c sin 2θ_c), with a_n and a_g also Cartesian: regular at
+  a_c = 0 (the state of the ``loss_gain_2nd`` law);
 * :func:`initial_loss_rates` — the isotropic-start drained-biaxial table of THEORY §3.2;
 * :func:`benchmark_drained_biaxial` — the analytic (Z/Z0, a_c) of THEORY §5.6.
 
@@ -34,12 +37,15 @@ from granfab.theory._generated.second_order import (
     benchmark_drained_biaxial,
     second_order_rates_core,
     second_order_rates_core_jac,
+    second_order_rates_xy_core,
+    second_order_rates_xy_core_jac,
 )
 
 __all__ = [
     "positive_half_width", "pos_part_integrals", "pos_part_integrals_core",
     "pos_part_integrals_core_jac", "second_order_rates", "second_order_rates_jac",
     "initial_loss_rates", "benchmark_drained_biaxial", "N_SECOND_ORDER_INPUTS",
+    "second_order_rates_xy", "second_order_rates_xy_jac",
 ]
 
 N_SECOND_ORDER_INPUTS = 20
@@ -127,6 +133,32 @@ def second_order_rates_jac(Z, a_c, theta_c, p, snd, snxy, dp, dsnd, dsnxy, depsv
     if a_c == 0.0:
         for j in range(out.shape[1]):
             out[2, j] = 0.0
+
+
+@njit(cache=True)
+def second_order_rates_xy(Z, acx, acy, p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy,
+                          P0, anx, any_, rho_hat, agx, agy, chi_g, ell_over_d):
+    """Rates of the Cartesian second-order state: (dZ, dacx, dacy, dWx, dWy, dZ_loss, dZ_gain).
+
+    acx, acy = a_c (cos 2θ_c, sin 2θ_c); anx, any_ = a_n (cos 2θ_n, sin 2θ_n) of the 1/f̄_n
+    weight; agx, agy = a_g (cos 2θ_g, sin 2θ_g). Other arguments as in
+    :func:`second_order_rates`.
+    """
+    dsnd, de_d, phis_L, phis_G = _regularised(p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy)
+    return second_order_rates_xy_core(
+        Z, acx, acy, p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy, P0, anx, any_,
+        rho_hat, agx, agy, chi_g, ell_over_d, phis_L, phis_G)
+
+
+@njit(cache=True)
+def second_order_rates_xy_jac(Z, acx, acy, p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy,
+                              P0, anx, any_, rho_hat, agx, agy, chi_g, ell_over_d, out):
+    """Jacobian of (dZ, dacx, dacy, dWx, dWy) w.r.t. the 20 inputs of
+    :func:`second_order_rates_xy` (columns in argument order), written into out (5, 20)."""
+    dsnd, de_d, phis_L, phis_G = _regularised(p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy)
+    second_order_rates_xy_core_jac(
+        Z, acx, acy, p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy, P0, anx, any_,
+        rho_hat, agx, agy, chi_g, ell_over_d, phis_L, phis_G, out)
 
 
 @njit(cache=True)
