@@ -71,10 +71,13 @@ def test_angular_discretisation_error_falls_with_the_number_of_bins():
     [(1.0, 30.0, 0.2180, 0.3910), (0.8, 25.7, 0.1125, 0.2077), (2 / 3, 20.7, 0.0507, 0.0962),
      (4 / 7, 14.5, 0.0153, 0.0297)],
 )
-@pytest.mark.parametrize("name", ["loss_gain", "loss_gain_2nd"])
+@pytest.mark.parametrize("name", ["loss_gain", "loss_gain_2nd", "closed_form"])
 def test_initial_loss_rates_match_the_table_and_the_closed_forms(name, omega, half_width, dz,
                                                                   da):
-    law = get_law(name, bins=3600) if name == "loss_gain" else get_law(name)
+    if name == "closed_form":
+        law = get_law("loss_gain_2nd", integration="closed_form")
+    else:
+        law = get_law(name, bins=3600) if name == "loss_gain" else get_law(name)
     params = law.pack_parameters({"omega_n": omega, "rho_g": 0.0})
     y = law.initial_state(params, ISOTROPIC)
     out = np.empty_like(y)

@@ -21,6 +21,7 @@ CHOICES = [
     ("loss_gain", {"omega_n": 0.7, "rho_g": 2.0, "s_f": 0.5, "s_g": 0.3, "a_g": 0.3}),
     ("loss_gain_kappa", {"kappa": 0.2, "rho_g": 1.0}),
     ("loss_gain_2nd", {"omega_n": 0.85, "rho_g": 3.0, "chi_g": 1.5}),
+    ("loss_gain_2nd_closed_form", {"omega_n": 0.85, "rho_g": 3.0, "chi_g": 1.5}),
 ]
 law_choice = st.sampled_from(range(len(CHOICES)))
 
@@ -31,6 +32,8 @@ def make(which):
         law = get_law(name, bins=K)
     elif name == "loss_gain_kappa":
         law = get_law("loss_gain", bins=K, closure="kappa")
+    elif name == "loss_gain_2nd_closed_form":
+        law = get_law("loss_gain_2nd", integration="closed_form")
     else:
         law = get_law(name)
     return law, law.pack_parameters(values)
@@ -98,7 +101,10 @@ def test_incremental_nonlinearity(which, fab, sts):
 @PROPS
 @given(st.sampled_from([0, 3]), fabric, st.floats(-0.2, 0.2))
 def test_isotropic_stress_change_is_isotropic(which, fab, dp):
-    """§7.1.3: equal loss fraction everywhere, a_c and theta_c unchanged, dZ/Z = -P0 <-dlnp>_+."""
+    """§7.1.3: equal loss fraction everywhere, a_c and theta_c unchanged, dZ/Z = -P0 <-dlnp>_+.
+
+    Not for ``integration = "closed_form"``: its 1/f_n weight is first order in a_n, and an
+    isotropic stress on an anisotropic fabric has a_n = -a_c (error O(a_c^2), 12 % at 0.5)."""
     law, params = make(which)
     params = params.copy()
     params[law.parameter_names.index("rho_g")] = 0.0  # no gains
@@ -110,7 +116,7 @@ def test_isotropic_stress_change_is_isotropic(which, fab, dp):
 
 
 @PROPS
-@given(st.sampled_from([0, 3]), fabric, st.floats(0.0, 1e-3))
+@given(st.sampled_from([0, 3, 4]), fabric, st.floats(0.0, 1e-3))
 def test_isotropic_gains_dilute_the_anisotropy(which, fab, e):
     """Isotropic compression with an isotropic gap fabric: d a_c = -a_c dN_c/N_c."""
     law, params = make(which)

@@ -96,3 +96,20 @@ def test_second_order_rates_equal_the_grid_at_a_second_order_state(closure, s_f)
     (zg, wg), (z2, w2) = rates["loss_gain"], rates["loss_gain_2nd"]
     assert z2 == pytest.approx(zg, rel=1e-6)
     assert abs(w2 - wg) < 1e-6 * abs(wg)
+
+
+def test_closed_form_integration_equals_quadrature_where_a_n_vanishes():
+    """Isotropic stress and fabric: a_n = 0, so theory's closed forms are exact there."""
+    values = {"omega_n": 0.8, "rho_g": 2.0, "a_g": 0.3, "theta_g": 0.7, "chi_g": 1.3}
+    rates = []
+    for integration in ("quadrature", "closed_form"):
+        law = get_law("loss_gain_2nd", integration=integration)
+        params = law.pack_parameters(values)
+        y = law.initial_state(params, {"stress": [1.0, 1.0, 0.0], "Z": 4.0})
+        out = np.empty_like(y)
+        assert law.rate_kernel(params, y, np.array([1e-3, -7e-4, 3e-4]),
+                               np.array([0.3, -0.1, 0.05]), True, out) == 0
+        rates.append(out[6:9].copy())
+    np.testing.assert_allclose(rates[1], rates[0], rtol=1e-9)
+    with pytest.raises(Exception, match="s_f"):
+        get_law("loss_gain_2nd", integration="closed_form").pack_parameters({"s_f": 0.5})

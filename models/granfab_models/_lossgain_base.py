@@ -77,6 +77,8 @@ class LossGainFamily(EvolutionLaw):
             f |= Flag.RESERVOIR
         if self.project_second_order:
             f |= Flag.PROJECT
+        if getattr(self, "closed_form", False):
+            f |= Flag.CLOSED_FORM
         return int(f)
 
     def used_parameters(self) -> tuple[str, ...]:
@@ -89,6 +91,8 @@ class LossGainFamily(EvolutionLaw):
             used |= set(core.GAIN_PARAMETERS)
         if self.reservoir:
             used.add("reservoir_gap")
+        if getattr(self, "closed_form", False):  # no scatter, no P(0|theta) in the closed forms
+            used -= {"s_f", "s_g", "P0_slope"}
         return tuple(p.name for p in core.PARAMETERS if p.name in used)
 
     def pack_parameters(self, values: Mapping[str, Any] | None = None,

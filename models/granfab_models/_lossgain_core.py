@@ -111,6 +111,7 @@ class Flag(IntEnum):
     GAINS = 2
     RESERVOIR = 4
     PROJECT = 8  # project the grid rate onto the second-order form
+    CLOSED_FORM = 16  # loss_gain_2nd: theory's closed-form second-order rates
 
 
 # which parameters each option value uses (the others must not be given in a card)

@@ -12,7 +12,11 @@ where ``dg - d eps_v g < 0`` (a single harmonic, so its ends are exact); the smo
 it is integrated by Romberg's rule on 32 equal steps (nodes by rotation, no transcendental
 function per node), and so is the gain sector (``d eps_nn > 0``).
 With scatter (``s_f > 0`` or ``s_g > 0``) the integrand is smooth on the whole circle and the
-periodic trapezoidal rule (48 nodes) is used. What the projection loses (the cos 4 theta content
+periodic trapezoidal rule (48 nodes) is used. Option ``integration = "closed_form"`` uses instead
+the theory engineer's closed forms (:func:`granfab.theory.second_order.second_order_rates_xy`,
+the §5.2 integrals), which weight the losses by ``1/f_n(theta)`` to first order in ``a_n``: faster,
+exact at ``a_n = 0``, about 8 % off in the loss rate at ``a_n ~ 0.3`` (no scatter, no
+P(0|theta)). What the projection loses (the cos 4 theta content
 that sector-shaped losses create, THEORY §7.2) is the price of the two variables; the tests
 report the difference to the grid law.
 """
@@ -28,15 +32,25 @@ from numba import njit
 
 from granfab.errors import InputError
 from granfab.laws import Variable
+from granfab.theory.kernels import sff_invert_kappa, sff_invert_omega
+from granfab.theory.second_order import second_order_rates_xy
 from granfab_models import _lossgain_core as core
 from granfab_models._grid_jacobian import second_order_tangent
 from granfab_models._lossgain_base import LossGainFamily
 from granfab_models._lossgain_core import (
     FIXED_POINT_ITERATIONS,
     FIXED_POINT_TOL,
+    I_AG,
     I_CHIG,
+    I_LBAR,
+    I_OMEGA,
+    I_PHI,
+    I_R2MEAN,
+    I_RHOG,
+    I_RMEAN,
     I_SF,
     I_SG,
+    I_THETAG,
     I_XMAX,
     T_FLAGS,
     closure_kappa,
@@ -218,6 +232,49 @@ def _gain_moments(params, deps):
 
 
 @njit(cache=True)
+def _closed_form(params, flags, Z, ax, ay, p, d, sxy, dp, dd, dsxy, deps, out):
+    """Rates from theory's closed-form second-order kernel (losses first order in a_n)."""
+    a_c = math.hypot(ax, ay)
+    th_c = 0.5 * math.atan2(ay, ax)
+    kap = closure_kappa(params)
+    phi, R2, lbar = params[I_PHI], params[I_R2MEAN], params[I_LBAR]
+    if kap < 0.0:
+        r = sff_invert_omega(p, d, sxy, Z, phi, R2, lbar, a_c, th_c, params[I_OMEGA])
+    else:
+        r = sff_invert_kappa(p, d, sxy, Z, phi, R2, lbar, a_c, th_c, kap)
+    anx = r[1]
+    any_ = r[2]
+    dn, sxyn, c0 = normal_deviator(params, p, d, sxy, ax, ay)
+    if p - 2.0 * math.hypot(dn, sxyn) <= 0.0:
+        return core._NEG_T
+    p0 = rate_p0(params) if (flags & 1) != 0 else 0.0
+    rho = params[I_RHOG] if (flags & 2) != 0 else 0.0
+    tg = 2.0 * params[I_THETAG]
+    agx = params[I_AG] * math.cos(tg)
+    agy = params[I_AG] * math.sin(tg)
+    lod = params[I_LBAR] / (2.0 * params[I_RMEAN])
+    depsv = deps[0] + deps[1]
+    ded = 0.5 * (deps[0] - deps[1])
+    scale = (abs(dp) + abs(dd) + abs(dsxy)) / p + abs(depsv) + abs(ded) + abs(deps[2])
+    dax = 0.0
+    day = 0.0
+    for _ in range(FIXED_POINT_ITERATIONS):
+        ddn, dsxyn = normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy, dax, day)
+        dZ, nax, nay, _, _, _, _ = second_order_rates_xy(
+            Z, ax, ay, p, dn, sxyn, dp, ddn, dsxyn, depsv, ded, deps[2], p0, anx, any_, rho,
+            agx, agy, params[I_CHIG], lod)
+        err = abs(nax - dax) + abs(nay - day)
+        dax = nax
+        day = nay
+        if kap < 0.0 or err <= FIXED_POINT_TOL * (scale + abs(dax) + abs(day)):
+            out[6] = dZ
+            out[7] = dax
+            out[8] = day
+            return _OK
+    return core._NOT_CONVERGED
+
+
+@njit(cache=True)
 def second_order_rate(params, y, deps, dsig, stress_given, out):
     """dy/ds of the second-order law (see the module docstring). Returns a LawStatus code."""
     flags = int(params[T_FLAGS])
@@ -244,6 +301,14 @@ def second_order_rate(params, y, deps, dsig, stress_given, out):
     dd = 0.5 * (out[3] - out[4])
     dsxy = out[5]
     depsv = deps[0] + deps[1]
+    if (flags & 16) != 0:
+        st = _closed_form(params, flags, Z, ax, ay, p, d, sxy, dp, dd, dsxy, deps, out)
+        if st != _OK:
+            return st
+        for k in range(9):
+            if not math.isfinite(out[k]):
+                return core._NON_FINITE
+        return _OK
     G0 = 0.0
     Gc = 0.0
     Gs = 0.0
@@ -338,12 +403,23 @@ class LossGain2ndLaw(LossGainFamily):
         Variable("a_c_y", "-", "a_c sin 2 theta_c", -1.0, 1.0),
     )
 
-    def __init__(self, **options: Any) -> None:
+    option_doc = {
+        **LossGainFamily.option_doc,
+        "integration": "quadrature (default: exact 1/T weight on the exact arcs) | closed_form "
+                       "(theory's closed forms, first order in a_n, no scatter)",
+    }
+
+    def __init__(self, integration: str = "quadrature", **options: Any) -> None:
         for key in ("bins", "reservoir", "project_second_order"):
             if key in options:
                 raise InputError(f"law {self.name!r} has no angular grid", key=f"options.{key}",
                                  value=options[key], allowed="omit it (use law 'loss_gain')")
+        if integration not in ("quadrature", "closed_form"):
+            raise InputError("unknown option value", key="options.integration",
+                             value=integration, allowed="quadrature, closed_form")
         super().__init__(**options)
+        self.closed_form = integration == "closed_form"
+        self.options["integration"] = integration
         self.flags = self._flags()
 
     @property
