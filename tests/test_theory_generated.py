@@ -84,8 +84,9 @@ def test_generated_kernels_equal_mpmath_evaluation(derivations):
             else:
                 exprs = [e for _, e, _ in spec.outputs]
             ref = _mp_function(syms, exprs)
-            for _ in range(3):
-                x = [float(v) for v in rng.uniform(0.1, 0.9, len(syms))]
+            for trial in range(4):
+                hi = 0.9 if trial < 2 else 1.9  # the wider range reaches the x > 1 branches
+                x = [float(v) for v in rng.uniform(0.05, hi, len(syms))]
                 if spec.matrix:
                     out = np.full(mat.shape, np.nan)
                     fn(*x, out)

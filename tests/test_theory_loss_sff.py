@@ -245,3 +245,32 @@ def test_angle_variants_equal_the_theta_kernels():
             k.gain_bin(th, *de, g[0], a_g, th_g, g[1], g[2], 2e-4), rel=1e-12)
         assert k.gain_bin_sharp_cs(c2, s2, *de, g[0], gx, gy, g[1], g[2]) == pytest.approx(
             k.gain_bin_sharp(th, *de, g[0], a_g, th_g, g[1], g[2]), rel=1e-12, abs=1e-300)
+
+
+def test_exponential_rate_law_integrates_to_n_following_t():
+    """THEORY §3.2: with P(0) = 1 the rate law gives N'/N = T'/T wherever T falls (RK4 in s)."""
+    th = 1.45  # near the lateral direction
+    p0, d0, x0 = 1.0, 0.3, 0.05
+    dp, dd, dx, dv = 0.4, 0.25, -0.1, 0.02  # p and s^n grow linearly in s; T(th) falls
+
+    def rate(N, s):
+        return k.loss_rate_bin(N, 1.0, th, p0 + dp * s, d0 + dd * s, x0 + dx * s,
+                               dp, dd, dx, dv)
+
+    N, n_steps = 1.0, 200
+    h = 1.0 / n_steps
+    for i in range(n_steps):
+        s = i * h
+        k1 = rate(N, s)
+        k2 = rate(N + 0.5 * h * k1, s + 0.5 * h)
+        k3 = rate(N + 0.5 * h * k2, s + 0.5 * h)
+        k4 = rate(N + h * k3, s + h)
+        N += h * (k1 + 2 * k2 + 2 * k3 + k4) / 6
+    T0 = k.T_density(th, p0, d0, x0, 1.0, 1.0)
+    T1 = k.T_density(th, p0 + dp, d0 + dd, x0 + dx, 1.0, 1.0) * math.exp(-dv)
+    assert 0.5 * T0 < T1 < 0.9 * T0
+    assert N == pytest.approx(T1 / T0, rel=1e-9)
+    # the finite-step kernels agree: λ = −ΔT/T exactly, and dT_over_T is the same ratio
+    dT = k.dT_over_T(th, p0, d0, x0, dp, dd, dx, dv)
+    assert 1.0 - k.loss_fraction_exact(k.ForceFamily.EXPONENTIAL, dT, 0.0) == pytest.approx(
+        N, rel=1e-9)
