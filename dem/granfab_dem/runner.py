@@ -233,3 +233,45 @@ def run_programs(sim, scene, programs, writer=None, progress=None, chunk: int = 
         rec.record()
     rec.maybe_checkpoint(force=True)
     return rec
+
+
+def initial_simulation(scene, packing_file: str | None = None, progress=None):
+    """The simulation a run starts from, and a dict describing how it was made.
+
+    A packing file (``--packing`` or ``[packing] file``) is read with
+    :func:`granfab_dem.packings.read_packing`; a granfab HDF5 packing written by
+    ``granfab dem prepare`` (attribute ``prepared = 1``) or a scene with ``packing.prepared``
+    skips the preparation. Otherwise the disks are placed at random and prepared
+    (:func:`granfab_dem.prepare.compress_and_relax`).
+    """
+    from granfab_dem.packings import packing_format, read_packing, read_packing_h5
+    from granfab_dem.prepare import compress_and_relax, random_packing
+    from granfab_dem.simulation import Simulation
+
+    rng = np.random.Generator(np.random.PCG64(scene.seed))
+    path = packing_file or scene.packing.file
+    info: dict = {}
+    if path:
+        prepared = scene.packing.prepared
+        if packing_format(path) == "h5":
+            pk, attrs = read_packing_h5(path)
+            prepared = prepared or bool(attrs.get("prepared", False))
+        else:
+            pk = read_packing(path)
+        if pk.n < 2:
+            raise InputError("a packing needs at least 2 disks", key="packing.file", value=path,
+                             allowed=">= 2 disks", source=scene.source)
+        sim = Simulation.from_packing(scene, pk, mu=scene.prepare.mu, rng=rng)
+        info["packing_file"] = str(path)
+        if prepared:
+            info["prepared"] = "imported"
+            return sim, info
+    else:
+        H, x, r = random_packing(scene, rng)
+        sim = Simulation(scene, H, x, r, mu=scene.prepare.mu, rng=rng)
+    report = compress_and_relax(sim, scene, progress=progress)
+    info.update(prepared="compressed", preparation_steps=report.steps,
+                preparation_pressure=report.pressure, preparation_Z=report.Z,
+                preparation_kinetic_ratio=report.kinetic_ratio,
+                preparation_unbalanced_force=report.unbalanced_force)
+    return sim, info

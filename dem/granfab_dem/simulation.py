@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import math
 
+import numba
 import numpy as np
 
 from granfab_dem import cell as cellmod
@@ -26,7 +27,9 @@ from granfab_dem.control import ControlProgram, Mode, Until, affine_stiffness
 from granfab_dem.errors import InputError, UnstableError
 from granfab_dem.neighbours import PairBuffers, build_pairs
 from granfab_dem.step import (
+    ACC_DAMP,
     ACC_DRAG,
+    ACC_FRIC,
     ACC_MAX_OVERLAP,
     ACC_OUT_PATH,
     ACC_RATE,
@@ -36,6 +39,7 @@ from granfab_dem.step import (
     ACC_WORK,
     N_ACC,
     N_CHUNKS,
+    N_PART,
     Phase,
     StepStatus,
     advance,
@@ -50,6 +54,17 @@ from granfab_dem.table import (
 )
 
 _TABLE_FIELDS = ContactTable._fields
+PARTICLES_PER_THREAD = 1500
+
+
+def threads_for(n: int) -> int:
+    """Threads for n particles: numba's count (NUMBA_NUM_THREADS), at most one per 1500 disks.
+
+    Small systems run faster serially: each step has two parallel regions whose start-up and
+    barrier cost more than the work below about a thousand disks a thread. The results do not
+    depend on the thread count (fixed chunks, see :mod:`granfab_dem.step`).
+    """
+    return max(1, min(numba.config.NUMBA_NUM_THREADS, n // PARTICLES_PER_THREAD))
 
 
 class Simulation:
@@ -100,17 +115,16 @@ class Simulation:
         self.skin = e.skin * float(r.max())
         self.cutoff = 2.0 * float(r.max()) + self.skin
         self.drag = 0.0
+        self.threads = threads_for(n)
         self.acc = np.zeros(N_ACC)
         self.istate = np.zeros(2, dtype=np.int64)
-        self.part = np.zeros((N_CHUNKS, 8))
+        self.part = np.zeros((N_CHUNKS, N_PART))
         self.ctrl_mode = np.zeros(3, dtype=np.int64)
         self.ctrl_value = np.zeros(3)
         self.ctrl_gain = np.array([e.servo_gain, e.servo_integral])
         self.ctrl_K = np.full(3, 1.0)
         self.ctrl_rate_max = np.zeros(3)
         self.ctrl_integral = np.zeros(3)
-        self.e_damp_total = 0.0
-        self.e_fric_total = 0.0
         self.n_rebuilds = 0
         self.program = ControlProgram((Mode.STRAIN_RATE,) * 3, (0.0, 0.0, 0.0), Until())
         self._buffers = PairBuffers(max(64, 4 * n))
@@ -173,8 +187,6 @@ class Simulation:
         table = new_table(pi, pj, kx, ky, key, c_n, self.n)
         if self.table is not None:
             lost = transfer_history(self.table, table)
-            self.e_damp_total += float(np.sum(self.table.e_damp))
-            self.e_fric_total += float(np.sum(self.table.e_fric))
             if lost:
                 raise UnstableError(f"{lost} contacts left the Verlet list between two force "
                                     "evaluations (skin too small for the motion)",
@@ -189,11 +201,12 @@ class Simulation:
         t = self.table
         u = until or Until()
         stop_comp = u.component
+        numba.set_num_threads(self.threads)
         return advance(
             self.s, self.v, self.om, self.frc, self.tq, self.r, self.inv_m, self.inv_I,
             self.s_ref, self.H, self.Hdot, self.H_ref_inv,
             t.pi, t.pj, t.kx, t.ky, t.c_n, t.xi, t.fn, t.fn_el, t.ft, t.fx, t.fy, t.slip,
-            t.sliding, t.e_damp, t.e_fric, t.adj_start, t.adj_row, t.adj_sign,
+            t.sliding, t.adj_start, t.adj_row,
             self.params, self.ctrl_mode, self.ctrl_value, self.ctrl_gain, self.ctrl_K,
             self.ctrl_rate_max, self.ctrl_integral, self.acc, self.istate, self.part,
             self.dt, int(max_steps), self.skin, self.cutoff, self.drag,
@@ -274,10 +287,8 @@ class Simulation:
         self.acc[ACC_OUT_PATH] = 0.0
         self.acc[ACC_WORK] = 0.0
         self.acc[ACC_DRAG] = 0.0
-        self.table.e_damp[:] = 0.0
-        self.table.e_fric[:] = 0.0
-        self.e_damp_total = 0.0
-        self.e_fric_total = 0.0
+        self.acc[ACC_DAMP] = 0.0
+        self.acc[ACC_FRIC] = 0.0
 
     def energies(self) -> dict[str, float]:
         """Elastic, kinetic (translational + rotational), boundary work and dissipation [J/m]."""
@@ -288,8 +299,8 @@ class Simulation:
             elastic += float(0.5 * self.kt * np.sum(t.xi[on] ** 2))
         kinetic = float(0.5 * np.sum(self.m * np.einsum("ij,ij->i", self.v, self.v))
                         + 0.5 * np.sum(self.om**2 / self.inv_I))
-        damp = self.e_damp_total + float(np.sum(t.e_damp)) + float(self.acc[ACC_DRAG])
-        fric = self.e_fric_total + float(np.sum(t.e_fric))
+        damp = float(self.acc[ACC_DAMP] + self.acc[ACC_DRAG])
+        fric = float(self.acc[ACC_FRIC])
         return {"energy_elastic": elastic, "energy_kinetic": kinetic,
                 "work_boundary": float(self.acc[ACC_WORK]), "dissipated_friction": fric,
                 "dissipated_damping": damp}
@@ -302,8 +313,10 @@ class Simulation:
             return math.inf
         deg = np.bincount(t.pi[on], minlength=self.n) + np.bincount(t.pj[on], minlength=self.n)
         act = deg > 0
+        if not np.any(act):
+            return math.inf
         net = np.hypot(self.frc[act, 0], self.frc[act, 1])
-        return float(np.mean(net) / np.mean(np.abs(t.fn[on])))
+        return float(np.mean(net) / np.mean(t.fn_el[on]))
 
     def inertial_number(self) -> float:
         """I = max principal |strain rate| * d_mean * sqrt(density / p) (p from the stress)."""
@@ -371,7 +384,6 @@ class Simulation:
             arrays["table_" + name] = np.array(getattr(self.table, name))
         attrs = {
             "step": int(self.istate[0]), "mu": self.mu, "drag": self.drag, "dt": self.dt,
-            "e_damp_total": self.e_damp_total, "e_fric_total": self.e_fric_total,
             "n_rebuilds": self.n_rebuilds, "rng_state": json.dumps(self.rng.bit_generator.state),
             "program": json.dumps({"mode": [int(m) for m in self.program.mode],
                                    "value": list(self.program.value),
@@ -407,10 +419,9 @@ class Simulation:
                             else DampingMode.MASS_RATE)
         sim.skin = scene.engine.skin * float(sim.r.max())
         sim.cutoff = 2.0 * float(sim.r.max()) + sim.skin
-        sim.part = np.zeros((N_CHUNKS, 8))
+        sim.part = np.zeros((N_CHUNKS, N_PART))
+        sim.threads = threads_for(sim.n)
         sim.ctrl_gain = np.array([scene.engine.servo_gain, scene.engine.servo_integral])
-        sim.e_damp_total = float(attrs["e_damp_total"])
-        sim.e_fric_total = float(attrs["e_fric_total"])
         sim.n_rebuilds = int(attrs["n_rebuilds"])
         prog = json.loads(attrs["program"])
         u = prog["until"]

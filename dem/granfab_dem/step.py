@@ -65,7 +65,10 @@ ACC_DRAG = 10  # energy removed by the background drag (preparation only)
 ACC_MAX_OVERLAP = 11  # largest overlap / smaller radius at the last force evaluation
 ACC_STRESS = 12  # 12, 13, 14: contact stress xx, yy, xy at the last force evaluation
 ACC_RATE = 15  # 15, 16, 17: strain rate D used in the last step
-N_ACC = 18
+ACC_DAMP = 18  # energy dissipated by the normal dashpots
+ACC_FRIC = 19  # energy dissipated by Coulomb sliding
+N_ACC = 20
+N_PART = 10  # columns of the per-chunk partial sums
 
 # Control arrays (float64, (3,) each, Voigt): see granfab_dem.control.
 MODE_STRAIN_RATE = 0
@@ -78,12 +81,58 @@ def _inv2(a00, a01, a10, a11):
     return a11 / det, -a01 / det, -a10 / det, a00 / det
 
 
+@njit(cache=True, inline="always")
+def _kick_drift(k, v, om, frc, tq, inv_m, inv_I, s, s_ref, dt, keep, use_drag,
+                m00, m01, m10, m11, Hn00, Hn01, Hn10, Hn11):
+    """Half kick, optional drag, drift of particle k; returns (|displacement|^2, drag energy)."""
+    vx = v[k, 0] + 0.5 * dt * frc[k, 0] * inv_m[k]
+    vy = v[k, 1] + 0.5 * dt * frc[k, 1] * inv_m[k]
+    w = om[k] + 0.5 * dt * tq[k] * inv_I[k]
+    edrag = 0.0
+    if use_drag:
+        e0 = 0.5 * ((vx * vx + vy * vy) / inv_m[k] + w * w / inv_I[k])
+        vx *= keep
+        vy *= keep
+        w *= keep
+        edrag = e0 - 0.5 * ((vx * vx + vy * vy) / inv_m[k] + w * w / inv_I[k])
+    v[k, 0] = vx
+    v[k, 1] = vy
+    om[k] = w
+    s[k, 0] += dt * (m00 * vx + m01 * vy)
+    s[k, 1] += dt * (m10 * vx + m11 * vy)
+    dsx = s[k, 0] - s_ref[k, 0]
+    dsy = s[k, 1] - s_ref[k, 1]
+    ux = Hn00 * dsx + Hn01 * dsy
+    uy = Hn10 * dsx + Hn11 * dsy
+    return ux * ux + uy * uy, edrag
+
+
+@njit(cache=True, inline="always")
+def _gather(k, adj_start, adj_row, fx, fy, ft, r):
+    """Net force and torque on particle k from its rows (row >= 0: k is j; ~row: k is i)."""
+    gx = 0.0
+    gy = 0.0
+    t = 0.0
+    for a in range(adj_start[k], adj_start[k + 1]):
+        row = adj_row[a]
+        if row >= 0:
+            gx += fx[row]
+            gy += fy[row]
+            t += ft[row]
+        else:
+            row = -row - 1
+            gx -= fx[row]
+            gy -= fy[row]
+            t += ft[row]
+    return gx, gy, -r[k] * t
+
+
 @njit(cache=True, parallel=True)
 def advance(
     s, v, om, frc, tq, r, inv_m, inv_I, s_ref,
     H, Hdot, H_ref_inv,
-    pi, pj, kx, ky, c_n, xi, fn, fn_el, ft, fx, fy, slip, sliding, e_damp, e_fric,
-    adj_start, adj_row, adj_sign,
+    pi, pj, kx, ky, c_n, xi, fn, fn_el, ft, fx, fy, slip, sliding,
+    adj_start, adj_row,
     params, ctrl_mode, ctrl_value, ctrl_gain, ctrl_K, ctrl_rate_max, ctrl_integral,
     acc, istate, part,
     dt, max_steps, skin, cutoff, drag, overlap_limit,
@@ -92,71 +141,44 @@ def advance(
     """Run up to ``max_steps`` steps; returns a StepStatus value (see the module docstring).
 
     ``istate`` (int64): [0] step counter, [1] phase (Phase) on entry and on exit.
-    ``part`` (N_CHUNKS, 8) float64 scratch for per-chunk partial sums.
-    All arrays are updated in place.
+    ``part`` (N_CHUNKS, N_PART) float64 scratch for per-chunk partial sums.
+    All arrays are updated in place. Between two steps that stay inside this call, the gather +
+    second half kick of one step and the first half kick + drift of the next run in one fused
+    parallel loop (two parallel regions per step).
     """
     n = s.shape[0]
     m = pi.shape[0]
     C = part.shape[0]
-    for _it in range(max_steps):
-        phase = istate[1]
-        if phase == 0:
-            # 1. kick + drift
-            Hn00 = H[0, 0] + dt * Hdot[0, 0]
-            Hn01 = H[0, 1] + dt * Hdot[0, 1]
-            Hn10 = H[1, 0] + dt * Hdot[1, 0]
-            Hn11 = H[1, 1] + dt * Hdot[1, 1]
-            m00, m01, m10, m11 = _inv2(
-                0.5 * (H[0, 0] + Hn00), 0.5 * (H[0, 1] + Hn01),
-                0.5 * (H[1, 0] + Hn10), 0.5 * (H[1, 1] + Hn11),
-            )
-            keep = 1.0 / (1.0 + drag * dt)
-            for c in prange(C):
-                lo = c * n // C
-                hi = (c + 1) * n // C
-                dmax = 0.0
-                edrag = 0.0
-                for k in range(lo, hi):
-                    vx = v[k, 0] + 0.5 * dt * frc[k, 0] * inv_m[k]
-                    vy = v[k, 1] + 0.5 * dt * frc[k, 1] * inv_m[k]
-                    w = om[k] + 0.5 * dt * tq[k] * inv_I[k]
-                    if drag > 0.0:
-                        e0 = 0.5 * ((vx * vx + vy * vy) / inv_m[k] + w * w / inv_I[k])
-                        vx *= keep
-                        vy *= keep
-                        w *= keep
-                        edrag += e0 - 0.5 * ((vx * vx + vy * vy) / inv_m[k] + w * w / inv_I[k])
-                    v[k, 0] = vx
-                    v[k, 1] = vy
-                    om[k] = w
-                    s[k, 0] += dt * (m00 * vx + m01 * vy)
-                    s[k, 1] += dt * (m10 * vx + m11 * vy)
-                    dsx = s[k, 0] - s_ref[k, 0]
-                    dsy = s[k, 1] - s_ref[k, 1]
-                    ux = Hn00 * dsx + Hn01 * dsy
-                    uy = Hn10 * dsx + Hn11 * dsy
-                    d2 = ux * ux + uy * uy
-                    if d2 > dmax:
-                        dmax = d2
-                part[c, 0] = dmax
-                part[c, 1] = edrag
+    keep = 1.0 / (1.0 + drag * dt)
+    use_drag = drag > 0.0
+    phase = istate[1]
+    if phase == 0:
+        # 1. kick + drift (only at entry; later steps fuse it with the gather)
+        Hn00 = H[0, 0] + dt * Hdot[0, 0]
+        Hn01 = H[0, 1] + dt * Hdot[0, 1]
+        Hn10 = H[1, 0] + dt * Hdot[1, 0]
+        Hn11 = H[1, 1] + dt * Hdot[1, 1]
+        m00, m01, m10, m11 = _inv2(
+            0.5 * (H[0, 0] + Hn00), 0.5 * (H[0, 1] + Hn01),
+            0.5 * (H[1, 0] + Hn10), 0.5 * (H[1, 1] + Hn11),
+        )
+        for c in prange(C):
+            lo = c * n // C
+            hi = (c + 1) * n // C
             dmax = 0.0
-            for c in range(C):
-                if part[c, 0] > dmax:
-                    dmax = part[c, 0]
-                acc[ACC_DRAG] += part[c, 1]
-            H[0, 0] = Hn00
-            H[0, 1] = Hn01
-            H[1, 0] = Hn10
-            H[1, 1] = Hn11
-            e00 = Hn00 * H_ref_inv[0, 0] + Hn01 * H_ref_inv[1, 0] - 1.0
-            e01 = Hn00 * H_ref_inv[0, 1] + Hn01 * H_ref_inv[1, 1]
-            e10 = Hn10 * H_ref_inv[0, 0] + Hn11 * H_ref_inv[1, 0]
-            e11 = Hn10 * H_ref_inv[0, 1] + Hn11 * H_ref_inv[1, 1] - 1.0
-            enorm = np.sqrt(e00 * e00 + e01 * e01 + e10 * e10 + e11 * e11)
-            if 2.0 * np.sqrt(dmax) + enorm * cutoff >= skin:
-                istate[1] = 1
-                return 1  # StepStatus.REBUILD
+            edrag = 0.0
+            for k in range(lo, hi):
+                d2, ed = _kick_drift(k, v, om, frc, tq, inv_m, inv_I, s, s_ref, dt, keep,
+                                     use_drag, m00, m01, m10, m11, Hn00, Hn01, Hn10, Hn11)
+                edrag += ed
+                if d2 > dmax:
+                    dmax = d2
+            part[c, 6] = dmax
+            part[c, 7] = edrag
+        if _cell_and_check(H, Hn00, Hn01, Hn10, Hn11, H_ref_inv, part, acc, skin, cutoff):
+            istate[1] = 1
+            return 1  # StepStatus.REBUILD
+    for it in range(max_steps):
         # 2. pair forces, with L = Hdot H_mid^-1 of the step just drifted
         h00, h01, h10, h11 = H[0, 0], H[0, 1], H[1, 0], H[1, 1]
         q00, q01, q10, q11 = _inv2(
@@ -165,12 +187,13 @@ def advance(
         )
         if phase == 2:
             L00 = L01 = L10 = L11 = 0.0
+            dtf = 0.0
         else:
             L00 = Hdot[0, 0] * q00 + Hdot[0, 1] * q10
             L01 = Hdot[0, 0] * q01 + Hdot[0, 1] * q11
             L10 = Hdot[1, 0] * q00 + Hdot[1, 1] * q10
             L11 = Hdot[1, 0] * q01 + Hdot[1, 1] * q11
-        dtf = dt if phase != 2 else 0.0
+            dtf = dt
         for c in prange(C):
             lo = c * m // C
             hi = (c + 1) * m // C
@@ -180,6 +203,8 @@ def advance(
             syy = 0.0
             omax = 0.0
             bad = 0.0
+            edamp = 0.0
+            efric = 0.0
             for p in range(lo, hi):
                 i = pi[p]
                 j = pj[p]
@@ -188,9 +213,11 @@ def advance(
                 lx = h00 * dx + h01 * dy
                 ly = h10 * dx + h11 * dy
                 d2 = lx * lx + ly * ly
-                rs = r[i] + r[j]
+                ri = r[i]
+                rj = r[j]
+                rs = ri + rj
                 if d2 >= rs * rs:
-                    if fn_el[p] != 0.0 or xi[p] != 0.0 or fn[p] != 0.0:
+                    if fn_el[p] != 0.0:
                         fn_el[p] = 0.0
                         fn[p] = 0.0
                         ft[p] = 0.0
@@ -200,29 +227,31 @@ def advance(
                         sliding[p] = 0
                     continue
                 d = np.sqrt(d2)
-                nx = lx / d
-                ny = ly / d
+                inv_d = 1.0 / d
+                nx = lx * inv_d
+                ny = ly * inv_d
                 ov = rs - d
-                rmin = r[i] if r[i] < r[j] else r[j]
+                rmin = ri if ri < rj else rj
                 if ov > omax * rmin:
                     omax = ov / rmin
                 vrx = v[j, 0] - v[i, 0] + L00 * lx + L01 * ly
                 vry = v[j, 1] - v[i, 1] + L10 * lx + L11 * ly
                 vn = vrx * nx + vry * ny
-                vt = -vrx * ny + vry * nx - r[i] * om[i] - r[j] * om[j]
+                vt = -vrx * ny + vry * nx - ri * om[i] - rj * om[j]
                 f_el, f_n, f_t, xi_new, sl, dslip = linear_coulomb(
                     params, ov, vn, vt, xi[p], dtf, c_n[p]
                 )
-                if not np.isfinite(f_n + f_t):
-                    bad = 1.0
                 fn_el[p] = f_el
                 fn[p] = f_n
                 ft[p] = f_t
                 xi[p] = xi_new
-                sliding[p] = 1 if sl else 0
-                slip[p] += dslip
-                e_damp[p] += (f_n - f_el) * (-vn) * dtf
-                e_fric[p] += abs(f_t) * dslip
+                edamp -= (f_n - f_el) * vn
+                if sl:
+                    sliding[p] = 1
+                    slip[p] += dslip
+                    efric += abs(f_t) * dslip
+                elif sliding[p] != 0:
+                    sliding[p] = 0
                 gx = f_n * nx - f_t * ny
                 gy = f_n * ny + f_t * nx
                 fx[p] = gx
@@ -231,34 +260,17 @@ def advance(
                 sxy += lx * gy
                 syx += ly * gx
                 syy += ly * gy
+            if not np.isfinite(sxx + sxy + syx + syy):
+                bad = 1.0
             part[c, 0] = sxx
             part[c, 1] = sxy
             part[c, 2] = syx
             part[c, 3] = syy
             part[c, 4] = omax
             part[c, 5] = bad
-        # 3. gather + kick
-        for c in prange(C):
-            lo = c * n // C
-            hi = (c + 1) * n // C
-            for k in range(lo, hi):
-                gx = 0.0
-                gy = 0.0
-                t = 0.0
-                for a in range(adj_start[k], adj_start[k + 1]):
-                    row = adj_row[a]
-                    sg = adj_sign[a]
-                    gx += sg * fx[row]
-                    gy += sg * fy[row]
-                    t += ft[row]
-                t *= -r[k]
-                frc[k, 0] = gx
-                frc[k, 1] = gy
-                tq[k] = t
-                v[k, 0] += 0.5 * dtf * gx * inv_m[k]
-                v[k, 1] += 0.5 * dtf * gy * inv_m[k]
-                om[k] += 0.5 * dtf * t * inv_I[k]
-        # 4. bookkeeping (serial, fixed order)
+            part[c, 8] = edamp * dtf
+            part[c, 9] = efric
+        # 3. bookkeeping (serial, fixed order) and control
         Sxx = 0.0
         Sxy = 0.0
         Syx = 0.0
@@ -273,68 +285,149 @@ def advance(
             if part[c, 4] > omax:
                 omax = part[c, 4]
             bad += part[c, 5]
+            acc[ACC_DAMP] += part[c, 8]
+            acc[ACC_FRIC] += part[c, 9]
         acc[ACC_MAX_OVERLAP] = omax
         area = h00 * h11 - h01 * h10
         acc[ACC_STRESS] = Sxx / area
         acc[ACC_STRESS + 1] = Syy / area
         acc[ACC_STRESS + 2] = 0.5 * (Sxy + Syx) / area
+        status = -1
         if bad > 0.0 or not np.isfinite(Sxx + Sxy + Syx + Syy):
-            return 5  # StepStatus.UNSTABLE_NAN
-        if omax > overlap_limit:
-            return 4  # StepStatus.UNSTABLE_OVERLAP
-        if phase == 2:
-            acc[ACC_S_PREV] = Sxx
-            acc[ACC_S_PREV + 1] = Sxy
-            acc[ACC_S_PREV + 2] = Syx
-            acc[ACC_S_PREV + 3] = Syy
-            istate[1] = 0
-            return 0
-        # boundary power -sum_ab L_ab S_ba, trapezoid over the step
-        p_old = -(L00 * acc[ACC_S_PREV] + L01 * acc[ACC_S_PREV + 2]
-                  + L10 * acc[ACC_S_PREV + 1] + L11 * acc[ACC_S_PREV + 3])
-        p_new = -(L00 * Sxx + L01 * Syx + L10 * Sxy + L11 * Syy)
-        acc[ACC_WORK] += 0.5 * dt * (p_old + p_new)
+            status = 5  # StepStatus.UNSTABLE_NAN
+        elif omax > overlap_limit:
+            status = 4  # StepStatus.UNSTABLE_OVERLAP
+        elif phase == 2:
+            status = 0
+        else:
+            # boundary power -sum_ab L_ab S_ba, trapezoid over the step
+            p_old = -(L00 * acc[ACC_S_PREV] + L01 * acc[ACC_S_PREV + 2]
+                      + L10 * acc[ACC_S_PREV + 1] + L11 * acc[ACC_S_PREV + 3])
+            p_new = -(L00 * Sxx + L01 * Syx + L10 * Sxy + L11 * Syy)
+            acc[ACC_WORK] += 0.5 * dt * (p_old + p_new)
+            D0 = -L00
+            D1 = -L11
+            D2 = -0.5 * (L01 + L10)
+            acc[ACC_RATE] = D0
+            acc[ACC_RATE + 1] = D1
+            acc[ACC_RATE + 2] = D2
+            acc[ACC_STRAIN] += D0 * dt
+            acc[ACC_STRAIN + 1] += D1 * dt
+            acc[ACC_STRAIN + 2] += D2 * dt
+            if out_comp >= 0:
+                acc[ACC_OUT_PATH] += abs(acc[ACC_RATE + out_comp]) * dt
+            acc[ACC_TIME] += dt
+            istate[0] += 1
+            _servo(Hdot, h00, h01, h10, h11, ctrl_mode, ctrl_value, ctrl_gain, ctrl_K,
+                   ctrl_rate_max, ctrl_integral, acc, dt)
+            if stop_comp >= 0 and stop_dir * (acc[ACC_STRAIN + stop_comp] - stop_value) >= 0.0:
+                status = 3  # StepStatus.STOP
+            elif out_comp >= 0 and acc[ACC_OUT_PATH] >= out_next:
+                status = 2  # StepStatus.OUTPUT
+            elif it == max_steps - 1:
+                status = 0  # StepStatus.STEPS_DONE
         acc[ACC_S_PREV] = Sxx
         acc[ACC_S_PREV + 1] = Sxy
         acc[ACC_S_PREV + 2] = Syx
         acc[ACC_S_PREV + 3] = Syy
-        D0 = -L00
-        D1 = -L11
-        D2 = -0.5 * (L01 + L10)
-        acc[ACC_RATE] = D0
-        acc[ACC_RATE + 1] = D1
-        acc[ACC_RATE + 2] = D2
-        acc[ACC_STRAIN] += D0 * dt
-        acc[ACC_STRAIN + 1] += D1 * dt
-        acc[ACC_STRAIN + 2] += D2 * dt
-        if out_comp >= 0:
-            acc[ACC_OUT_PATH] += abs(acc[ACC_RATE + out_comp]) * dt
-        acc[ACC_TIME] += dt
-        istate[0] += 1
-        istate[1] = 0
-        # servo: next strain rate per Voigt component, then Hdot = L H
-        Dn = np.empty(3)
-        for comp in range(3):
-            if ctrl_mode[comp] == 0:
-                Dn[comp] = ctrl_value[comp]
+        if status >= 0:
+            # 4a. gather + second half kick, then return to Python
+            for c in prange(C):
+                lo = c * n // C
+                hi = (c + 1) * n // C
+                for k in range(lo, hi):
+                    gx, gy, t = _gather(k, adj_start, adj_row, fx, fy, ft, r)
+                    frc[k, 0] = gx
+                    frc[k, 1] = gy
+                    tq[k] = t
+                    v[k, 0] += 0.5 * dtf * gx * inv_m[k]
+                    v[k, 1] += 0.5 * dtf * gy * inv_m[k]
+                    om[k] += 0.5 * dtf * t * inv_I[k]
+            istate[1] = 0
+            return status
+        # 4b. fused: gather + second half kick of this step, first half kick + drift of the next
+        Hn00 = h00 + dt * Hdot[0, 0]
+        Hn01 = h01 + dt * Hdot[0, 1]
+        Hn10 = h10 + dt * Hdot[1, 0]
+        Hn11 = h11 + dt * Hdot[1, 1]
+        m00, m01, m10, m11 = _inv2(0.5 * (h00 + Hn00), 0.5 * (h01 + Hn01),
+                                   0.5 * (h10 + Hn10), 0.5 * (h11 + Hn11))
+        for c in prange(C):
+            lo = c * n // C
+            hi = (c + 1) * n // C
+            dmax = 0.0
+            edrag = 0.0
+            for k in range(lo, hi):
+                gx, gy, t = _gather(k, adj_start, adj_row, fx, fy, ft, r)
+                frc[k, 0] = gx
+                frc[k, 1] = gy
+                tq[k] = t
+                v[k, 0] += 0.5 * dt * gx * inv_m[k]
+                v[k, 1] += 0.5 * dt * gy * inv_m[k]
+                om[k] += 0.5 * dt * t * inv_I[k]
+                d2, ed = _kick_drift(k, v, om, frc, tq, inv_m, inv_I, s, s_ref, dt, keep,
+                                     use_drag, m00, m01, m10, m11, Hn00, Hn01, Hn10, Hn11)
+                edrag += ed
+                if d2 > dmax:
+                    dmax = d2
+            part[c, 6] = dmax
+            part[c, 7] = edrag
+        phase = 0
+        if _cell_and_check(H, Hn00, Hn01, Hn10, Hn11, H_ref_inv, part, acc, skin, cutoff):
+            istate[1] = 1
+            return 1  # StepStatus.REBUILD
+    istate[1] = 0
+    return 0
+
+
+@njit(cache=True)
+def _cell_and_check(H, Hn00, Hn01, Hn10, Hn11, H_ref_inv, part, acc, skin, cutoff):
+    """Commit the new cell, add the drag energy, and apply the Verlet-skin criterion."""
+    dmax = 0.0
+    for c in range(part.shape[0]):
+        if part[c, 6] > dmax:
+            dmax = part[c, 6]
+        acc[ACC_DRAG] += part[c, 7]
+    H[0, 0] = Hn00
+    H[0, 1] = Hn01
+    H[1, 0] = Hn10
+    H[1, 1] = Hn11
+    e00 = Hn00 * H_ref_inv[0, 0] + Hn01 * H_ref_inv[1, 0] - 1.0
+    e01 = Hn00 * H_ref_inv[0, 1] + Hn01 * H_ref_inv[1, 1]
+    e10 = Hn10 * H_ref_inv[0, 0] + Hn11 * H_ref_inv[1, 0]
+    e11 = Hn10 * H_ref_inv[0, 1] + Hn11 * H_ref_inv[1, 1] - 1.0
+    enorm = np.sqrt(e00 * e00 + e01 * e01 + e10 * e10 + e11 * e11)
+    return 2.0 * np.sqrt(dmax) + enorm * cutoff >= skin
+
+
+@njit(cache=True)
+def _servo(Hdot, h00, h01, h10, h11, ctrl_mode, ctrl_value, ctrl_gain, ctrl_K, ctrl_rate_max,
+           ctrl_integral, acc, dt):
+    """Next strain rate per Voigt component (rate or PI stress servo), then Hdot = L H."""
+    D0 = 0.0
+    D1 = 0.0
+    D2 = 0.0
+    for comp in range(3):
+        if ctrl_mode[comp] == 0:
+            rate = ctrl_value[comp]
+        else:
+            e = (ctrl_value[comp] - acc[ACC_STRESS + comp]) / ctrl_K[comp]
+            integ = ctrl_integral[comp] + e
+            rate = (ctrl_gain[0] * e + ctrl_gain[1] * integ) / dt
+            cap = ctrl_rate_max[comp]
+            if rate > cap:
+                rate = cap
+            elif rate < -cap:
+                rate = -cap
             else:
-                e = (ctrl_value[comp] - acc[ACC_STRESS + comp]) / ctrl_K[comp]
-                integ = ctrl_integral[comp] + e
-                rate = (ctrl_gain[0] * e + ctrl_gain[1] * integ) / dt
-                cap = ctrl_rate_max[comp]
-                if rate > cap:
-                    rate = cap
-                elif rate < -cap:
-                    rate = -cap
-                else:
-                    ctrl_integral[comp] = integ  # anti-windup: integrate only when unsaturated
-                Dn[comp] = rate
-        Hdot[0, 0] = -(Dn[0] * h00 + Dn[2] * h10)
-        Hdot[0, 1] = -(Dn[0] * h01 + Dn[2] * h11)
-        Hdot[1, 0] = -(Dn[2] * h00 + Dn[1] * h10)
-        Hdot[1, 1] = -(Dn[2] * h01 + Dn[1] * h11)
-        if stop_comp >= 0 and stop_dir * (acc[ACC_STRAIN + stop_comp] - stop_value) >= 0.0:
-            return 3  # StepStatus.STOP
-        if out_comp >= 0 and acc[ACC_OUT_PATH] >= out_next:
-            return 2  # StepStatus.OUTPUT
-    return 0  # StepStatus.STEPS_DONE
+                ctrl_integral[comp] = integ  # anti-windup: integrate only when unsaturated
+        if comp == 0:
+            D0 = rate
+        elif comp == 1:
+            D1 = rate
+        else:
+            D2 = rate
+    Hdot[0, 0] = -(D0 * h00 + D2 * h10)
+    Hdot[0, 1] = -(D0 * h01 + D2 * h11)
+    Hdot[1, 0] = -(D2 * h00 + D1 * h10)
+    Hdot[1, 1] = -(D2 * h01 + D1 * h11)

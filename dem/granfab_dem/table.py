@@ -7,13 +7,10 @@ carried over by a sorted merge (:func:`transfer_history`), and contact events ca
 diffing two contact sets.
 
 History carried across rebuilds: ``xi`` (tangential spring elongation [m]), ``slip`` (|plastic
-slip| since the last output [m]) and ``sliding``. Per-row accumulators ``e_damp`` and ``e_fric``
-(energy dissipated by the dashpot and by friction since the last flush [J per unit thickness])
-are summed into the engine's totals at each rebuild and output, which keeps the step loop free of
-reductions and the totals independent of the thread count.
+slip| since the last output [m]) and ``sliding``.
 
-A particle -> row CSR (``adj_start``, ``adj_row``, ``adj_sign``) lets the force gather run in
-parallel without races: each particle sums its own rows (sign -1 for ``i``, +1 for ``j``).
+A particle -> row CSR (``adj_start``, ``adj_row``) lets the force gather run in
+parallel without races: each particle sums its own rows (``~p`` marks the ``i`` side).
 """
 
 from __future__ import annotations
@@ -43,11 +40,8 @@ class ContactTable(NamedTuple):
     fy: np.ndarray  # (M,) force on j, y [N/m]
     slip: np.ndarray  # (M,) |plastic slip| since the last output [m]
     sliding: np.ndarray  # (M,) uint8, 1 while at the Coulomb limit
-    e_damp: np.ndarray  # (M,) dashpot dissipation since the last flush [J/m]
-    e_fric: np.ndarray  # (M,) friction dissipation since the last flush [J/m]
     adj_start: np.ndarray  # (N+1,) int64
-    adj_row: np.ndarray  # (2M,) int32
-    adj_sign: np.ndarray  # (2M,) float64, -1 for i, +1 for j
+    adj_row: np.ndarray  # (2M,) int32: row p where the particle is j, ~p (= -p-1) where it is i
 
     @property
     def n_rows(self) -> int:
@@ -60,11 +54,11 @@ class ContactTable(NamedTuple):
 def new_table(pi, pj, kx, ky, key, c_n, n_particles: int) -> ContactTable:
     """A table for the given pairs with empty history."""
     m = key.shape[0]
-    start, row, sign = particle_rows(pi, pj, n_particles)
+    start, row = particle_rows(pi, pj, n_particles)
     z = np.zeros
     return ContactTable(
         key.copy(), pi.copy(), pj.copy(), kx.copy(), ky.copy(), c_n, z(m), z(m), z(m), z(m),
-        z(m), z(m), z(m), np.zeros(m, dtype=np.uint8), z(m), z(m), start, row, sign,
+        z(m), z(m), z(m), np.zeros(m, dtype=np.uint8), start, row,
     )
 
 
@@ -80,17 +74,14 @@ def particle_rows(pi, pj, n):
         start[k + 1] += start[k]
     fill = start[:-1].copy()
     row = np.empty(2 * m, dtype=np.int32)
-    sign = np.empty(2 * m, dtype=np.float64)
     for p in range(m):
         a = pi[p]
-        row[fill[a]] = p
-        sign[fill[a]] = -1.0
+        row[fill[a]] = -p - 1
         fill[a] += 1
         b = pj[p]
         row[fill[b]] = p
-        sign[fill[b]] = 1.0
         fill[b] += 1
-    return start, row, sign
+    return start, row
 
 
 @njit(cache=True)
