@@ -116,3 +116,19 @@ def test_empirical_cdf_reproduces_a_sampled_family():
     assert k.empirical_p0(xs, cs, 0.1) == pytest.approx(1.0, abs=0.04)
     assert k.empirical_cdf(10.0, xs, cs) == cs[-1]
     assert math.isnan(k.empirical_p0(xs[50:], cs[50:], 0.1))
+
+
+def test_table_from_a_histogram_of_sampled_forces():
+    rng = np.random.Generator(np.random.PCG64(12))
+    xi = rng.exponential(1.0, 200_000)
+    edges = np.linspace(0.0, 6.0, 61)
+    counts, _ = np.histogram(xi, edges)
+    xs, cs = k.empirical_table_from_histogram(edges, counts.astype(np.float64))
+    assert cs[0] == 0.0 and cs[-1] == pytest.approx(1.0)
+    for x in (0.05, 0.5, 2.0):
+        assert k.empirical_cdf(x, xs, cs) == pytest.approx(k.exponential_cdf(x), abs=5e-3)
+    pts = xs[(xs > 0) & (xs <= 0.3)]
+    lsq = (pts * (1 - np.exp(-pts))).sum() / (pts**2).sum()  # the fit's own O(x) bias
+    assert k.empirical_p0(xs, cs, 0.3) == pytest.approx(lsq, abs=0.01)
+    _, empty = k.empirical_table_from_histogram(edges, np.zeros(60))
+    assert np.all(np.isnan(empty))

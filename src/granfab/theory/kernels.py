@@ -9,7 +9,8 @@ names; hand-written helpers add what has branches or iterations:
 * :func:`loss_fraction_first_order` (λ = C_P(⟨x⟩₊)) and :func:`loss_fraction_exact` (the
   finite-step loss fraction under H3: the uniform shift u solves R(u) = T'/T, λ = C_P(u));
 * the empirical CDF of a table (:func:`empirical_cdf`, :func:`empirical_pdf`,
-  :func:`empirical_p0`), e.g. sampled from the ``force_pdf`` histogram of a run file.
+  :func:`empirical_p0`), e.g. built by :func:`empirical_table_from_histogram` from the
+  ``force_pdf`` histogram of a run file.
 
 Argument order and units of every generated kernel are in its docstring; docs/theory.md lists
 them all. The second-order (closed-form) rates live in :mod:`granfab.theory.second_order`.
@@ -20,6 +21,7 @@ from __future__ import annotations
 import math
 from enum import IntEnum
 
+import numpy as np
 from numba import njit
 
 from granfab.theory._generated.distributions import (
@@ -83,7 +85,7 @@ from granfab.theory._generated.sff import (
 __all__ = [
     "ForceFamily", "force_pdf", "force_cdf", "force_residual", "force_p0", "force_x_limit",
     "loss_fraction_first_order", "loss_fraction_exact", "empirical_cdf", "empirical_pdf",
-    "empirical_p0",
+    "empirical_p0", "empirical_table_from_histogram",
     "delta_cdf", "delta_p0", "delta_pdf", "delta_residual", "exponential_cdf", "exponential_p0",
     "exponential_pdf", "exponential_residual", "gamma_cdf", "gamma_p0", "gamma_pdf",
     "gamma_residual", "radjai_cdf", "radjai_constants", "radjai_p0", "radjai_pdf",
@@ -257,6 +259,30 @@ def empirical_pdf(x, xs, cs):
         return cs[0] / xs[0] if xs[0] > 0.0 else 0.0
     i = _segment(x, xs)
     return (cs[i + 1] - cs[i]) / (xs[i + 1] - xs[i])
+
+
+@njit(cache=True)
+def empirical_table_from_histogram(edges, counts):
+    """CDF table (xs, cs) from a histogram of normalised forces (e.g. a run file's ``force_pdf``
+    row with ``force_edges``): xs = the bin edges, cs = cumulative share at each edge [-].
+
+    ``counts`` are numbers of contacts per bin (multiply a density by the bin widths first).
+    If the first edge is not 0 the table starts there with share 0.
+    Returns (xs, cs) of shape (len(edges),); cs is all NaN if the histogram is empty.
+    """
+    xs = edges.astype(np.float64).copy()
+    cs = np.empty(xs.size)
+    total = 0.0
+    for i in range(counts.size):
+        total += counts[i]
+    cs[0] = 0.0
+    acc = 0.0
+    for i in range(counts.size):
+        acc += counts[i]
+        cs[i + 1] = acc / total if total > 0.0 else math.nan
+    if total <= 0.0:
+        cs[0] = math.nan
+    return xs, cs
 
 
 @njit(cache=True)
