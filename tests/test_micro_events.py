@@ -144,3 +144,23 @@ def test_chatter_is_taken_back_and_refinement_changes_nothing():
     assert s["n_lost"] == 1 and s["n_gained"] == 1 and s["n_chatter"] == 0
     assert s["fabric_d_loss"][0] == pytest.approx(-1.0 / 3) and s["fabric_d_gain"][0] == (
         pytest.approx(1.0 / 3))
+
+
+def test_recorder_state_round_trip_continues_bitwise():
+    r, states = _trajectory(4, n=300, steps=8)
+    whole = MicroRecorder(r.size, r, mu=0.5, k_t=500.0)
+    first = MicroRecorder(r.size, r, mu=0.5, k_t=500.0)
+    for cs, x, H in states[:4]:
+        whole.record(cs, x, H)
+        first.record(cs, x, H)
+    arrays, attrs = first.state_dict()
+    resumed = MicroRecorder(r.size, r, mu=0.5, k_t=500.0)
+    resumed.load_state(arrays, attrs)
+    for cs, x, H in states[4:]:
+        a, ha = whole.record(cs, x, H)
+        b, hb = resumed.record(cs, x, H)
+        for k in a:
+            assert np.array_equal(np.asarray(a[k]), np.asarray(b[k])), k
+        for k in ha:
+            assert np.array_equal(ha[k], hb[k]), k
+    assert a["n_lost"] > 0

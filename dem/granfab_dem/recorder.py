@@ -114,6 +114,38 @@ class MicroRecorder:
                                        "n_lost_rattler", "n_chatter")}
         self._gross = [0, 0]
 
+    def state_dict(self) -> tuple[dict, dict]:
+        """What survives between output points, for an exact restart: (arrays, JSON attrs)."""
+        arrays: dict = {}
+        if self._prev is not None:
+            for name, value in self._prev._asdict().items():
+                arrays["prev_" + name] = np.asarray(value)
+            arrays.update(prev_positions=self._prev_positions, prev_H=self._prev_H,
+                          prev_rattler=self._prev_rattler, prev_fn_bin=self._prev_fn_bin)
+        for name in ("keys", "i", "j", "normal", "fn"):
+            arrays["chatter_" + name] = getattr(self._chatter, name)
+        for name, value in self._cum.items():
+            arrays["cum_" + name] = value
+        attrs = {"has_prev": self._prev is not None, "counts": dict(self._counts),
+                 "gross": list(self._gross)}
+        return {k: np.array(v, copy=True) for k, v in arrays.items()}, attrs
+
+    def load_state(self, arrays: dict, attrs: dict) -> None:
+        """Restore what :meth:`state_dict` saved (bitwise)."""
+        self.reset()
+        if attrs["has_prev"]:
+            self._prev = ContactSet(*[np.array(arrays["prev_" + f]) for f in ContactSet._fields])
+            self._prev_positions = np.array(arrays["prev_positions"])
+            self._prev_H = np.array(arrays["prev_H"])
+            self._prev_rattler = np.array(arrays["prev_rattler"])
+            self._prev_fn_bin = np.array(arrays["prev_fn_bin"])
+        for name in ("keys", "i", "j", "normal", "fn"):
+            setattr(self._chatter, name, np.array(arrays["chatter_" + name]))
+        for name in self._cum:
+            self._cum[name] = np.array(arrays["cum_" + name])
+        self._counts = {k: int(v) for k, v in attrs["counts"].items()}
+        self._gross = [int(v) for v in attrs["gross"]]
+
     def edges(self) -> dict:
         """Fixed ``/hist/`` edges: ``theta_edges`` (B+1), ``force_edges``, ``gap_edges``."""
         return {"theta_edges": self.theta_edges.copy(), "force_edges": self.force_edges.copy(),
