@@ -23,6 +23,10 @@ CASES = [
     ("loss_gain", {"bins": K, "project_second_order": True, "stiffness": "hs"},
      {"omega_n": 0.8, "s_f": 0.3, "k_n": 1e3}, False),
     ("loss_only", {"bins": K}, {"omega_n": 1.0}, True),
+    ("loss_gain_2nd", {}, {"omega_n": 0.85, "rho_g": 3.0}, True),
+    ("loss_gain_2nd", {}, {"omega_n": 0.7, "s_f": 0.6, "P0_slope": 0.8, "rho_g": 1.0}, True),
+    ("loss_gain_2nd", {"stiffness": "hs", "pdf": "linear"},
+     {"P0": 0.6, "omega_n": 0.9, "k_n": 1e3, "k_t": 5e2, "beta_K": 0.5, "beta_G": 0.3}, False),
 ]
 
 
@@ -62,7 +66,10 @@ def test_jacobian_equals_central_differences(name, options, values, given):
         assert scale == 0.0 and np.all(J == 0.0)
         return
     assert scale > 0.0
-    np.testing.assert_allclose(J, Jfd, rtol=1e-5, atol=1e-7 * scale)
+    # loss_gain_2nd integrates the derivative integrand (more peaked, ~1/T^2) with the same
+    # 33-node rule as the rate: its quadrature error is ~1e-5 (with 257 nodes both agree to 1e-6)
+    rtol = 1e-4 if name == "loss_gain_2nd" else 1e-5
+    np.testing.assert_allclose(J, Jfd, rtol=rtol, atol=1e-7 * scale)
 
 
 @pytest.mark.parametrize("name", ["frozen", "loss_gain", "loss_gain_2nd"])
@@ -103,3 +110,5 @@ def test_template_jacobian_equals_central_differences(monkeypatch):
 
 def test_kappa_closure_has_no_analytic_jacobian_so_the_driver_uses_differences():
     assert get_law("loss_gain", closure="kappa").jacobian_kernel is None
+    assert get_law("loss_gain_2nd", closure="kappa").jacobian_kernel is None
+    assert get_law("loss_gain_2nd", integration="closed_form").jacobian_kernel is None

@@ -35,6 +35,7 @@ from granfab.laws import Variable
 from granfab.theory.kernels import sff_invert_kappa, sff_invert_omega
 from granfab.theory.second_order import second_order_rates_xy
 from granfab_models import _lossgain_core as core
+from granfab_models._arcs import _N_ARC, _ROMBERG, _TRAP, _TRAP_C, _TRAP_S, _TWO_PI, _arc
 from granfab_models._grid_jacobian import second_order_tangent
 from granfab_models._lossgain_base import LossGainFamily
 from granfab_models._lossgain_core import (
@@ -65,69 +66,6 @@ from granfab_models._lossgain_core import (
 )
 
 _OK = core._OK
-_TRAP = 48
-_TWO_PI = 2.0 * math.pi
-_TRAP_C = math.cos(_TWO_PI / _TRAP)
-_TRAP_S = math.sin(_TWO_PI / _TRAP)
-
-
-def _romberg_weights(n_levels: int = 4) -> np.ndarray:
-    """Weights of Romberg's rule with 2**n_levels equal intervals on [-1, 1] (all levels used)."""
-    n = 2**n_levels
-    weights = []
-    for j in range(n + 1):
-        f = np.zeros(n + 1)
-        f[j] = 1.0
-        table = []
-        for k in range(n_levels + 1):
-            m = 2**k
-            v = f[:: n // m]
-            table.append(2.0 / m * (v.sum() - 0.5 * (v[0] + v[-1])))
-        for level in range(1, n_levels + 1):
-            table = [(4**level * table[i + 1] - table[i]) / (4**level - 1)
-                     for i in range(len(table) - 1)]
-        weights.append(table[0])
-    return np.array(weights)
-
-
-_LEVELS = 5
-_ROMBERG = _romberg_weights(_LEVELS)  # 33 nodes, 32 equal steps
-_N_ARC = _ROMBERG.shape[0] - 1
-_HALVINGS = _LEVELS - 1  # step = 2 hw / 2**_LEVELS = hw / 2**_HALVINGS
-
-
-@njit(cache=True)
-def _arc(H0, H1, H2):
-    """Where H0 + H1 cos phi + H2 sin phi < 0, without transcendental functions.
-
-    Returns (kind, cos a, sin a, cos step, sin step, unused): kind 0 nowhere, 1 an arc
-    [a, a + 2 hw] cut into 2**_LEVELS equal steps, 2 the whole circle. The arc is centred on
-    -(H1, H2)/R with cos hw = H0/R; the step follows from repeated half-angle formulas.
-    """
-    R = math.sqrt(H1 * H1 + H2 * H2)
-    if R <= 1e-300 * (1.0 + abs(H0)):
-        return (2 if H0 < 0.0 else 0), 1.0, 0.0, 1.0, 0.0, math.pi
-    c = -H0 / R
-    if c >= 1.0:
-        return 2, 1.0, 0.0, 1.0, 0.0, math.pi
-    if c <= -1.0:
-        return 0, 1.0, 0.0, 1.0, 0.0, 0.0
-    cc = -H1 / R  # centre direction
-    sc = -H2 / R
-    ch = -c  # cos hw, hw in (0, pi)
-    sh = math.sqrt(max(1.0 - c * c, 0.0))
-    ca = cc * ch + sc * sh  # start a = centre - hw
-    sa = sc * ch - cc * sh
-    cs = ch
-    ss = sh
-    # halve the angle: cos(x/2) = sqrt((1 + cos x)/2), sin(x/2) = sin x/(2 cos(x/2))
-    for _ in range(_HALVINGS):
-        c2 = math.sqrt(0.5 * (1.0 + cs))
-        ss = ss / (2.0 * c2)
-        cs = c2
-    return 1, ca, sa, cs, ss, 0.0
-
-
 @njit(cache=True)
 def _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay, spread, c, s):
     """(lost-rate density at phi, m) with weight 1 + ax cos phi + ay sin phi."""
@@ -443,6 +381,16 @@ class LossGain2ndLaw(LossGainFamily):
     @property
     def tangent_kernel(self):
         return second_order_tangent
+
+    @property
+    def jacobian_kernel(self):
+        """Analytic for quadrature integration with the omega_n closure; otherwise None (the
+        driver differences the rate)."""
+        if self.closed_form or self.closure is not core.Closure.OMEGA_N:
+            return None
+        from granfab_models._second_order_jacobian import second_order_jacobian
+
+        return second_order_jacobian
 
     @property
     def max_step_kernel(self):
