@@ -92,3 +92,16 @@ def test_near_pairs_match_brute_force_in_a_sheared_cell():
     assert set(zip(iu[0][keep], iu[1][keep])) == set(zip(i.tolist(), j.tolist()))
     assert np.allclose(np.sort(g), np.sort(G[iu][keep]))
     assert np.allclose(np.hypot(nv[:, 0], nv[:, 1]), 1.0)
+
+
+def test_p0_by_direction_sees_a_direction_dependent_weak_share():
+    # exponential forces along x (P(0) = 1), Radjai alpha = 0 along y (P(0) = 2 - sqrt 2)
+    rng = np.random.Generator(np.random.PCG64(14))
+    n = 40000
+    theta = rng.uniform(0, np.pi, n)
+    along_x = np.abs(np.cos(theta)) > np.sqrt(0.5)
+    f = np.where(along_x, rng.exponential(1.0, n), _radjai_alpha0(rng, n))
+    p0 = dist.force_p0_by_direction(theta, 2.5 * f, 4)
+    assert p0[0] == pytest.approx(1.0, abs=0.15) and p0[3] == pytest.approx(1.0, abs=0.15)
+    assert p0[1] == pytest.approx(2 - np.sqrt(2), abs=0.1)
+    assert p0[2] == pytest.approx(2 - np.sqrt(2), abs=0.1)

@@ -117,3 +117,20 @@ def gap_rho0(
     return linear_cdf_fit(
         gaps_over_d, 0.5 * float(n_particles), h_max, n_grid=n_grid, poisson=True, order=order
     )
+
+
+def force_p0_by_direction(theta, fn_elastic, n_bins: int, *, x_max: float = 0.1) -> np.ndarray:
+    """``P(0 | theta)``: the CDF fit per direction bin of ``f_n / f_n(theta)`` (bin mean).
+
+    THEORY.md §2.4 and §7.2 (H2): the weak-force share, hence ``P(0)``, depends on direction.
+    Empty bins give 0. The per-bin interval is not stored (about ``1 / sqrt(N_bin x_max)``).
+    """
+    theta = np.asarray(theta, dtype=float)
+    f = np.asarray(fn_elastic, dtype=float)
+    k = np.clip(np.floor(theta * (n_bins / np.pi)).astype(np.int64), 0, n_bins - 1)
+    out = np.zeros(n_bins)
+    for b in range(n_bins):
+        fb = f[(k == b) & (f > 0.0)]
+        if fb.size:
+            out[b] = force_p0(fb, x_max=x_max).value
+    return out

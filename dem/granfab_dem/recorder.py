@@ -41,7 +41,7 @@ SERIES_NAMES = (
 )
 HIST_NAMES = (
     "contacts_dir", "gained_dir", "lost_dir", "neighbours_dir", "force_pdf", "gap_pdf",
-    "dfn_mean_dir", "dfn_std_dir", "force_at_loss", "gap_at_gain",
+    "dfn_mean_dir", "dfn_std_dir", "force_at_loss", "gap_at_gain", "force_p0_dir",
 )
 
 
@@ -198,6 +198,8 @@ class MicroRecorder:
         ni, nj, ng, nn = dirn.near_pairs(positions, self.radii, H, self.g_max)
         hist["neighbours_dir"] = dirn.direction_counts(micro.fold_angle(nn), B)
         hist["force_pdf"] = dist.force_pdf(cs.fn_elastic, self.force_edges)
+        hist["force_p0_dir"] = dist.force_p0_by_direction(theta, cs.fn_elastic, B,
+                                                          x_max=self.p0_range)
         hist["gap_pdf"] = dist.gap_pdf(ng / self.d_mean, self.n_particles, self.gap_edges)
         fit = dist.force_p0(cs.fn_elastic, x_max=self.p0_range)
         series.update(force_p0=fit.value, force_p0_lo=fit.lo, force_p0_hi=fit.hi)
