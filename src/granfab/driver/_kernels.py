@@ -535,7 +535,6 @@ def advance(method, params, y0, tau, E, S, Rr, mode, Einv, gs, y, W, aux, cnt, o
                 dT = h * q
                 last_fail = True
                 if dT < opt[O_DT_MIN]:
-                    info[I_LAW_STATUS] = st if st != OK else 0
                     return st if st != OK else STEP_TOO_SMALL
         aux[A_DT] = dT
         return OK
@@ -688,6 +687,7 @@ def drive_point(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_g
             if st != OK:
                 info[I_STEP] = gstep
                 info[I_SEGMENT] = s
+                info[I_LAW_STATUS] = int(aux[A_LAW_STATUS])
                 finfo[F_HLAM] = aux[A_HLAM]
                 for i in range(n):
                     fail_y[i] = ysave[i]
@@ -808,3 +808,29 @@ def drive_points(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_
                             fail_y[p], fail_ctl[p])
         status[p] = st
         rows[p] = r
+
+
+@njit(cache=True)
+def kernel_loop(params, y, deps, n):
+    """Time the bare law kernel: ``n`` rate evaluations at ``y`` (the strain rate is nudged each
+    call so the compiler cannot hoist the call out of the loop). Returns a checksum."""
+    out = np.empty(y.shape[0])
+    zero = np.zeros(3)
+    d = np.empty(3)
+    acc = 0.0
+    for k in range(n):
+        nudge = 1.0 + 1e-12 * (k & 1)
+        for i in range(3):
+            d[i] = deps[i] * nudge
+        st = law_rate(params, y, d, zero, False, out)
+        acc += out[y.shape[0] - 1] + st
+    return acc
+
+
+@njit(cache=True, parallel=True)
+def kernel_points(params, y, deps, n):
+    """:func:`kernel_loop` at each of P points (rows of ``params`` and ``y``) in parallel."""
+    acc = np.zeros(params.shape[0])
+    for p in prange(params.shape[0]):
+        acc[p] = kernel_loop(params[p], y[p], deps, n)
+    return acc
