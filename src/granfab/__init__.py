@@ -8,4 +8,13 @@ and its generated kernels (:mod:`granfab.theory`), the material-point driver
 
 __version__ = "0.1.0"
 
-__all__ = ["__version__"]
+__all__ = ["__version__", "drive"]
+
+
+def __getattr__(name: str):
+    """``granfab.drive`` is imported lazily (it pulls in numba and the driver)."""
+    if name == "drive":
+        from granfab.driver import drive
+
+        return drive
+    raise AttributeError(f"module 'granfab' has no attribute {name!r}")
