@@ -298,7 +298,7 @@ class Simulation:
         if self.kt > 0:
             elastic += float(0.5 * self.kt * np.sum(t.xi[on] ** 2))
         kinetic = float(0.5 * np.sum(self.m * np.einsum("ij,ij->i", self.v, self.v))
-                        + 0.5 * np.sum(self.om**2 / self.inv_I))
+                        + 0.25 * np.sum(self.m * self.r**2 * self.om**2))
         damp = float(self.acc[ACC_DAMP] + self.acc[ACC_DRAG])
         fric = float(self.acc[ACC_FRIC])
         return {"energy_elastic": elastic, "energy_kinetic": kinetic,

@@ -1,0 +1,150 @@
+"""DEM engine: preparation, drained biaxial loading, energy balance, run files, determinism."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from granfab_dem import micro
+from granfab_dem.runfile import open_run, run_digest
+
+SCENE = """
+name = "test"
+seed = 3
+[particles]
+n = 300
+r_min = 0.5e-3
+r_max = 1.0e-3
+density = 2650.0
+[contact]
+kappa = 1.0e4
+kt_ratio = 0.5
+mu = 0.5
+damping_value = 0.1
+[prepare]
+pressure = 1.0e5
+mu = 0.0
+[loading]
+type = "drained_biaxial"
+axial_strain = 1.0e-3
+inertial_number = 1.0e-4
+[output]
+linear_step = 1.0e-4
+"""
+
+
+@pytest.fixture(scope="module")
+def prepared(tmp_path_factory):
+    """A frictionless isotropic packing at p0 (prepared once for the module)."""
+    from granfab_dem.runner import initial_simulation
+    from granfab_dem.scene import parse_scene
+
+    scene = parse_scene(SCENE, source="test scene")
+    sim, info = initial_simulation(scene)
+    path = tmp_path_factory.mktemp("dem") / "packing.h5"
+    from granfab_dem.packings import write_packing
+
+    write_packing(path, sim.packing(), scene_text=scene.text, attrs={"prepared": 1})
+    return scene, sim, info, path
+
+
+def test_frictionless_isotropic_packing_reaches_p0_and_isostatic_Zm(prepared):
+    scene, sim, info, _ = prepared
+    st = sim.stress()
+    assert st[0] == pytest.approx(1e5, rel=1e-2) and st[1] == pytest.approx(1e5, rel=1e-2)
+    assert abs(st[2]) < 1e-2 * 1e5
+    Z, Z_m, n_r, _ = micro.coordination(sim.contact_set(), sim.n)
+    assert Z_m == pytest.approx(4.0, abs=0.15)  # isostatic frictionless disks: Z_m -> 4
+    assert info["preparation_kinetic_ratio"] < scene.prepare.kinetic_ratio
+
+
+@pytest.fixture(scope="module")
+def biaxial(prepared, tmp_path_factory):
+    """Drained biaxial loading of the prepared packing to 1e-3, written to a run file."""
+    from granfab_dem.packings import read_packing_h5
+    from granfab_dem.runfile import RunWriter
+    from granfab_dem.runner import loading_programs, run_programs
+    from granfab_dem.simulation import Simulation
+
+    scene, _, _, path = prepared
+    pk, _ = read_packing_h5(path)
+    sim = Simulation.from_packing(scene, pk)
+    out = tmp_path_factory.mktemp("dem") / "run.h5"
+    with RunWriter(out, scene_text=scene.text, seed=scene.seed) as w:
+        run_programs(sim, scene, loading_programs(scene), writer=w)
+    return out
+
+
+def test_dense_biaxial_Z_falls_and_a_c_rises_below_1e_3(biaxial):
+    with open_run(biaxial) as r:
+        eps = r.series("strain")[:, 0]
+        Z, a_c = r.series("Z"), r.series("a_c")
+        stress = r.series("stress")
+        err = r.series("servo_error")
+    assert eps[-1] == pytest.approx(1e-3, rel=1e-2)
+    assert Z[-1] < Z[0] - 0.3
+    assert a_c[-1] > a_c[0] + 0.1
+    mid = np.argmin(np.abs(eps - 5e-4))
+    assert Z[mid] < Z[0] and a_c[mid] > a_c[0]
+    assert stress[-1, 0] > 1.5 * stress[-1, 1]  # the deviator has built up
+    assert np.max(err[1:]) < 5e-3  # lateral stress held within 0.5 %
+    assert np.allclose(stress[:, 1], 1e5, rtol=5e-3)
+
+
+def test_energy_balance_with_friction_and_damping(biaxial):
+    with open_run(biaxial) as r:
+        W = r.series("work_boundary")
+        res = r.series("energy_residual")
+        d_f, d_d = r.series("dissipated_friction"), r.series("dissipated_damping")
+        e_el = r.series("energy_elastic")
+    assert W[-1] > 0 and d_f[-1] > 0 and d_d[-1] > 0
+    assert e_el[-1] > e_el[0]
+    assert np.all(np.abs(res) < 1e-2 * np.maximum(W, W[-1] * 1e-3))
+
+
+def test_run_file_has_the_basic_layout(biaxial):
+    basic = ["time", "step", "strain", "stress", "p", "q", "solid_fraction", "n_contacts", "Z",
+             "Z_m", "n_rattlers", "fabric", "a_c", "theta_c", "energy_elastic", "energy_kinetic",
+             "work_boundary", "dissipated_friction", "dissipated_damping", "inertial_number"]
+    with open_run(biaxial) as r:
+        assert r.status.value == "complete"
+        for name in basic:
+            data = np.asarray(r.series(name))
+            assert data.shape[0] == r.n_outputs and np.all(np.isfinite(data)), name
+        assert np.all(np.diff(r.series("time")) > 0)
+        I = r.series("inertial_number")[1:]
+        assert np.median(I) == pytest.approx(1e-4, rel=0.3)
+        assert r.has_checkpoint
+
+
+def _cli(*args):
+    from granfab.cli.main import main
+
+    return main(list(args))
+
+
+def test_same_seed_gives_a_bitwise_identical_run_file(prepared, tmp_path):
+    _, _, _, path = prepared
+    scene = tmp_path / "short.toml"
+    scene.write_text(SCENE.replace("axial_strain = 1.0e-3", "axial_strain = 1.0e-4"))
+    a, b = tmp_path / "a.h5", tmp_path / "b.h5"
+    assert _cli("dem", "run", str(scene), "--packing", str(path), "-o", str(a),
+                "--no-progress") == 0
+    assert _cli("dem", "run", str(scene), "--packing", str(path), "-o", str(b),
+                "--no-progress") == 0
+    assert run_digest(a) == run_digest(b)
+
+
+def test_blow_up_exits_3_and_leaves_a_valid_unstable_run_file(prepared, tmp_path, capsys):
+    _, _, _, path = prepared
+    scene = tmp_path / "fast.toml"
+    scene.write_text(SCENE.replace("inertial_number = 1.0e-4", "strain_rate = 1.0e4")
+                     .replace("axial_strain = 1.0e-3", "axial_strain = 0.5"))
+    out = tmp_path / "bad.h5"
+    assert _cli("dem", "run", str(scene), "--packing", str(path), "-o", str(out),
+                "--no-progress") == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "step" in err[0] and "overlap" in err[0]
+    with open_run(out) as r:
+        assert r.status.value == "unstable"
+        assert r.n_outputs >= 1
+        assert np.all(np.isfinite(r.series("stress")))
