@@ -184,5 +184,5 @@ def render_module(title: str, source: str, specs) -> str:
     if used:
         header += ["", f"from granfab.theory.special import {', '.join(used)}"]
     names = ", ".join(f'"{spec.name}"' for spec in specs)
-    header += ["", f"__all__ = [{names}]", "", ""]
+    header += ["", f"__all__ = [{names}]", "", "", ""]
     return "\n".join(header) + text + "\n"

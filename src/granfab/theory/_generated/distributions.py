@@ -12,6 +12,7 @@ from granfab.theory.special import gammainc_p
 
 __all__ = ["exponential_pdf", "exponential_cdf", "exponential_residual", "exponential_p0", "radjai_pdf", "radjai_cdf", "radjai_residual", "radjai_p0", "gamma_pdf", "gamma_cdf", "gamma_residual", "gamma_p0", "delta_pdf", "delta_cdf", "delta_residual", "delta_p0", "radjai_constants"]
 
+
 @njit(cache=True, error_model="numpy")
 def exponential_pdf(x):
     """PDF of the exponential force family (unit area, unit mean).

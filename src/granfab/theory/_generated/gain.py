@@ -10,6 +10,7 @@ from numba import njit
 
 __all__ = ["gain_bin_cs", "gain_bin_sharp_cs", "eps_nn", "gain_bin", "gain_bin_sharp", "gain_bin_capped"]
 
+
 @njit(cache=True, error_model="numpy")
 def gain_bin_cs(c2, s2, de_xx, de_yy, de_xy, rho_hat, agx, agy, chi_g, ell_over_d, s_g):
     """gain_bin with (cos 2θ, sin 2θ) and the Cartesian near-pair anisotropy (no transcendental call per bin).

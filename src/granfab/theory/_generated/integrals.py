@@ -10,6 +10,7 @@ from numba import njit
 
 __all__ = ["pos_part_integrals_core", "pos_part_integrals_core_jac"]
 
+
 @njit(cache=True, error_model="numpy")
 def pos_part_integrals_core(A, B, a, phistar):
     """I, J, K of THEORY §5.2 for B ≥ 0 at the given φ*.

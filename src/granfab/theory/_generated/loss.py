@@ -10,6 +10,7 @@ from numba import njit
 
 __all__ = ["dlnT_rate", "dT_over_T", "T_density", "smoothed_positive_part", "loss_fraction_fluct", "p0_directional", "loss_rate_bin", "loss_rate_bin_jac", "loss_rate_bin_fluct", "loss_rate_bin_fluct_jac", "dlnT_rate_cs", "loss_rate_bin_cs", "loss_rate_bin_cs_jac", "loss_rate_bin_fluct_cs", "loss_rate_bin_fluct_cs_jac"]
 
+
 @njit(cache=True, error_model="numpy")
 def dlnT_rate(theta, p, snd, snxy, dp, dsnd, dsnxy, depsv):
     """Rate of the log directional normal force (H1), general non-coaxial form.

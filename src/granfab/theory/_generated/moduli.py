@@ -10,6 +10,7 @@ from numba import njit
 
 __all__ = ["hs_moduli", "hs_tangent"]
 
+
 @njit(cache=True, error_model="numpy")
 def hs_moduli(Z, phi, R2, ell, kn, kt, beta_K, beta_G):
     """Homogeneous-strain moduli of an isotropic fabric with reduction factors.

@@ -10,6 +10,7 @@ from numba import njit
 
 __all__ = ["second_order_rates_xy_core", "second_order_rates_xy_core_jac", "second_order_rates_core", "second_order_rates_core_jac", "benchmark_drained_biaxial"]
 
+
 @njit(cache=True, error_model="numpy")
 def second_order_rates_xy_core(Z, acx, acy, p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy, P0, anx, any, rho_hat, agx, agy, chi_g, ell_over_d, phis_L, phis_G):
     """second_order_rates_core for the Cartesian state (Z, a_c cos 2θ_c, a_c sin 2θ_c), regular at a_c = 0; anisotropies a_n, a_g Cartesian too.

@@ -10,6 +10,7 @@ from numba import njit
 
 __all__ = ["sff_invert_omega", "normal_deviator_omega_jac", "sff_invert_kappa", "normal_deviator_kappa_jac", "sff_invert_best_fit", "normal_deviator_best_fit_jac", "omega_from_kappa", "sff_coaxial_omega", "sff_coaxial_kappa", "sff_coaxial_best_fit"]
 
+
 @njit(cache=True, error_model="numpy")
 def sff_invert_omega(p, sd, sxy, Z, phi, R2, ell, a_c, theta_c, omega_n):
     """Invert the SFF relation for a general (non-coaxial) state with the ω_n closure (s^n = ω_n s).
