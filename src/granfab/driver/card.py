@@ -41,6 +41,7 @@ class DriveCard:
 
 
 def _from_config(path: Path) -> DriveCard | None:
+    """Read the card with granfab.config (the laws engineer's loader) when it is installed."""
     try:
         config = importlib.import_module("granfab.config")
     except ModuleNotFoundError:
@@ -49,16 +50,9 @@ def _from_config(path: Path) -> DriveCard | None:
     if loader is None:
         return None
     card = loader(path)
-    law = getattr(card, "law", None)
-    if not isinstance(law, EvolutionLaw):
-        law = get_law(law, **dict(getattr(card, "options", {}) or {}))
-    params = getattr(card, "params", None)
-    if params is None:
-        params = law.pack_parameters(dict(getattr(card, "parameters", {}) or {}), str(path))
-    y0 = getattr(card, "y0", None)
-    initial = dict(getattr(card, "initial", {}) or {})
-    if y0 is None:
-        y0 = law.initial_state(np.asarray(params, float), initial)
+    law, params, y0 = card.build()
+    initial = {k: (list(v) if isinstance(v, tuple) else v)
+               for k, v in dict(getattr(card, "initial", {}) or {}).items()}
     text = getattr(card, "text", "") or path.read_text()
     return DriveCard(law, np.asarray(params, float), np.asarray(y0, float), text, str(path),
                      initial)

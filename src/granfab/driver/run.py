@@ -143,11 +143,16 @@ def _points_arrays(card: DriveCard, points: Any) -> tuple[np.ndarray, np.ndarray
     pnames = law.parameter_names
     for name in list(pts):
         if name in pnames:
+            spec = law.parameters[pnames.index(name)]
             values = np.asarray(pts.pop(name), float).reshape(P)
-            for k in range(P):
-                law.pack_parameters(law.unpack_parameters(Pm[k]) | {name: float(values[k])},
-                                    "points")
+            bad = ~(np.isfinite(values) & (values >= spec.lower) & (values <= spec.upper))
+            if np.any(bad):
+                raise InputError("out of range", key=f"points.{name}",
+                                 value=float(values[np.argmax(bad)]),
+                                 allowed=f"finite, in [{spec.lower:g}, {spec.upper:g}]")
             Pm[:, pnames.index(name)] = values
+    for k in {0, P - 1}:  # the law's own multi-parameter checks, on the sweep's ends
+        law.check_parameters(Pm[k], "points")
     if y0 is not None:
         Y = np.array(y0, float).reshape(P, law.n_state)
     elif pts:
@@ -162,9 +167,12 @@ def _points_arrays(card: DriveCard, points: Any) -> tuple[np.ndarray, np.ndarray
                              key=f"points.{unknown[0]}", value="...",
                              allowed=", ".join([*pnames, *law.state_names]))
     else:
-        Y = np.empty((P, law.n_state))
-        for k in range(P):
-            Y[k] = law.initial_state(Pm[k], card.initial) if card.initial else card.y0
+        Y = np.tile(card.y0, (P, 1))
+        if card.initial:  # does the initial state depend on the swept parameters?
+            ends = [law.initial_state(Pm[k], card.initial) for k in (0, P - 1)]
+            if not all(np.array_equal(e, card.y0) for e in ends):
+                for k in range(P):
+                    Y[k] = law.initial_state(Pm[k], card.initial)
     return Pm, Y
 
 
