@@ -26,7 +26,8 @@ def register(sub) -> None:
     p = sub.add_parser("demo", help="prepare, run the DEM, calibrate, drive, compare")
     p.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT}/)")
     p.add_argument("--quick", action="store_true",
-                   help="a smaller, shorter run (for a smoke test; the physics is noisier)")
+                   help="the bundled demo_quick.toml: 150 disks to 1.2e-3 (a smoke test; "
+                   "the physics is noisier)")
     p.add_argument("--scene", default=None, help="another scene instead of the bundled demo")
     p.add_argument("--seed", type=int, default=None, help="override the scene's seed")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -47,16 +48,6 @@ def bundled_scene(name: str) -> Path:
 
 def _say(text: str) -> None:
     print(f"granfab demo: {text}", flush=True)
-
-
-def _quick_scene(scene):
-    """The demo scene with fewer disks and a shorter path (smoke runs and tests)."""
-    from dataclasses import replace
-
-    n = min(scene.particles.n, 150)
-    end = min(scene.loading.axial_strain, 1.2e-3)
-    return replace(scene, particles=replace(scene.particles, n=n),
-                   loading=replace(scene.loading, axial_strain=end))
 
 
 def _run_dem(scene, out: Path, progress) -> Path:
@@ -91,10 +82,11 @@ def run(args) -> int:
     if out.exists() and not out.is_dir():
         raise InputError("not a folder", key="--out", value=str(out), allowed="a folder path")
     out.mkdir(parents=True, exist_ok=True)
-    scene_file = Path(args.scene) if args.scene else bundled_scene("demo.toml")
+    if args.scene:
+        scene_file = Path(args.scene)
+    else:
+        scene_file = bundled_scene("demo_quick.toml" if args.quick else "demo.toml")
     scene = load_scene(scene_file, seed=args.seed)
-    if args.quick:
-        scene = _quick_scene(scene)
     t0 = time.perf_counter()
     summary: dict = {"scene": str(scene_file), "quick": bool(args.quick), "seed": scene.seed}
 
