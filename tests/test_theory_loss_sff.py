@@ -274,3 +274,30 @@ def test_exponential_rate_law_integrates_to_n_following_t():
     dT = k.dT_over_T(th, p0, d0, x0, dp, dd, dx, dv)
     assert 1.0 - k.loss_fraction_exact(k.ForceFamily.EXPONENTIAL, dT, 0.0) == pytest.approx(
         N, rel=1e-9)
+
+
+def test_cartesian_hs_tangent_and_its_state_jacobian():
+    base = (4.0, 0.84, 0.5, 1.5, 1000.0, 500.0)
+    a_c, th_c, bK, bG = 0.25, 0.7, 0.4, 0.3
+    acx, acy = a_c * math.cos(2 * th_c), a_c * math.sin(2 * th_c)
+    D, Dxy = np.zeros((3, 3)), np.zeros((3, 3))
+    k.hs_tangent(*base, a_c, th_c, bK, bG, D)
+    k.hs_tangent_xy(*base, acx, acy, bK, bG, Dxy)
+    np.testing.assert_allclose(Dxy, D, rtol=1e-13)
+    de = np.array([1e-3, -4e-4, 2e-4])
+
+    def stress_rate(Z, x, y):
+        out = np.zeros((3, 3))
+        k.hs_tangent_xy(Z, *base[1:], x, y, bK, bG, out)
+        return out @ de
+
+    jac = np.zeros((3, 3))
+    k.hs_stress_rate_jac_xy(*base, acx, acy, bK, bG, *de, jac)
+    x0 = np.array([base[0], acx, acy])
+    for j in range(3):
+        h = 1e-6
+        xp, xm = x0.copy(), x0.copy()
+        xp[j] += h
+        xm[j] -= h
+        np.testing.assert_allclose(jac[:, j], (stress_rate(*xp) - stress_rate(*xm)) / (2 * h),
+                                   rtol=1e-7, atol=1e-12)

@@ -29,14 +29,29 @@ Z, phi, R2, ell, kn = sp.symbols("Z phi R2 ell kn", positive=True)
 kt = sp.Symbol("kt", nonnegative=True)
 a_c, theta_c = sp.symbols("a_c theta_c", real=True)
 beta_K, beta_G = sp.symbols("beta_K beta_G", positive=True)
+acx, acy = sp.symbols("acx acy", real=True)
+de_xx, de_yy, de_xy = sp.symbols("de_xx de_yy de_xy", real=True)
 
 DOC = {
     Z: "coordination number [-]", phi: "solid fraction [-]", R2: "⟨R²⟩ [m²]",
     ell: "mean branch length ℓ̄ [m]", kn: "normal contact stiffness k_n [N/m per m]",
     kt: "tangential contact stiffness k_t [N/m per m]", a_c: "fabric anisotropy [-]",
     theta_c: "fabric direction [rad]", beta_K: "bulk reduction factor β_K [-]",
-    beta_G: "shear reduction factor β_G [-]",
+    beta_G: "shear reduction factor β_G [-]", acx: "a_c cos 2θ_c [-]", acy: "a_c sin 2θ_c [-]",
+    de_xx: "strain rate ε̇_xx [per unit s]", de_yy: "strain rate ε̇_yy [per unit s]",
+    de_xy: "strain rate ε̇_xy (tensor shear) [per unit s]",
 }
+
+
+def to_cartesian(expr):
+    """Rewrite a_c cos 2θ_c, a_c sin 2θ_c as acx, acy (the tangent is linear in them)."""
+    out = sp.expand(sp.expand_trig(expr))
+    c, s = sp.cos(theta_c), sp.sin(theta_c)
+    out = out.subs({a_c * c**2: (a_c + acx) / 2, a_c * s**2: (a_c - acx) / 2,
+                    a_c * s * c: acy / 2})
+    out = sp.simplify(out)
+    assert not (out.free_symbols & {a_c, theta_c}), out
+    return out
 
 
 def hs_tangent_voigt():
@@ -89,13 +104,27 @@ def kernel_specs():
     base = tuple((s, DOC[s]) for s in (Z, phi, R2, ell, kn, kt))
     red = tuple((s, DOC[s]) for s in (beta_K, beta_G))
     fab = tuple((s, DOC[s]) for s in (a_c, theta_c))
+    D_red = reduced_tangent(D)
+    D_xy = D_red.applyfunc(to_cartesian)
+    rate = D_xy * sp.Matrix([de_xx, de_yy, de_xy])
+    fab_xy = tuple((s, DOC[s]) for s in (acx, acy))
+    rates = tuple((s, DOC[s]) for s in (de_xx, de_yy, de_xy))
     return [
+        KernelSpec("hs_tangent_xy", base + fab_xy + red,
+                   (("D", D_xy, "Voigt tangent, dσ = D dε [N/m]"),),
+                   "hs_tangent with the Cartesian fabric (a_c cos 2θ_c, a_c sin 2θ_c).",
+                   matrix=True),
+        KernelSpec("hs_stress_rate_jac_xy", base + fab_xy + red + rates,
+                   (("dsig", rate.jacobian(sp.Matrix([Z, acx, acy])),
+                     "rows σ̇ (xx, yy, xy), columns d/d(Z, acx, acy)"),),
+                   "Derivative of the HS stress rate D(Z, fabric) ε̇ with respect to the fabric "
+                   "state, for implicit integrators.", matrix=True),
         KernelSpec("hs_moduli", base + red,
                    (("K", beta_K * K_hs, "bulk modulus β_K K_HS, Δp = K Δε_v [N/m]"),
                     ("G", beta_G * G_hs, "shear modulus β_G G_HS, Δq = 2G Δε_q [N/m]")),
                    "Homogeneous-strain moduli of an isotropic fabric with reduction factors."),
         KernelSpec("hs_tangent", base + fab + red,
-                   (("D", reduced_tangent(D), "Voigt tangent, dσ = D dε [N/m]"),),
+                   (("D", D_red, "Voigt tangent, dσ = D dε [N/m]"),),
                    "Reduced homogeneous-strain tangent for the second-order fabric "
                    "(Voigt [xx, yy, xy], tensor shear).", matrix=True),
     ]

@@ -68,7 +68,12 @@ from granfab.theory._generated.loss import (
     p0_directional,
     smoothed_positive_part,
 )
-from granfab.theory._generated.moduli import hs_moduli, hs_tangent
+from granfab.theory._generated.moduli import (
+    hs_moduli,
+    hs_stress_rate_jac_xy,
+    hs_tangent,
+    hs_tangent_xy,
+)
 from granfab.theory._generated.sff import (
     normal_deviator_best_fit_jac,
     normal_deviator_kappa_jac,
@@ -96,7 +101,7 @@ __all__ = [
     "T_density", "dlnT_rate", "dT_over_T", "loss_fraction_fluct", "loss_rate_bin",
     "loss_rate_bin_fluct", "loss_rate_bin_fluct_jac", "loss_rate_bin_jac", "p0_directional",
     "smoothed_positive_part",
-    "hs_moduli", "hs_tangent",
+    "hs_moduli", "hs_tangent", "hs_tangent_xy", "hs_stress_rate_jac_xy",
     "normal_deviator_best_fit_jac", "normal_deviator_kappa_jac", "normal_deviator_omega_jac",
     "sff_coaxial_best_fit", "sff_coaxial_kappa", "sff_coaxial_omega", "sff_invert_best_fit",
     "sff_invert_kappa", "sff_invert_omega", "omega_from_kappa",
