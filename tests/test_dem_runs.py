@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from granfab_dem import micro
@@ -148,3 +150,66 @@ def test_blow_up_exits_3_and_leaves_a_valid_unstable_run_file(prepared, tmp_path
         assert r.status.value == "unstable"
         assert r.n_outputs >= 1
         assert np.all(np.isfinite(r.series("stress")))
+
+
+def test_checkpoint_restart_is_bitwise_exact(prepared):
+    from granfab_dem.control import drained_biaxial
+    from granfab_dem.packings import read_packing_h5
+    from granfab_dem.simulation import Simulation
+
+    scene, _, _, path = prepared
+    scene = replace(scene, engine=replace(scene.engine, skin=1e-3))  # frequent rebuilds
+    pk, _ = read_packing_h5(path)
+    a = Simulation.from_packing(scene, pk)
+    a.set_program(drained_biaxial(5.0, 1e5, 1.0)[0], 50.0)
+    a.advance(700)
+    arrays, attrs = a.state_dict()
+    arrays = {k: v.copy() for k, v in arrays.items()}
+    b = Simulation.from_checkpoint(scene, arrays, attrs)
+    a.advance(1500)
+    b.advance(1500)
+    assert a.n_rebuilds > int(attrs["n_rebuilds"])  # a rebuild happened after the checkpoint
+    assert np.array_equal(a.s, b.s) and np.array_equal(a.v, b.v)
+    assert np.array_equal(a.H, b.H) and np.array_equal(a.acc, b.acc)
+    ca, cb = a.contact_set(), b.contact_set()
+    assert np.array_equal(ca.key, cb.key) and np.array_equal(ca.ft, cb.ft)
+
+
+def test_load_path_file_drives_the_cell(prepared, tmp_path):
+    """A granfab.path/1 file: isochoric then drained segments map onto the control programs."""
+    from granfab_dem.loadpath import load_path
+    from granfab_dem.packings import read_packing_h5
+    from granfab_dem.runner import programs_from_path_file, run_programs
+    from granfab_dem.simulation import Simulation
+
+    scene, _, _, path = prepared
+    lp = tmp_path / "path.toml"
+    lp.write_text("""
+name = "two segments"
+[[segment]]
+name = "isochoric"
+xx = { strain_increment = 1e-4 }
+yy = { strain_increment = -1e-4 }
+xy = "fix"
+[[segment]]
+name = "unload drained"
+xx = { strain_increment = -5e-5 }
+yy = "hold"
+xy = "fix"
+""")
+    assert len(load_path(lp).segments) == 2
+    progs = programs_from_path_file(str(lp), 0.5, scene)
+    sim = Simulation.from_packing(scene, read_packing_h5(path)[0])
+    from granfab_dem.runfile import RunWriter
+
+    with RunWriter(tmp_path / "p.h5", scene_text=scene.text, seed=1) as w:
+        run_programs(sim, scene, progs, writer=w)
+    with open_run(tmp_path / "p.h5") as r:
+        eps, sig = r.series("strain"), r.series("stress")
+    turn = int(np.argmax(eps[:, 0]))
+    assert eps[turn, 0] == pytest.approx(1e-4, rel=2e-2)
+    assert eps[turn, 1] == pytest.approx(-1e-4, rel=2e-2)  # isochoric: eps_yy = -eps_xx
+    assert eps[-1, 0] == pytest.approx(5e-5, rel=2e-2)
+    assert sig[-1, 1] == pytest.approx(sig[turn, 1], rel=5e-3)  # "hold": sigma_yy kept
+    assert abs(sig[turn, 1] - 1e5) > 1e3  # ... at its value after the isochoric segment
+    assert sig[-1, 0] < sig[turn, 0]  # unloading

@@ -68,12 +68,24 @@ class ControlProgram:
         value: (3,) strain rate [1/s] or target stress [Pa] per component.
         until: when the segment ends.
         name: a label for messages.
+        relative: per component, the stress value is an increment on the stress measured at
+            the start of the segment (load-path "hold" = increment 0).
     """
 
     mode: tuple[Mode, Mode, Mode]
     value: tuple[float, float, float]
     until: Until = Until()
     name: str = ""
+    relative: tuple[bool, bool, bool] = (False, False, False)
+
+    def resolved(self, stress_now) -> ControlProgram:
+        """Stress targets given as increments (``relative``) made absolute from the stress now."""
+        if not any(self.relative):
+            return self
+        value = tuple(float(stress_now[c]) + self.value[c]
+                      if self.relative[c] and self.mode[c] == Mode.STRESS else self.value[c]
+                      for c in range(3))
+        return ControlProgram(self.mode, value, self.until, self.name)
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         return (np.array([int(m) for m in self.mode], dtype=np.int64),
@@ -154,10 +166,10 @@ def programs_from_loadpath(path, *, default_rate: float, strain0=None, stress0=N
 
     Only per-component segments (rows xx, yy, xy) can be run by the DEM. A strain row becomes a
     strain rate ``change / T`` with ``T`` the segment duration, or ``max|change| / rate`` (the
-    segment's rate or ``default_rate``); a stress row becomes a stress target (its target, or the
-    start value plus its increment). The segment ends at the duration (steps are not known
-    in advance, so the end is expressed by the axial or largest strain change).
-    Strains are measured from the start of the path, as in the load-path format.
+    segment's rate or ``default_rate``); a stress row becomes a stress target (its absolute
+    target, or an increment on the stress measured when the segment starts: ``relative``).
+    The segment ends when its largest strain change is reached (steps are not known in
+    advance). Strains are measured from the start of the path, as in the load-path format.
     """
     strain = np.zeros(3) if strain0 is None else np.asarray(strain0, dtype=float).copy()
     stress = np.zeros(3) if stress0 is None else np.asarray(stress0, dtype=float).copy()
@@ -169,11 +181,13 @@ def programs_from_loadpath(path, *, default_rate: float, strain0=None, stress0=N
                              allowed="rows xx, yy, xy", source=source)
         changes = np.zeros(3)
         modes = []
+        relative = []
         for c, name in enumerate(COMPONENTS):
             ctl = seg.control(name)
             ch = float(ctl.change(strain, stress))
             changes[c] = ch
             modes.append(Mode.STRAIN_RATE if ctl.kind.name == "STRAIN" else Mode.STRESS)
+            relative.append(modes[-1] == Mode.STRESS and ctl.target is None)
         strain_moves = [abs(changes[c]) for c in range(3) if modes[c] == Mode.STRAIN_RATE]
         big = max(strain_moves, default=0.0)
         if seg.duration is not None:
@@ -188,6 +202,8 @@ def programs_from_loadpath(path, *, default_rate: float, strain0=None, stress0=N
         for c in range(3):
             if modes[c] == Mode.STRAIN_RATE:
                 values.append(changes[c] / T)
+            elif relative[c]:
+                values.append(changes[c])
             else:
                 values.append(stress[c] + changes[c])
         lead = int(np.argmax([abs(changes[c]) if modes[c] == Mode.STRAIN_RATE else -1.0
@@ -197,7 +213,8 @@ def programs_from_loadpath(path, *, default_rate: float, strain0=None, stress0=N
             until = Until(lead, end, 1 if changes[lead] > 0 else -1)
         else:
             until = Until(steps=None)
-        programs.append(ControlProgram(tuple(modes), tuple(values), until, seg.name))
+        programs.append(ControlProgram(tuple(modes), tuple(values), until, seg.name,
+                                       tuple(relative)))
         for c in range(3):
             if modes[c] == Mode.STRAIN_RATE:
                 strain[c] += changes[c]
@@ -214,6 +231,8 @@ def check_reachable(programs: Sequence[ControlProgram], source: str) -> None:
     """
     for k, prog in enumerate(programs):
         for c in range(2):
+            if prog.relative[c]:
+                continue  # checked when the segment starts (the stress is known then)
             if prog.mode[c] == Mode.STRESS and not prog.value[c] > 0.0:
                 raise InputError("a stress target of a cohesionless packing must be > 0",
                                  key=f"loading segment {k} ({prog.name}) stress {COMPONENTS[c]}",

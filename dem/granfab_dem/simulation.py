@@ -23,7 +23,7 @@ import numpy as np
 from granfab_dem import cell as cellmod
 from granfab_dem.contact import DampingMode, mix_damping
 from granfab_dem.contactset import ContactSet, empty_contact_set
-from granfab_dem.control import ControlProgram, Mode, Until, affine_stiffness
+from granfab_dem.control import ControlProgram, Mode, Until, affine_stiffness, check_reachable
 from granfab_dem.errors import InputError, UnstableError
 from granfab_dem.neighbours import PairBuffers, build_pairs
 from granfab_dem.step import (
@@ -159,7 +159,12 @@ class Simulation:
         self.drag = float(rate)
 
     def set_program(self, program: ControlProgram, rate_max: float) -> None:
-        """Switch the loading program; ``rate_max`` caps the servo's strain rates [1/s]."""
+        """Switch the loading program; ``rate_max`` caps the servo's strain rates [1/s].
+
+        Relative stress targets are made absolute from the current stress.
+        """
+        program = program.resolved(self.stress())
+        check_reachable([program], "loading program")
         self.program = program
         mode, value = program.arrays()
         self.ctrl_mode[:] = mode
