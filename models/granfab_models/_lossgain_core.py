@@ -144,6 +144,27 @@ _INV_SQRT2 = 1.0 / math.sqrt(2.0)
 _INV_SQRT2PI = 1.0 / math.sqrt(2.0 * math.pi)
 
 
+@njit(cache=True)
+def newton2(a0, a1, f0, f1, g0x, g1x, g0y, g1y, h):
+    """One Newton step on r(a) = F(a) - a for a 2-vector a (the fabric rate or end fabric).
+
+    (f0, f1) = F(a); (g0x, g1x) = F(a + h e_x); (g0y, g1y) = F(a + h e_y). The closure's fabric
+    feedback makes F piecewise smooth (piecewise linear in the rate form), so Newton with a
+    forward-difference Jacobian converges in a few steps where plain iteration may not.
+    Falls back to the plain iterate F(a) when the 2x2 system is singular.
+    """
+    r0 = f0 - a0
+    r1 = f1 - a1
+    j00 = (g0x - f0) / h - 1.0
+    j10 = (g1x - f1) / h
+    j01 = (g0y - f0) / h
+    j11 = (g1y - f1) / h - 1.0
+    det = j00 * j11 - j01 * j10
+    if det == 0.0 or not math.isfinite(det):
+        return f0, f1
+    return a0 - (j11 * r0 - j01 * r1) / det, a1 - (-j10 * r0 + j00 * r1) / det
+
+
 def parse_choice(enum: type[IntEnum], key: str, value, source: str | None) -> IntEnum:
     """An option value (string, case-insensitive) as an enum member, or InputError."""
     names = [m.name.lower() for m in enum]

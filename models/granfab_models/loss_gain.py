@@ -54,6 +54,7 @@ from granfab_models._lossgain_core import (
     gain_bracket,
     gain_weights,
     loss_bracket,
+    newton2,
     normal_deviator,
     normal_deviator_rate,
     p0_direction,
@@ -129,6 +130,25 @@ def _loss_pass(params, y, K, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, spr
 
 
 @njit(cache=True)
+def _fabric_map(params, y, K, p0, p, d, sxy, ax, ay, c0, dn, sxyn, dp, dd, dsxy, depsv, Z, Gs,
+                Gx, Gy, dax, day, out):
+    """Fabric rate implied by a guess (dax, day) of it (the closure feeds it back into the
+    driver): returns (status, dax', day', spread)."""
+    ddn, dsxyn = normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy, dax, day)
+    spread = 0.0
+    if params[I_SF] > 0.0:
+        st, _, _, _, m2 = _loss_pass(params, y, K, 0.0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn,
+                                     depsv, 0.0, out, False)
+        if st != _OK:
+            return st, 0.0, 0.0, 0.0
+        spread = params[I_SF] * math.sqrt(m2 / K)
+    st, L, Lx, Ly, _ = _loss_pass(params, y, K, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv,
+                                  spread, out, False)
+    dZ = Gs - L
+    return st, (2.0 * (Gx - Lx) - ax * dZ) / Z, (2.0 * (Gy - Ly) - ay * dZ) / Z, spread
+
+
+@njit(cache=True)
 def grid_rate(params, y, deps, dsig, stress_given, out):
     """dy/ds of the grid law (see the module docstring). Returns a LawStatus code."""
     K = int(params[T_BINS])
@@ -198,35 +218,35 @@ def grid_rate(params, y, deps, dsig, stress_given, out):
         scale = (abs(dp) + abs(dd) + abs(dsxy)) / p + abs(depsv) + abs(ded) + abs(dexy)
         dax = 0.0
         day = 0.0
-        converged = False
-        for _ in range(FIXED_POINT_ITERATIONS):
-            ddn, dsxyn = normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy,
-                                              dax, day)
-            spread = 0.0
-            if params[I_SF] > 0.0:
-                st, _, _, _, m2 = _loss_pass(params, y, K, 0.0, p, d, sxy, dn, sxyn, dp, ddn,
-                                             dsxyn, depsv, 0.0, out, False)
-                if st != _OK:
-                    return st
-                spread = params[I_SF] * math.sqrt(m2 / K)
-            if kap < 0.0:
-                converged = True
-                break
-            st, L, Lx, Ly, _ = _loss_pass(params, y, K, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn,
-                                          depsv, spread, out, False)
+        spread = 0.0
+        converged = kap < 0.0  # omega_n closure: no feedback of the fabric on the driver
+        if converged and params[I_SF] > 0.0:
+            ddn, dsxyn = normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy, 0.0,
+                                              0.0)
+            st, _, _, _, m2 = _loss_pass(params, y, K, 0.0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn,
+                                         depsv, 0.0, out, False)
             if st != _OK:
                 return st
-            dZ = Gs - L
-            nax = (2.0 * (Gx - Lx) - ax * dZ) / Z
-            nay = (2.0 * (Gy - Ly) - ay * dZ) / Z
-            err = abs(nax - dax) + abs(nay - day)
-            dax = nax
-            day = nay
-            if err <= FIXED_POINT_TOL * (scale + abs(dax) + abs(day)):
+            spread = params[I_SF] * math.sqrt(m2 / K)
+        for _ in range(0 if converged else FIXED_POINT_ITERATIONS):
+            st, fx, fy, spread = _fabric_map(params, y, K, p0, p, d, sxy, ax, ay, c0, dn, sxyn,
+                                             dp, dd, dsxy, depsv, Z, Gs, Gx, Gy, dax, day, out)
+            if st != _OK:
+                return st
+            if abs(fx - dax) + abs(fy - day) <= FIXED_POINT_TOL * (scale + abs(fx) + abs(fy)):
+                dax = fx
+                day = fy
                 converged = True
-                ddn, dsxyn = normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy,
-                                                  dax, day)
                 break
+            hh = 1e-7 * (scale + abs(dax) + abs(day)) + 1e-300
+            st, gxx, gyx, _ = _fabric_map(params, y, K, p0, p, d, sxy, ax, ay, c0, dn, sxyn, dp,
+                                          dd, dsxy, depsv, Z, Gs, Gx, Gy, dax + hh, day, out)
+            st2, gxy, gyy, _ = _fabric_map(params, y, K, p0, p, d, sxy, ax, ay, c0, dn, sxyn,
+                                           dp, dd, dsxy, depsv, Z, Gs, Gx, Gy, dax, day + hh, out)
+            if st != _OK or st2 != _OK:
+                return st if st != _OK else st2
+            dax, day = newton2(dax, day, fx, fy, gxx, gyx, gxy, gyy, hh)
+        ddn, dsxyn = normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy, dax, day)
         if not converged:
             return core._NOT_CONVERGED
         st, _, _, _, _ = _loss_pass(params, y, K, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv,
@@ -363,6 +383,22 @@ def _step_bins(params, y, K, dn1, sxyn1, p0, p1, de, y_out, ratio_area, reservoi
 
 
 @njit(cache=True)
+def _end_fabric_map(params, y, K, flags, p1, d1, sxy1, ax1, ay1, p0, de, y_out, ratio_area,
+                    reservoir, gains, fab0):
+    """Apply the step with an end-of-step fabric guess (ax1, ay1); return the fabric it gives:
+    (status, ax', ay', largest drop x)."""
+    dn1, sxyn1, _ = normal_deviator(params, p1, d1, sxy1, ax1, ay1)
+    st, umax = _step_bins(params, y, K, dn1, sxyn1, p0, p1, de, y_out, ratio_area, reservoir,
+                          params[I_CHIG], params[I_RESGAP], gains, fab0)
+    if st != _OK:
+        return st, 0.0, 0.0, umax
+    if (flags & 8) != 0:
+        _project_increment(y, y_out, K)
+    st, _, nax, nay = _fabric(y_out, K)
+    return st, nax, nay, umax
+
+
+@njit(cache=True)
 def grid_increment(params, y, deps, dsig, stress_given, ds, y_out):
     """One finite step of size ds (THEORY §5.5 with lambda = C_P(R^-1(T'/T)))."""
     K = int(params[T_BINS])
@@ -415,25 +451,30 @@ def grid_increment(params, y, deps, dsig, stress_given, ds, y_out):
     converged = False
     umax = 0.0
     for _ in range(FIXED_POINT_ITERATIONS):
-        dn1, sxyn1, _ = normal_deviator(params, p1, d1, sxy1, ax1, ay1)
-        st, umax = _step_bins(params, y, K, dn1, sxyn1, p0, p1, de, y_out, ratio_area,
-                              reservoir, params[I_CHIG], params[I_RESGAP], gains, fab0)
-        if st != _OK:
-            return st
-        if (flags & 8) != 0:
-            _project_increment(y, y_out, K)
-        st, Z1, nax, nay = _fabric(y_out, K)
+        st, nax, nay, umax = _end_fabric_map(params, y, K, flags, p1, d1, sxy1, ax1, ay1, p0, de,
+                                             y_out, ratio_area, reservoir, gains, fab0)
         if st != _OK:
             return st
         if closure_kappa(params) < 0.0:
             converged = True
             break
-        err = abs(nax - ax1) + abs(nay - ay1)
-        ax1 = nax
-        ay1 = nay
-        if err <= 1e-13:
+        change = abs(nax - ax) + abs(nay - ay)  # the step's fabric change sets the scales
+        if abs(nax - ax1) + abs(nay - ay1) <= 1e-12 * change + 4e-16 * (1.0 + abs(ax) + abs(ay)):
             converged = True
             break
+        hh = max(1e-6 * change, 1e-13)
+        st, gxx, gyx, _ = _end_fabric_map(params, y, K, flags, p1, d1, sxy1, ax1 + hh, ay1, p0,
+                                          de, y_out, ratio_area, reservoir, gains, fab0)
+        st2, gxy, gyy, _ = _end_fabric_map(params, y, K, flags, p1, d1, sxy1, ax1, ay1 + hh, p0,
+                                           de, y_out, ratio_area, reservoir, gains, fab0)
+        if st != _OK or st2 != _OK:
+            return st if st != _OK else st2
+        ax1, ay1 = newton2(ax1, ay1, nax, nay, gxx, gyx, gxy, gyy, hh)
+    if converged and closure_kappa(params) >= 0.0:  # leave y_out at the converged fabric
+        st, _, _, umax = _end_fabric_map(params, y, K, flags, p1, d1, sxy1, ax1, ay1, p0, de,
+                                         y_out, ratio_area, reservoir, gains, fab0)
+        if st != _OK:
+            return st
     if not converged:
         return core._NOT_CONVERGED
     if umax > params[I_XMAX]:

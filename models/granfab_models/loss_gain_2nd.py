@@ -58,6 +58,7 @@ from granfab_models._lossgain_core import (
     gain_bracket,
     gain_weights,
     loss_bracket,
+    newton2,
     normal_deviator,
     normal_deviator_rate,
     p0_direction,
@@ -170,6 +171,28 @@ def _gain_moments(params, deps):
 
 
 @njit(cache=True)
+def _cf_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd, dsxy, depsv, ded, dexy, p0, anx,
+            any_, rho, agx, agy, chi, lod, dax, day):
+    """Closed-form (dZ, dax', day') for a guess (dax, day) of the fabric rate."""
+    ddn, dsxyn = normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy, dax, day)
+    dZ, nax, nay, _, _, _, _ = second_order_rates_xy(
+        Z, ax, ay, p, dn, sxyn, dp, ddn, dsxyn, depsv, ded, dexy, p0, anx, any_, rho, agx, agy,
+        chi, lod)
+    return dZ, nax, nay
+
+
+@njit(cache=True)
+def _quad_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd, dsxy, depsv, p0, dZg, dWxg,
+              dWyg, dax, day):
+    """Quadrature (L0, Lc, Ls, dax', day') for a guess (dax, day) of the fabric rate."""
+    ddn, dsxyn = normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy, dax, day)
+    L0, Lc, Ls = _loss_moments(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay)
+    tZ = dZg - Z * L0 / _TWO_PI
+    return (L0, Lc, Ls, (dWxg - 2.0 * Z * Lc / _TWO_PI - ax * tZ) / Z,
+            (dWyg - 2.0 * Z * Ls / _TWO_PI - ay * tZ) / Z)
+
+
+@njit(cache=True)
 def _closed_form(params, flags, Z, ax, ay, p, d, sxy, dp, dd, dsxy, deps, out):
     """Rates from theory's closed-form second-order kernel (losses first order in a_n)."""
     a_c = math.hypot(ax, ay)
@@ -196,19 +219,22 @@ def _closed_form(params, flags, Z, ax, ay, p, d, sxy, dp, dd, dsxy, deps, out):
     scale = (abs(dp) + abs(dd) + abs(dsxy)) / p + abs(depsv) + abs(ded) + abs(deps[2])
     dax = 0.0
     day = 0.0
+    chi = params[I_CHIG]
     for _ in range(FIXED_POINT_ITERATIONS):
-        ddn, dsxyn = normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy, dax, day)
-        dZ, nax, nay, _, _, _, _ = second_order_rates_xy(
-            Z, ax, ay, p, dn, sxyn, dp, ddn, dsxyn, depsv, ded, deps[2], p0, anx, any_, rho,
-            agx, agy, params[I_CHIG], lod)
-        err = abs(nax - dax) + abs(nay - day)
-        dax = nax
-        day = nay
-        if kap < 0.0 or err <= FIXED_POINT_TOL * (scale + abs(dax) + abs(day)):
+        dZ, nax, nay = _cf_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd, dsxy, depsv,
+                               ded, deps[2], p0, anx, any_, rho, agx, agy, chi, lod, dax, day)
+        if kap < 0.0 or abs(nax - dax) + abs(nay - day) <= FIXED_POINT_TOL * (
+                scale + abs(nax) + abs(nay)):
             out[6] = dZ
-            out[7] = dax
-            out[8] = day
+            out[7] = nax
+            out[8] = nay
             return _OK
+        hh = 1e-7 * (scale + abs(dax) + abs(day)) + 1e-300
+        _, gxx, gyx = _cf_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd, dsxy, depsv,
+                              ded, deps[2], p0, anx, any_, rho, agx, agy, chi, lod, dax + hh, day)
+        _, gxy, gyy = _cf_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd, dsxy, depsv,
+                              ded, deps[2], p0, anx, any_, rho, agx, agy, chi, lod, dax, day + hh)
+        dax, day = newton2(dax, day, nax, nay, gxx, gyx, gxy, gyy, hh)
     return core._NOT_CONVERGED
 
 
@@ -271,22 +297,18 @@ def second_order_rate(params, y, deps, dsig, stress_given, out):
         Lc = 0.0
         Ls = 0.0
         for _ in range(FIXED_POINT_ITERATIONS):
-            ddn, dsxyn = normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy,
-                                              dax, day)
-            L0, Lc, Ls = _loss_moments(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv,
-                                       ax, ay)
-            if kap < 0.0:
+            L0, Lc, Ls, nax, nay = _quad_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd,
+                                             dsxy, depsv, p0, dZ, dWx, dWy, dax, day)
+            if kap < 0.0 or abs(nax - dax) + abs(nay - day) <= FIXED_POINT_TOL * (
+                    scale + abs(nax) + abs(nay)):
                 converged = True
                 break
-            tZ = dZ - Z * L0 / _TWO_PI
-            nax = (dWx - 2.0 * Z * Lc / _TWO_PI - ax * tZ) / Z
-            nay = (dWy - 2.0 * Z * Ls / _TWO_PI - ay * tZ) / Z
-            err = abs(nax - dax) + abs(nay - day)
-            dax = nax
-            day = nay
-            if err <= FIXED_POINT_TOL * (scale + abs(dax) + abs(day)):
-                converged = True
-                break
+            hh = 1e-7 * (scale + abs(dax) + abs(day)) + 1e-300
+            _, _, _, gxx, gyx = _quad_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd,
+                                          dsxy, depsv, p0, dZ, dWx, dWy, dax + hh, day)
+            _, _, _, gxy, gyy = _quad_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd,
+                                          dsxy, depsv, p0, dZ, dWx, dWy, dax, day + hh)
+            dax, day = newton2(dax, day, nax, nay, gxx, gyx, gxy, gyy, hh)
         if not converged:
             return core._NOT_CONVERGED
         dZ -= Z * L0 / _TWO_PI

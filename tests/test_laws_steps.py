@@ -1,0 +1,122 @@
+"""Finite steps, step limits, loud failures with explanations, and the gap reservoir."""
+
+import numpy as np
+import pytest
+from _laws_helpers import drained_stress_rate, rk4_stress_path
+
+from granfab.laws import LawStatus, get_law
+
+ISOTROPIC = {"stress": [1.0, 1.0, 0.0], "Z": 4.0}
+
+
+@pytest.mark.parametrize(("pdf", "values"), [("exponential", {}), ("linear", {"P0": 0.7}),
+                                             ("power_exp", {"pdf_alpha": 0.2})])
+@pytest.mark.parametrize("closure", ["omega_n", "kappa"])
+def test_max_step_hint_keeps_the_finite_step_within_x_max(pdf, values, closure):
+    law = get_law("loss_gain", bins=72, pdf=pdf, closure=closure)
+    params = law.pack_parameters({**values, "x_max": 0.02, "rho_g": 1.0,
+                                  **({"omega_n": 0.9} if closure == "omega_n" else {})})
+    y = law.initial_state(params, {"stress": [1.3, 0.9, 0.05], "Z": 4.0, "a_c": 0.1})
+    deps = np.array([1e-3, -4e-4, 0.0])
+    dsig = np.array([0.5, 0.0, 0.02])
+    ds = law.max_step_kernel(params, y, deps, dsig, True)
+    assert 0.0 < ds < np.inf
+    y1 = np.empty_like(y)
+    assert law.increment_kernel(params, y, deps, dsig, True, 0.9 * ds, y1) == 0
+    assert law.increment_kernel(params, y, deps, dsig, True, 2.0 * ds, y1) == \
+        LawStatus.INCREMENT_BEYOND_PDF_VALIDITY
+    if pdf == "power_exp":  # P(0) is infinite: the rate uses the secant C_P(x_ref)/x_ref
+        return
+    # a small finite step agrees with the rate to first order
+    out = np.empty_like(y)
+    assert law.rate_kernel(params, y, deps, dsig, True, out) == 0
+    h = 1e-3 * ds
+    assert law.increment_kernel(params, y, deps, dsig, True, h, y1) == 0
+    np.testing.assert_allclose((y1 - y)[6:] / h, out[6:], rtol=2e-2, atol=1e-6 * abs(out).max())
+
+
+def test_no_loss_no_limit():
+    law = get_law("loss_gain_2nd")
+    params = law.pack_parameters({})
+    y = law.initial_state(params, ISOTROPIC)
+    # isotropic compression raising T everywhere: nothing is lost, no step limit
+    assert law.max_step_kernel(params, y, np.zeros(3), np.array([1.0, 1.0, 0.0]), True) == np.inf
+
+
+@pytest.mark.parametrize("name", ["loss_only", "loss_gain_2nd"])
+def test_beyond_the_resiliency_threshold_the_law_stops_and_says_why(name):
+    law = get_law(name, bins=72) if name == "loss_only" else get_law(name)
+    params = law.pack_parameters({"omega_n": 0.8, **({"rho_g": 0.0} if name != "loss_only"
+                                                      else {})})
+    # drained loading to eta = 0.6 is fine (threshold 1/(2 omega_n) = 0.625) ...
+    y = rk4_stress_path(law, params, law.initial_state(params, ISOTROPIC), drained_stress_rate,
+                        0.6, 40)
+    # ... at eta = 0.64 the lateral directions would need negative normal forces
+    y[3] = 1.64 / 0.36
+    out = np.empty_like(y)
+    status = law.rate_kernel(params, y, np.zeros(3), np.array([1.0, 0.0, 0.0]), True, out)
+    assert status == LawStatus.NORMAL_FORCE_NOT_POSITIVE
+    msg = law.explain(status, params, y, np.zeros(3))
+    assert name in msg and "eta = 0.64" in msg and "omega_n = 0.8" in msg
+
+
+def test_invalid_states_are_explained_with_the_quantity():
+    law = get_law("loss_gain", bins=12)
+    params = law.pack_parameters({})
+    y = law.initial_state(params, ISOTROPIC)
+    y[6 + 5] = -0.01
+    out = np.empty_like(y)
+    status = law.rate_kernel(params, y, np.array([1e-3, 0, 0]), np.zeros(3), False, out)
+    assert status == LawStatus.NEGATIVE_CONTACT_DENSITY
+    assert "z_005 = -0.01" in law.explain(status, params, y, np.zeros(3))
+    y = law.initial_state(params, ISOTROPIC)
+    y[6] = np.nan
+    status = law.rate_kernel(params, y, np.array([1e-3, 0, 0]), np.zeros(3), False, out)
+    assert status == LawStatus.NON_FINITE
+    law2 = get_law("loss_gain_2nd")
+    p2 = law2.pack_parameters({})
+    y2 = law2.initial_state(p2, ISOTROPIC)
+    y2[7] = 1.2
+    status = law2.rate_kernel(p2, y2, np.array([1e-3, 0, 0]), np.zeros(3), False, np.empty(9))
+    assert status == LawStatus.ANISOTROPY_OUT_OF_RANGE
+    assert "a_c = 1.2" in law2.explain(status, p2, y2, np.zeros(3))
+
+
+def _cycle(reservoir):
+    """Drained loading to eta = 0.3 with lateral extension, then unloading back to eta = 0.1."""
+    law = get_law("loss_gain", bins=72, reservoir=reservoir)
+    params = law.pack_parameters({"omega_n": 0.9, "rho_g": 1.0, "chi_g": 1.0,
+                                  **({"reservoir_gap": 1e-3} if reservoir else {})})
+    y = law.initial_state(params, ISOTROPIC)
+    out = np.empty_like(y)
+    deps = np.array([1e-3, -1e-3, 0.0])  # per unit eta: axial shortening, lateral extension
+
+    def run(y, sign, eta_span, n=60):
+        h = eta_span / n
+        for _ in range(n):
+            ks = []
+            for c in (0.0, 0.5, 0.5, 1.0):
+                yy = y if not ks else y + c * h * ks[-1]
+                st = law.rate_kernel(params, yy, sign * deps, sign * drained_stress_rate(yy), True,
+                                     out)
+                assert st == 0
+                ks.append(out.copy())
+            y = y + h / 6 * (ks[0] + 2 * ks[1] + 2 * ks[2] + ks[3])
+        return y
+
+    loaded = run(y, 1.0, 0.3)
+    unloaded = run(loaded, -1.0, 0.2)
+    lateral = np.abs(law.bin_centres - np.pi / 2) < np.radians(20)
+    z = slice(6, 6 + 72)
+    return (law.fabric(loaded)[0], law.fabric(unloaded)[0],
+            (unloaded[z] - loaded[z])[lateral].sum())
+
+
+def test_the_reservoir_returns_recently_lost_lateral_contacts_first_on_reversal():
+    Z_load, Z_unload, lateral_regain = _cycle(reservoir=True)
+    Z_load0, Z_unload0, lateral_regain0 = _cycle(reservoir=False)
+    assert Z_load < 4.0 and Z_load0 < 4.0
+    # without a reservoir unloading regains little; with one, lost lateral contacts come back
+    assert lateral_regain > 5.0 * max(lateral_regain0, 1e-12)
+    assert Z_unload - Z_load > Z_unload0 - Z_load0
+    assert Z_unload <= 4.0 + 1e-12  # no more contacts than before loading
