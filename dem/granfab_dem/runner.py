@@ -28,6 +28,7 @@ from granfab_dem.prepare import prepare_rate, relax
 from granfab_dem.step import ACC_OUT_PATH, StepStatus
 
 ENGINE_SERIES_UNITS = {"energy_residual": "J/m", "servo_error": "1"}
+MICRO = "micro_"  # prefix of the MicroRecorder's arrays in a checkpoint
 
 
 def loading_rate(scene) -> float:
@@ -109,7 +110,7 @@ def _leading_component(prog: ctl.ControlProgram) -> int:
 class RunRecorder:
     """Writes output points (series, histograms, snapshots, checkpoints) of one run."""
 
-    def __init__(self, sim, scene, writer, recorder=None) -> None:
+    def __init__(self, sim, scene, writer, recorder=None, resume=None) -> None:
         from granfab_dem.recorder import MicroRecorder
 
         self.sim, self.scene, self.writer = sim, scene, writer
@@ -118,6 +119,14 @@ class RunRecorder:
         e = sim.energies()
         self.e0 = e["energy_elastic"] + e["energy_kinetic"]
         self.target = None
+        self.last: dict = {}
+        if resume is not None:  # exact restart: the recorder's state comes from the checkpoint
+            arrays, attrs = resume
+            self.index, self.e0 = int(attrs["output_index"]), float(attrs["e0"])
+            self.last = {k: np.asarray(v) if isinstance(v, list) else v
+                         for k, v in attrs["last"].items()}
+            self.rec.load_state({k[len(MICRO):]: v for k, v in arrays.items()
+                                 if k.startswith(MICRO)}, attrs["micro"])
         self.last_ckpt_step = sim.step_count
         self.last_ckpt_time = time.monotonic()
         if writer is not None:
@@ -153,9 +162,13 @@ class RunRecorder:
         self.last = series
         sim.mark_output()
         self.index += 1
-        self.maybe_checkpoint()
 
-    def maybe_checkpoint(self, force: bool = False) -> None:
+    def maybe_checkpoint(self, loop=None, force: bool = False) -> None:
+        """Checkpoint when due (scene ``output.checkpoint_every`` / ``checkpoint_seconds``).
+
+        ``loop`` = (program index, next output point, steps left in the program) is where
+        :func:`run_programs` re-enters on resume; None after the last program.
+        """
         out = self.scene.output
         if self.writer is None:
             return
@@ -168,19 +181,29 @@ class RunRecorder:
             due = True
         if due:
             arrays, attrs = self.sim.state_dict()
-            attrs = dict(attrs, output_index=self.index, e0=self.e0)
+            micro_arrays, micro_attrs = self.rec.state_dict()
+            arrays.update({MICRO + k: v for k, v in micro_arrays.items()})
+            attrs = dict(attrs, output_index=self.index, e0=self.e0, last=self.last,
+                         micro=micro_attrs, loop=None if loop is None else list(loop))
             self.writer.write_checkpoint(arrays, attrs)
             self.last_ckpt_step = self.sim.step_count
             self.last_ckpt_time = time.monotonic()
 
 
-def run_programs(sim, scene, programs, writer=None, progress=None, chunk: int = 20000):
+def run_programs(sim, scene, programs, writer=None, progress=None, chunk: int = 20000,
+                 resume=None):
     """Run the programs from the current state, recording output points (module docstring).
 
+    ``resume`` = ``(arrays, attrs)`` of a checkpoint (``RunWriter.resume``), with ``sim`` rebuilt
+    by ``Simulation.from_checkpoint``: the run continues exactly where the checkpoint was taken
+    (checkpoints are taken at the top of the stepping loop, so that point is re-enterable).
     Returns the :class:`RunRecorder` (its ``last`` attribute holds the last series row).
     """
     rate = max((p.strain_rate_scale() for p in programs), default=0.0)
     rate_max = scene.engine.rate_cap * (rate if rate > 0 else loading_rate(scene))
+    if resume is not None:
+        return _run_loop(sim, scene, programs, RunRecorder(sim, scene, writer, resume=resume),
+                         rate_max, progress, chunk, resume[1]["loop"], resumed=True)
     if scene.loading.relax:
         sim.set_friction(scene.contact.mu)
         pr = scene.prepare
@@ -191,19 +214,33 @@ def run_programs(sim, scene, programs, writer=None, progress=None, chunk: int = 
     sim.set_friction(scene.contact.mu)
     sim.reset_loading_counters()
     rec = RunRecorder(sim, scene, writer)
+    rec.record()
+    return _run_loop(sim, scene, programs, rec, rate_max, progress, chunk, [0, 0, None],
+                     resumed=False)
+
+
+def _run_loop(sim, scene, programs, rec, rate_max, progress, chunk, loop, resumed):
+    """The stepping loop of :func:`run_programs`, entered at ``loop`` = (program, k, steps left)
+    (None: every program is done, only the final output and checkpoint remain). ``resumed``:
+    the first program is already set in the restored state."""
     total = path_length(programs)
     points = output_points(scene.output, total) if total > 0 else np.zeros(0)
-    k = 0
-    rec.record()
-    for prog in programs:
-        sim.set_program(prog, rate_max)
+    first, k, resumed_steps = loop if loop is not None else (len(programs), 0, None)
+    for index in range(first, len(programs)):
+        prog = programs[index]
+        if resumed and index == first:
+            steps_left = resumed_steps
+        else:
+            sim.set_program(prog, rate_max)
+            steps_left = prog.until.steps
+        resumed_steps = None
         comp = _leading_component(prog)
-        steps_left = prog.until.steps
         if comp < 0 and steps_left is None:
             raise InputError("a loading segment without a strain-controlled component "
                              "needs a step count", key=f"segment {prog.name!r}",
                              value=None, allowed="steps > 0", source=scene.source)
         while True:
+            rec.maybe_checkpoint(loop=(index, k, steps_left))
             if comp >= 0:
                 nxt = points[k] if k < len(points) else math.inf
                 n = chunk if steps_left is None else min(chunk, steps_left)

@@ -31,6 +31,8 @@ def register(sub) -> None:
     pr.add_argument("-o", "--out", required=True)
     pr.add_argument("--seed", type=int, default=None)
     pr.add_argument("--no-progress", action="store_true")
+    pr.add_argument("--resume", action="store_true",
+                    help="continue an interrupted run from its checkpoint OUT.ckpt")
     pr.set_defaults(func=run_run)
     pb = dsub.add_parser("bench", help="throughput benchmark (one JSON line)")
     pb.add_argument("--n", type=int, default=4000)
@@ -110,11 +112,21 @@ def run_run(args) -> int:
         programs = loading_programs(scene)
     bar = _Progress(not args.no_progress)
     try:
-        sim, info = initial_simulation(scene, packing_file=args.packing, progress=bar)
-        attrs = {"engine": "granfab_dem", "dt": sim.dt, "n_particles": sim.n,
-                 "load_path": args.path or "", **info}
-        with RunWriter(args.out, scene_text=scene.text, seed=scene.seed, attrs=attrs) as w:
-            rec = run_programs(sim, scene, programs, writer=w, progress=bar)
+        if args.resume:
+            from granfab_dem.simulation import Simulation
+
+            w = RunWriter.resume(args.out, scene_text=scene.text, seed=scene.seed)
+            arrays, attrs = w.resumed_checkpoint
+            with w:
+                sim = Simulation.from_checkpoint(scene, arrays, attrs)
+                rec = run_programs(sim, scene, programs, writer=w, progress=bar,
+                                   resume=(arrays, attrs))
+        else:
+            sim, info = initial_simulation(scene, packing_file=args.packing, progress=bar)
+            attrs = {"engine": "granfab_dem", "dt": sim.dt, "n_particles": sim.n,
+                     "load_path": args.path or "", **info}
+            with RunWriter(args.out, scene_text=scene.text, seed=scene.seed, attrs=attrs) as w:
+                rec = run_programs(sim, scene, programs, writer=w, progress=bar)
     finally:
         bar.close()
     last = rec.last

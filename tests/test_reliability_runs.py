@@ -1,0 +1,172 @@
+"""Whole DEM runs through the command line, as a user starts them (subprocesses):
+
+* same seed and thread count -> bitwise-identical run files (apart from ``created``);
+* NUMBA_NUM_THREADS=1 vs 2 -> results agree to round-off (measured: bitwise equal; asserted to
+  a relative 1e-12 of each series' scale so that a legitimate reduction-order change would not
+  break it, while any real difference would);
+* ``kill -9`` in the middle of a run after a checkpoint, then ``--resume`` -> the final file is
+  bitwise identical to the uninterrupted run's.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from granfab_dem.runfile import RunStatus, checkpoint_path, open_run, run_digest
+
+TINY_SCENE = """\
+seed = 3
+name = "reliability tiny biaxial"
+[particles]
+n = 40
+r_min = 0.8
+r_max = 1.2
+[contact]
+kappa = 1000.0
+[loading]
+axial_strain = 0.004
+[output]
+first = 1e-4
+per_decade = 4
+linear_above = 1e-3
+linear_step = 2.5e-4
+snapshots = [0, 3, -1]
+checkpoint_every = 1500
+checkpoint_seconds = 0.0
+"""
+
+
+def granfab(*args, threads=1, check=True, **popen):
+    env = dict(os.environ, NUMBA_NUM_THREADS=str(threads))
+    cmd = [sys.executable, "-m", "granfab.cli.main", *map(str, args)]
+    if popen:
+        return subprocess.Popen(cmd, env=env, **popen)
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
+    if check:
+        assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """The tiny scene and its reference run (one thread)."""
+    root = tmp_path_factory.mktemp("runs")
+    scene = root / "tiny.toml"
+    scene.write_text(TINY_SCENE)
+    ref = root / "ref.h5"
+    granfab("dem", "run", scene, "-o", ref, "--no-progress")
+    return scene, ref
+
+
+def test_reference_run_is_complete(runs):
+    scene, ref = runs
+    with open_run(ref, require_complete=True) as r:
+        assert r.scene_text == TINY_SCENE and r.seed == 3
+        assert r.n_outputs >= 8 and r.has_checkpoint
+        assert r.snapshot_indices[0] == 0 and len(r.snapshot_indices) == r.n_outputs
+    assert not checkpoint_path(ref).exists()
+
+
+def test_same_seed_same_threads_bitwise_identical(runs, tmp_path):
+    scene, ref = runs
+    again = tmp_path / "again.h5"
+    granfab("dem", "run", scene, "-o", again, "--no-progress")
+    assert run_digest(again) == run_digest(ref)
+
+
+def test_other_seed_differs(runs, tmp_path):
+    scene, ref = runs
+    other = tmp_path / "other.h5"
+    granfab("dem", "run", scene, "-o", other, "--no-progress", "--seed", 4)
+    assert run_digest(other) != run_digest(ref)
+
+
+def max_relative_difference(a, b) -> float:
+    worst = 0.0
+    with open_run(a) as ra, open_run(b) as rb:
+        assert ra.series_names == rb.series_names and ra.n_outputs == rb.n_outputs
+        for name in ra.series_names:
+            x, y = ra.series(name), rb.series(name)
+            if x.dtype.kind != "f":
+                assert np.array_equal(x, y), name
+                continue
+            both_nan = np.isnan(x) & np.isnan(y)
+            assert np.array_equal(np.isnan(x), np.isnan(y)), name
+            scale = np.max(np.abs(np.where(both_nan, 0.0, x)), initial=0.0) or 1.0
+            diff = np.abs(np.where(both_nan, 0.0, x - y)) / scale
+            worst = max(worst, float(np.max(diff, initial=0.0)))
+    return worst
+
+
+def test_thread_count_changes_results_only_at_round_off(runs, tmp_path):
+    scene, ref = runs
+    two = tmp_path / "two_threads.h5"
+    granfab("dem", "run", scene, "-o", two, "--no-progress", threads=2)
+    worst = max_relative_difference(ref, two)
+    print(f"NUMBA_NUM_THREADS 1 vs 2: max relative series difference {worst:.3g}")
+    assert worst <= 1e-12
+
+
+def test_kill_minus_9_then_resume_is_bitwise_identical(runs, tmp_path):
+    scene, ref = runs
+    out = tmp_path / "killed.h5"
+    side = checkpoint_path(out)
+    proc = granfab("dem", "run", scene, "-o", out, "--no-progress",
+                   stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 240
+        while not side.exists():
+            assert proc.poll() is None, proc.stderr.read().decode()[-3000:]
+            assert time.monotonic() < deadline, "no checkpoint was written"
+            time.sleep(0.005)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    assert not out.exists(), "the run finished before it was killed: lengthen TINY_SCENE"
+    with open_run(side) as ck, open_run(ref) as r:
+        assert ck.status is RunStatus.RUNNING and 0 < ck.n_outputs < r.n_outputs
+    resumed = granfab("dem", "run", scene, "-o", out, "--no-progress", "--resume")
+    assert resumed.returncode == 0
+    assert run_digest(out) == run_digest(ref)
+    assert not side.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["killed.h5"]
+
+
+def test_resume_without_checkpoint_is_a_usage_error(runs, tmp_path):
+    scene, _ = runs
+    proc = granfab("dem", "run", scene, "-o", tmp_path / "none.h5", "--resume", check=False)
+    assert proc.returncode == 2
+    assert "nothing to resume" in proc.stderr
+
+
+def _bytes_without_created(path) -> bytes:
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        created = f.attrs["created"]
+    created = created.encode() if isinstance(created, str) else bytes(created)
+    data = path.read_bytes()
+    assert data.count(created) == 1
+    return data.replace(created, b"#" * len(created))
+
+
+def test_driver_same_input_bitwise_identical(tmp_path):
+    from pathlib import Path
+
+    models = Path(__file__).resolve().parents[1] / "models"
+    card = models / "cards" / "benchmark_exponential_w08.toml"
+    path = models / "paths" / "benchmark_drained_eta045.toml"
+    outs = [tmp_path / "d1.h5", tmp_path / "d2.h5"]
+    for out in outs:
+        granfab("drive", card, path, "-o", out)
+    assert _bytes_without_created(outs[0]) == _bytes_without_created(outs[1])
