@@ -5,6 +5,8 @@
   errors of the changes of Z, a_c and eta at a few strains.
 * ``chart work-precision CARD.toml PATH -o FIG.png [--json] [--tolerance T]``: cost against
   error for each integrator, the failures listed, and the cheapest setting meeting ``T``.
+* ``chart dem-resolution SCENE -o FIG.png [--safety ...] [--inertial ...] [--n ...]``: the same
+  for the DEM (time-step safety, inertial number, particle count) against the finest setting.
 With ``--json`` the last line of standard output is one JSON object.
 """
 
@@ -49,6 +51,21 @@ def register(sub) -> None:
     w.add_argument("--repeats", type=int, default=3, help="timed repeats per setting (3)")
     w.add_argument("--json", action="store_true", help="one-line JSON summary last on stdout")
     w.set_defaults(func=run_work_precision)
+    d = chart.add_parser("dem-resolution",
+                         help="cost against error of the DEM for time step, rate and size")
+    d.add_argument("scene", help="scene TOML")
+    d.add_argument("-o", "--out", required=True, help="figure to write (PNG)")
+    d.add_argument("--safety", default="0.4,0.2,0.1",
+                   help="time-step safety factors, comma separated (0.4,0.2,0.1)")
+    d.add_argument("--inertial", default="1e-3,3e-4",
+                   help="inertial numbers, comma separated, besides the scene's (1e-3,3e-4)")
+    d.add_argument("--n", default="", help="particle counts, comma separated (none)")
+    d.add_argument("--check-strain", type=float, default=1e-3,
+                   help="axial strain at which Z, a_c and eta are compared (1e-3)")
+    d.add_argument("--tolerance", type=float, default=0.05,
+                   help="report the cheapest setting with an error below this (0.05)")
+    d.add_argument("--json", action="store_true", help="one-line JSON summary last on stdout")
+    d.set_defaults(func=run_dem_resolution)
     p.set_defaults(func=lambda args: _missing_chart())
 
 
@@ -144,5 +161,53 @@ def run_work_precision(args) -> int:
         for o in wp.omissions:
             print(f"omitted: {o['method']}: {o['reason']}")
         print(f"cheapest within {args.tolerance:g}: {pick}")
+        print(f"wrote {args.out}")
+    return 0
+
+
+def _numbers(text: str, key: str, kind=float) -> list:
+    try:
+        values = [kind(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise InputError("not a comma-separated list of numbers", key=key, value=text,
+                         allowed="e.g. 0.4,0.2,0.1") from None
+    if any(not (math.isfinite(v) and v > 0) for v in values):
+        raise InputError("values must be positive and finite", key=key, value=text,
+                         allowed="positive numbers")
+    return values
+
+
+def run_dem_resolution(args) -> int:
+    from granfab_dem.resolution import resolution_sweep
+    from granfab_dem.scene import load_scene
+
+    from granfab.compare.dem_resolution import (
+        cheapest_resolution,
+        plot_dem_resolution,
+        resolution_errors,
+    )
+
+    _out_folder_exists(args.out)
+    scene = load_scene(args.scene)
+    safeties = sorted(_numbers(args.safety, "--safety"))
+    inertial = sorted(_numbers(args.inertial, "--inertial"))
+    sizes = _numbers(args.n, "--n", int)
+    base_i = scene.loading.inertial_number
+    finest_i = min([base_i, *inertial])
+    settings = [{"engine.dt_safety": safeties[0], "loading.inertial_number": finest_i}]
+    settings += [{"engine.dt_safety": s} for s in safeties[1:]]
+    settings += [{"loading.inertial_number": i} for i in inertial if i != finest_i]
+    settings += [{"particles.n": n} for n in sizes]
+    rows = resolution_errors(resolution_sweep(scene, settings, check_strain=args.check_strain))
+    plot_dem_resolution(rows, args.out, title=f"DEM resolution: {Path(args.scene).name}")
+    pick = cheapest_resolution(rows, args.tolerance)
+    if args.json:
+        print(json.dumps(_finite({"figure": args.out, "tolerance": args.tolerance,
+                                  "cheapest": pick, "rows": rows})))
+    else:
+        for r in rows:
+            print(f"{r['setting']}: {r['seconds']:.2f} s, {r['steps']} steps, "
+                  f"error {r['error']:.3g}{' (reference)' if r['reference'] else ''}")
+        print(f"cheapest within {args.tolerance:g}: {pick and pick['setting']}")
         print(f"wrote {args.out}")
     return 0
