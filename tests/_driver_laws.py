@@ -8,7 +8,8 @@ variables moved by the deviatoric strain rate ``deq = (deps_xx - deps_yy)/2``::
 
 Smooth for monotonic loading (convergence orders), stiff for large alpha or k (stability), and
 softening past eps_xx = eps_peak/2 ... under stress control (loss of controllability). It has no
-tangent and no Jacobian kernel, so the driver's finite-difference fallbacks are exercised.
+tangent and no Jacobian kernel, so the driver's finite-difference fallbacks are exercised; its
+output kernel gives ``Z_weighted = Z (1 + a_c)`` for stop events on derived quantities.
 """
 
 import numpy as np
@@ -51,6 +52,13 @@ def toy_rate(params, y, deps, dsig, stress_given, out):
     return 0
 
 
+@njit(cache=True)
+def toy_outputs(params, y, out):
+    """Outputs the state holds only implicitly (for stop events): Z (1 + a_c)."""
+    out[0] = y[6] * (1.0 + y[7])
+    return 0
+
+
 class ToyLaw(EvolutionLaw):
     name = "toy"
     description = "smooth pressure-dependent test law"
@@ -74,9 +82,15 @@ class ToyLaw(EvolutionLaw):
         y[8] = initial.get("x", 0.5)
         return y
 
+    output_kernel_names = ("Z_weighted",)
+
     @property
     def rate_kernel(self):
         return toy_rate
+
+    @property
+    def output_kernel(self):
+        return toy_outputs
 
     def derived(self, params, y):
         y = np.asarray(y)

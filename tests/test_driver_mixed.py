@@ -53,3 +53,11 @@ def test_stress_control_past_the_peak_raises_with_the_step():
     strain_path = paths.isochoric_biaxial(6e-3, 60)
     ok = drive(LAW, strain_path, "rk4", params=params, initial=INITIAL)
     assert ok.success and np.argmax(ok.y[:, 3]) < len(ok.y) - 1
+
+
+def test_stop_event_on_a_law_output_is_located_inside_the_step():
+    path = paths.drained_biaxial(1e-2, 10, stop={"Z_weighted_above": 4.05})
+    r = drive(LAW, path, "rk4", initial=INITIAL)
+    zw = r.y[:, 6] * (1.0 + r.y[:, 7])
+    assert zw[-1] == pytest.approx(4.05, rel=1e-11) and zw[-2] < 4.05
+    assert len(r.y) < 11

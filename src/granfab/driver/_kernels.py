@@ -1,7 +1,7 @@
 """Compiled driver: mixed control, the integrators, stop events, cut-backs, the path loop.
 
 This module is a **template**. It calls the law through three global names, ``law_rate``,
-``law_tangent`` and ``law_jacobian``, imported from :mod:`granfab.driver._placeholder`.
+``law_tangent`` and ``law_jacobian``, imported from :mod:`granfab.driver._stub`.
 :mod:`granfab.driver.codegen` writes a copy of this file per law with that import line pointing
 at the law's kernels, so every function here compiles with the law inlined and is cached by numba
 (a dispatcher passed as an *argument* is never served from numba's cache: it is a dynamic global).
@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from granfab.driver._placeholder import law_jacobian, law_rate, law_tangent  # LAW-BINDING
+from granfab.driver._stub import law_jacobian, law_outputs, law_rate, law_tangent  # LAW-BINDING
 
 # methods
 FORWARD_EULER = 0
@@ -119,6 +119,7 @@ N_WORK = 13
 
 NOT_PROVIDED = -1
 N_SCRATCH = 15  # 3-vectors: D (3), A (3), Ainv (3), deps, r, scale, zero, d, dsig
+N_OUTPUTS_MAX = 32  # outputs a law's output kernel may write
 N_CTL = 25  # packed control of a failed step: E (9), S (9), Rr (3), gs (3), mode
 
 
@@ -580,10 +581,15 @@ def stiff_bookkeeping(aux, cnt, opt):
 
 
 @njit(cache=True)
-def quantity(code, y):
-    """A stop-event quantity: a state slot (code >= 0), p (-1), q (-2) or eta = q/p (-3)."""
+def quantity(code, y, params, qbuf):
+    """A stop-event quantity: a state slot (code >= 0), p (-1), q (-2), eta = q/p (-3), or
+    output ``-100 - code`` of the law's output kernel (Z, a_c ... of laws whose state holds them
+    only implicitly, e.g. per-direction densities)."""
     if code >= 0:
         return y[code]
+    if code <= -100:
+        st = law_outputs(params, y, qbuf)
+        return qbuf[-100 - code] if st == 0 else np.nan
     p = 0.5 * (y[3] + y[4])
     q = math.hypot(0.5 * (y[3] - y[4]), y[5])
     if code == -1:
@@ -636,6 +642,7 @@ def drive_point(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_g
     ytry = np.empty(n)
     ybest = np.empty(n)
     errmax = np.zeros(1)
+    qbuf = np.zeros(N_OUTPUTS_MAX)
     gstep = 0
     for s in range(n_seg):
         for i in range(3):
@@ -673,7 +680,8 @@ def drive_point(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_g
         stopped = False
         for e in range(n_stop):
             if stop_dir[s, e] != 0:
-                if stop_dir[s, e] * (quantity(stop_code[s, e], y) - stop_val[s, e]) >= 0.0:
+                g = quantity(stop_code[s, e], y, params, qbuf) - stop_val[s, e]
+                if stop_dir[s, e] * g >= 0.0:
                     stopped = True
         for _k in range(nst):
             if stopped:
@@ -706,10 +714,10 @@ def drive_point(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_g
                 d = stop_dir[s, e]
                 if d == 0:
                     continue
-                g1 = d * (quantity(stop_code[s, e], ytry) - stop_val[s, e])
+                g1 = d * (quantity(stop_code[s, e], ytry, params, qbuf) - stop_val[s, e])
                 if g1 < 0.0:
                     continue
-                g0 = d * (quantity(stop_code[s, e], ysave) - stop_val[s, e])
+                g0 = d * (quantity(stop_code[s, e], ysave, params, qbuf) - stop_val[s, e])
                 a, ga, b, gb = 0.0, g0, 1.0, g1
                 side = 0
                 tol = opt[O_EVENT_TOL] * max(abs(stop_val[s, e]), 1e-300)
@@ -727,7 +735,7 @@ def drive_point(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_g
                         info[I_SEGMENT] = s
                         cnt[C_ROWS] = row
                         return st, row
-                    gc = d * (quantity(stop_code[s, e], W[W_YBEST]) - stop_val[s, e])
+                    gc = d * (quantity(stop_code[s, e], W[W_YBEST], params, qbuf) - stop_val[s, e])
                     if gc >= 0.0:
                         b, gb = c, gc
                         if side == 1:

@@ -28,7 +28,7 @@ from functools import lru_cache
 from pathlib import Path
 from types import ModuleType
 
-from granfab.driver import _kernels, _placeholder
+from granfab.driver import _kernels, _stub
 
 BINDING_MARK = "# LAW-BINDING"
 
@@ -74,16 +74,17 @@ def _source_digest(fn) -> str:
         return "nosource"
 
 
-def _binding(rate, tangent, jacobian) -> tuple[str, bool]:
+def _binding(rate, tangent, jacobian, outputs=None) -> tuple[str, bool]:
     lines = []
     importable = True
     for fn, alias, missing in (
         (rate, "law_rate", None),
         (tangent, "law_tangent", "no_tangent"),
         (jacobian, "law_jacobian", "no_jacobian"),
+        (outputs, "law_outputs", "no_outputs"),
     ):
         if fn is None:
-            lines.append(f"from granfab.driver._placeholder import {missing} as {alias}")
+            lines.append(f"from granfab.driver._stub import {missing} as {alias}")
             continue
         addr = _address(fn)
         if addr is None:
@@ -99,11 +100,11 @@ def _template_text() -> str:
 
 
 @lru_cache(maxsize=64)
-def _generate(rate, tangent, jacobian) -> ModuleType:
+def _generate(rate, tangent, jacobian, outputs=None) -> ModuleType:
     template = _template_text()
-    binding, importable = _binding(rate, tangent, jacobian)
+    binding, importable = _binding(rate, tangent, jacobian, outputs)
     lines = template.splitlines(keepends=True)
-    marked = [i for i, ln in enumerate(lines) if ln.rstrip().endswith(BINDING_MARK)]
+    marked = [i for i, ln in enumerate(lines) if BINDING_MARK in ln]
     if len(marked) != 1:
         raise RuntimeError("the driver kernel template must have exactly one LAW-BINDING line")
     lines[marked[0]] = binding + "\n"
@@ -112,7 +113,7 @@ def _generate(rate, tangent, jacobian) -> ModuleType:
         text = text.replace("@njit(cache=True)", "@njit(cache=False)")
     digest = hashlib.sha256()
     digest.update(text.encode())
-    for fn in (rate, tangent, jacobian):
+    for fn in (rate, tangent, jacobian, outputs):
         if fn is not None:
             digest.update(_source_digest(fn).encode())
     if not importable:
@@ -137,11 +138,13 @@ def _generate(rate, tangent, jacobian) -> ModuleType:
     spec.loader.exec_module(module)
     if not importable:
         module.law_rate = rate
-        module.law_tangent = tangent if tangent is not None else _placeholder.no_tangent
-        module.law_jacobian = jacobian if jacobian is not None else _placeholder.no_jacobian
+        module.law_tangent = tangent if tangent is not None else _stub.no_tangent
+        module.law_jacobian = jacobian if jacobian is not None else _stub.no_jacobian
+        module.law_outputs = outputs if outputs is not None else _stub.no_outputs
     return module
 
 
 def kernels_for(law) -> ModuleType:
     """The compiled driver module for an :class:`~granfab.laws.EvolutionLaw` instance."""
-    return _generate(law.rate_kernel, law.tangent_kernel, law.jacobian_kernel)
+    return _generate(law.rate_kernel, law.tangent_kernel, law.jacobian_kernel,
+                     getattr(law, "output_kernel", None))

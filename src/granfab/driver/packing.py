@@ -45,10 +45,14 @@ class PackedPath:
 
 
 def quantity_code(name: str, law) -> int | None:
+    """Code of a stop-event quantity for the compiled driver (see ``_kernels.quantity``)."""
     if name in _BUILTIN:
         return _BUILTIN[name]
     if name in law.state_names:
         return law.state_names.index(name)
+    names = tuple(getattr(law, "output_kernel_names", ()) or ())
+    if getattr(law, "output_kernel", None) is not None and name in names:
+        return -100 - names.index(name)
     return None
 
 
@@ -99,7 +103,8 @@ def pack_path(path: LoadPath, law, y0: np.ndarray, steps: int | None = None) -> 
                 raise InputError(
                     f"law {law.name!r} has no quantity {ev.quantity!r} for a stop event",
                     key=f"{where}.stop.{ev.key}", value=ev.value,
-                    allowed=", ".join([*_BUILTIN, *law.state_names[6:]]), source=src)
+                    allowed=", ".join([*_BUILTIN, *law.state_names[6:],
+                                       *getattr(law, "output_kernel_names", ())]), source=src)
             stop_code[s, e] = code
             stop_dir[s, e] = ev.direction
             stop_val[s, e] = ev.value

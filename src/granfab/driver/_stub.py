@@ -1,9 +1,11 @@
 """Stand-in law kernels that the kernel template binds until a real law is bound.
 
-:mod:`granfab.driver._kernels` imports ``law_rate``, ``law_tangent`` and ``law_jacobian`` from
+:mod:`granfab.driver._kernels` imports ``law_rate``, ``law_tangent``, ``law_jacobian`` and
+``law_outputs`` from
 here so that the template is an ordinary importable (and lintable) module. The generator in
 :mod:`granfab.driver.codegen` writes a copy of the template with that one import line replaced by
-the law's own kernels. ``no_tangent`` / ``no_jacobian`` are bound when a law lacks a kernel: they
+the law's own kernels. ``no_tangent`` / ``no_jacobian`` / ``no_outputs`` are bound when a law
+lacks a kernel: they
 return :data:`NOT_PROVIDED`, and the template then uses finite differences.
 """
 
@@ -47,5 +49,12 @@ def no_jacobian(params, y, deps, dsig, stress_given, J):
     return NOT_PROVIDED
 
 
+@njit(cache=True)
+def no_outputs(params, y, out):
+    """Bound when a law has no output kernel: only state slots, p, q and eta can stop a path."""
+    return NOT_PROVIDED
+
+
 law_tangent = no_tangent
 law_jacobian = no_jacobian
+law_outputs = no_outputs
