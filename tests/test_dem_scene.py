@@ -84,3 +84,10 @@ def test_cli_exits_2_with_one_line(tmp_path, capsys, content, args):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "scene.toml" in err[0]
     assert not (tmp_path / "out.h5").exists()
+
+
+def test_docs_list_the_current_scene_keys():
+    from pathlib import Path
+
+    doc = Path(__file__).resolve().parents[1] / "docs" / "dem.md"
+    assert spec_markdown() in doc.read_text(encoding="utf-8")
