@@ -231,7 +231,7 @@ def finite_step_loss(params, ratio):
 
 
 # -- loss and gain brackets ---------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def loss_bracket(m, spread):
     """Lost fraction per unit rate for a mean relative force change m with scatter (§3.4) [-].
 
@@ -248,7 +248,7 @@ def loss_bracket(m, spread):
     return spread * pdf - m * cdf_m, -cdf_m, pdf
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def gain_bracket(v, spread):
     """Mean positive approach E<v>_+ for mean v and scatter (§4.2); (value, d/dv, d/ds)."""
     if spread <= 0.0:
@@ -346,7 +346,7 @@ def normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy, dax, day):
             (dsxy + kap * (dc0 * ay + c0 * day)) / (1.0 + kap))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def p0_direction(params, p0, p, d, sxy, c, s):
     """P(0|theta) = P0 max(0, 1 - P0_slope n.s.n / p), n.s.n = d cos phi + sxy sin phi."""
     slope = params[I_P0SLOPE]

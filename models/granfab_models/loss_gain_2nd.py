@@ -67,7 +67,7 @@ from granfab_models._lossgain_core import (
 )
 
 _OK = core._OK
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay, spread, c, s):
     """(lost-rate density at phi, m) with weight 1 + ax cos phi + ay sin phi."""
     g = p + 2.0 * (dn * c + sxyn * s)
