@@ -71,3 +71,22 @@ def test_servo_warns_after_patience_and_rearms():
         warnings.simplefilter("error")
         mon.check(row(7, servo=0.5))  # warned already
     assert len(mon.messages) == 1
+
+
+def test_run_with_a_stuck_servo_warns_naming_the_step():
+    """In a real (tiny) biaxial run whose lateral-stress servo is crippled after preparation,
+    the run goes on but warns, naming the step."""
+    from granfab_dem.runner import initial_simulation, loading_programs, run_programs
+    from granfab_dem.scene import parse_scene
+
+    scene = parse_scene(
+        "seed = 3\n[particles]\nn = 40\nr_min = 0.8\nr_max = 1.2\n[contact]\nkappa = 1000.0\n"
+        "[loading]\naxial_strain = 0.002\n[output]\nfirst = 1e-4\nper_decade = 4\n"
+        "linear_above = 1e-3\nlinear_step = 5e-4\n"
+    )
+    sim, _ = initial_simulation(scene)
+    sim.ctrl_gain[:] = (1e-9, 0.0)  # the servo can no longer hold the lateral stress
+    with pytest.warns(HealthWarning, match=r"servo not converging at step \d+") as record:
+        rec = run_programs(sim, scene, loading_programs(scene))
+    assert rec.health.messages and len(record) >= 1
+    assert rec.last["servo_error"] > 0.02

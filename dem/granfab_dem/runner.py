@@ -24,6 +24,7 @@ import numpy as np
 
 from granfab_dem import control as ctl
 from granfab_dem.errors import InputError
+from granfab_dem.health import HealthMonitor
 from granfab_dem.prepare import prepare_rate, relax
 from granfab_dem.step import ACC_OUT_PATH, StepStatus
 
@@ -119,6 +120,7 @@ class RunRecorder:
         e = sim.energies()
         self.e0 = e["energy_elastic"] + e["energy_kinetic"]
         self.target = None
+        self.health = HealthMonitor()
         self.last: dict = {}
         if resume is not None:  # exact restart: the recorder's state comes from the checkpoint
             arrays, attrs = resume
@@ -151,6 +153,7 @@ class RunRecorder:
         series.update(time=sim.time, step=sim.step_count, strain=sim.strain(), **e,
                       energy_residual=resid, inertial_number=sim.inertial_number(),
                       servo_error=err)
+        self.health.check(series, output_index=self.index)  # stops on NaN, warns on drift
         if self.writer is not None:
             self.writer.append(series, hist)
             snaps = self.scene.output.snapshots
