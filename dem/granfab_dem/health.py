@@ -80,7 +80,7 @@ class HealthMonitor:
 
     def _warn(self, text: str) -> None:
         self.messages.append(text)
-        warnings.warn(text, HealthWarning, stacklevel=3)
+        warnings.warn(text, HealthWarning, stacklevel=4)  # the caller of check()
 
     def check(self, series: Mapping[str, Any], output_index: int | None = None) -> None:
         """Check one output row. Raises UnstableError on non-finite values; may warn."""
