@@ -72,9 +72,12 @@ def test_jacobian_equals_central_differences(name, options, values, given):
     np.testing.assert_allclose(J, Jfd, rtol=rtol, atol=1e-7 * scale)
 
 
-@pytest.mark.parametrize("name", ["frozen", "loss_gain", "loss_gain_2nd"])
-def test_tangent_equals_the_stress_rate_derivative(name):
-    law = get_law(name, stiffness="hs") if name != "frozen" else get_law(name)
+@pytest.mark.parametrize(("name", "stiffness"), [("frozen", None), ("loss_gain", "hs"),
+                                                ("loss_gain_2nd", "hs"),
+                                                ("loss_gain", "hs_fabric"),
+                                                ("loss_gain_2nd", "hs_fabric")])
+def test_tangent_equals_the_stress_rate_derivative(name, stiffness):
+    law = get_law(name, stiffness=stiffness) if name != "frozen" else get_law(name)
     params = law.pack_parameters({"k_n": 1e6} if name != "frozen" else {"K": 3.0, "G": 2.0})
     y = _state(law, params)
     D = np.empty((3, 3))
@@ -112,3 +115,20 @@ def test_kappa_closure_has_no_analytic_jacobian_so_the_driver_uses_differences()
     assert get_law("loss_gain", closure="kappa").jacobian_kernel is None
     assert get_law("loss_gain_2nd", closure="kappa").jacobian_kernel is None
     assert get_law("loss_gain_2nd", integration="closed_form").jacobian_kernel is None
+
+
+def test_fabric_tangent_reduces_to_the_isotropic_hs_moduli_at_an_isotropic_fabric():
+    D = {}
+    for stiffness in ("hs", "hs_fabric"):
+        law = get_law("loss_gain_2nd", stiffness=stiffness)
+        params = law.pack_parameters({"k_n": 1e9, "k_t": 4e8})
+        y = law.initial_state(params, {"stress": [1e5, 1e5, 0.0], "Z": 4.0})
+        D[stiffness] = np.empty((3, 3))
+        assert law.tangent_kernel(params, y, np.zeros(3), D[stiffness]) == 0
+        y = law.initial_state(params, {"stress": [1e5, 1e5, 0.0], "Z": 4.0, "a_c": 0.3})
+        D[stiffness + "_aniso"] = np.empty((3, 3))
+        law.tangent_kernel(params, y, np.zeros(3), D[stiffness + "_aniso"])
+    np.testing.assert_allclose(D["hs_fabric"], D["hs"], rtol=1e-12, atol=1e-9 * D["hs"].max())
+    # an anisotropic fabric (major direction x) stiffens the xx response
+    assert D["hs_fabric_aniso"][0, 0] > D["hs_aniso"][0, 0]
+    assert get_law("loss_gain", stiffness="hs_fabric").jacobian_kernel is None

@@ -27,10 +27,10 @@ from granfab_models._lossgain_core import (
     T_BINS,
     T_FLAGS,
     T_STIFF,
-    isotropic_tangent,
     loss_bracket,
     moduli,
     rate_p0,
+    tangent,
 )
 
 
@@ -44,14 +44,26 @@ def _bin_sum(y, K):
 
 @njit(cache=True)
 def grid_tangent(params, y, deps, D):
-    """Isotropic tangent of the grid law at its current Z."""
-    return isotropic_tangent(params, _bin_sum(y, int(params[T_BINS])), D)
+    """Tangent of the grid law's stiffness at its current Z and fabric."""
+    K = int(params[T_BINS])
+    h = math.pi / K
+    Z = 0.0
+    Wx = 0.0
+    Wy = 0.0
+    for k in range(K):
+        ph = (2 * k + 1) * h
+        Z += y[6 + k]
+        Wx += y[6 + k] * math.cos(ph)
+        Wy += y[6 + k] * math.sin(ph)
+    if Z <= 0.0:
+        return core._NEG_Z
+    return tangent(params, Z, 2.0 * Wx / Z, 2.0 * Wy / Z, D)
 
 
 @njit(cache=True)
 def second_order_tangent(params, y, deps, D):
-    """Isotropic tangent of the second-order law at its current Z = y[6]."""
-    return isotropic_tangent(params, y[6], D)
+    """Tangent of the second-order law's stiffness at its current (Z, a_c_x, a_c_y)."""
+    return tangent(params, y[6], y[7], y[8], D)
 
 
 @njit(cache=True)

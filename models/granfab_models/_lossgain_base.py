@@ -44,7 +44,8 @@ class LossGainFamily(EvolutionLaw):
     option_doc: ClassVar[dict[str, str]] = {
         "pdf": "force PDF: exponential (default) | linear | power_exp | gamma | delta",
         "closure": "tangential closure: omega_n (default) | kappa | best_fit",
-        "stiffness": "stress rate from strain: direct (K, G; default) | hs (beta x HS moduli)",
+        "stiffness": "stress rate from strain: direct (K, G; default) | hs (beta x isotropic HS "
+                     "moduli) | hs_fabric (reduced HS tangent of the current fabric)",
     }
 
     def __init__(self, pdf: str | None = None, closure: str | None = None,
@@ -117,7 +118,7 @@ class LossGainFamily(EvolutionLaw):
         if self.stiffness is Stiffness.DIRECT and params[core.I_K] <= 0 and params[core.I_G] <= 0:
             raise InputError("K and G cannot both be zero", key="K", value=float(params[core.I_K]),
                              allowed="K > 0 or G > 0", source=source)
-        if self.stiffness is Stiffness.HS and params[core.I_KN] <= 0:
+        if self.stiffness is not Stiffness.DIRECT and params[core.I_KN] <= 0:
             raise InputError("HS moduli need a positive normal stiffness", key="k_n",
                              value=float(params[core.I_KN]), allowed="k_n > 0", source=source)
 

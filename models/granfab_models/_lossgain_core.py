@@ -29,11 +29,18 @@ from __future__ import annotations
 import math
 from enum import IntEnum
 
+import numpy as np
 from numba import njit
 
 from granfab.errors import InputError
 from granfab.laws import LawStatus, Parameter
-from granfab.theory.kernels import force_cdf, force_p0, hs_moduli, loss_fraction_exact
+from granfab.theory.kernels import (
+    force_cdf,
+    force_p0,
+    hs_moduli,
+    hs_tangent_xy,
+    loss_fraction_exact,
+)
 
 PARAMETERS = (
     Parameter("P0", 1.0, "-", 0.0, 20.0, "P(0) of the 'linear' PDF family (C_P = P0 x)"),
@@ -101,7 +108,8 @@ class Stiffness(IntEnum):
     """Where the stress rate comes from when the driver does not give it (THEORY §5.4)."""
 
     DIRECT = 0  # K, G given
-    HS = 1  # beta_K K_HS(Z), beta_G G_HS(Z)
+    HS = 1  # beta_K K_HS(Z), beta_G G_HS(Z): isotropic
+    HS_FABRIC = 2  # the reduced HS tangent of the current second-order fabric (anisotropic)
 
 
 class Flag(IntEnum):
@@ -122,7 +130,8 @@ PDF_PARAMETERS = {
 CLOSURE_PARAMETERS = {Closure.OMEGA_N: ("omega_n",), Closure.KAPPA: ("kappa",),
                       Closure.BEST_FIT: ()}
 STIFFNESS_PARAMETERS = {Stiffness.DIRECT: ("K", "G"),
-                        Stiffness.HS: ("k_n", "k_t", "beta_K", "beta_G")}
+                        Stiffness.HS: ("k_n", "k_t", "beta_K", "beta_G"),
+                        Stiffness.HS_FABRIC: ("k_n", "k_t", "beta_K", "beta_G")}
 LOSS_PARAMETERS = ("x_max", "P0_slope", "s_f")
 GAIN_PARAMETERS = ("rho_g", "a_g", "theta_g", "chi_g", "s_g")
 GEOMETRY_PARAMETERS = ("phi", "lbar", "R_mean", "R2_mean")
@@ -276,22 +285,12 @@ def moduli(params, Z):
 
 
 @njit(cache=True)
-def stress_rate(params, Z, deps, dsig, stress_given, out):
-    """Write the stress rate into out[3:6] (given, or from the isotropic tangent)."""
-    if stress_given:
-        out[3] = dsig[0]
-        out[4] = dsig[1]
-        out[5] = dsig[2]
-        return
-    K, G, _, _ = moduli(params, Z)
-    out[3] = (K + G) * deps[0] + (K - G) * deps[1]
-    out[4] = (K - G) * deps[0] + (K + G) * deps[1]
-    out[5] = 2.0 * G * deps[2]
-
-
-@njit(cache=True)
-def isotropic_tangent(params, Z, D):
-    """The 3x3 isotropic tangent (Voigt, tensor shear) of the law's stiffness at Z."""
+def tangent(params, Z, ax, ay, D):
+    """The 3x3 tangent (Voigt, tensor shear) of the law's stiffness at (Z, fabric)."""
+    if int(params[T_STIFF]) == 2:
+        hs_tangent_xy(Z, params[I_PHI], params[I_R2MEAN], params[I_LBAR], params[I_KN],
+                      params[I_KT], ax, ay, params[I_BETAK], params[I_BETAG], D)
+        return _OK
     K, G, _, _ = moduli(params, Z)
     for i in range(3):
         for j in range(3):
@@ -302,6 +301,26 @@ def isotropic_tangent(params, Z, D):
     D[1, 1] = K + G
     D[2, 2] = 2.0 * G
     return _OK
+
+
+@njit(cache=True)
+def stress_rate(params, Z, ax, ay, deps, dsig, stress_given, out):
+    """Write the stress rate into out[3:6] (given, or from the law's tangent)."""
+    if stress_given:
+        out[3] = dsig[0]
+        out[4] = dsig[1]
+        out[5] = dsig[2]
+        return
+    if int(params[T_STIFF]) == 2:
+        D = np.empty((3, 3))
+        tangent(params, Z, ax, ay, D)
+        for i in range(3):
+            out[3 + i] = D[i, 0] * deps[0] + D[i, 1] * deps[1] + D[i, 2] * deps[2]
+        return
+    K, G, _, _ = moduli(params, Z)
+    out[3] = (K + G) * deps[0] + (K - G) * deps[1]
+    out[4] = (K - G) * deps[0] + (K + G) * deps[1]
+    out[5] = 2.0 * G * deps[2]
 
 
 # -- closure: normal part of the deviator -------------------------------------------------------

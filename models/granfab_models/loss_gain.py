@@ -168,7 +168,7 @@ def grid_rate(params, y, deps, dsig, stress_given, out):
     out[0] = deps[0]
     out[1] = deps[1]
     out[2] = deps[2]
-    stress_rate(params, Z, deps, dsig, stress_given, out)
+    stress_rate(params, Z, ax, ay, deps, dsig, stress_given, out)
     dp = 0.5 * (out[3] + out[4])
     dd = 0.5 * (out[3] - out[4])
     dsxy = out[5]
@@ -416,7 +416,7 @@ def grid_increment(params, y, deps, dsig, stress_given, ds, y_out):
     rate[0] = deps[0]
     rate[1] = deps[1]
     rate[2] = deps[2]
-    stress_rate(params, Z, deps, dsig, stress_given, rate)
+    stress_rate(params, Z, ax, ay, deps, dsig, stress_given, rate)
     for k in range(6):
         y_out[k] = y[k] + ds * rate[k]
     de = np.empty(3)
@@ -575,8 +575,11 @@ class LossGainLaw(LossGainFamily):
     @property
     def jacobian_kernel(self):
         """Analytic for the omega_n closure; None (finite differences) for kappa closures,
-        whose fabric feedback goes through a fixed point."""
-        return grid_jacobian if self.closure is core.Closure.OMEGA_N else None
+        whose fabric feedback goes through a fixed point, and for the fabric-dependent HS
+        tangent."""
+        if self.closure is not core.Closure.OMEGA_N or self.stiffness is core.Stiffness.HS_FABRIC:
+            return None
+        return grid_jacobian
 
     @property
     def max_step_kernel(self):

@@ -260,7 +260,7 @@ def second_order_rate(params, y, deps, dsig, stress_given, out):
     out[0] = deps[0]
     out[1] = deps[1]
     out[2] = deps[2]
-    stress_rate(params, Z, deps, dsig, stress_given, out)
+    stress_rate(params, Z, ax, ay, deps, dsig, stress_given, out)
     dp = 0.5 * (out[3] + out[4])
     dd = 0.5 * (out[3] - out[4])
     dsxy = out[5]
@@ -408,7 +408,8 @@ class LossGain2ndLaw(LossGainFamily):
     def jacobian_kernel(self):
         """Analytic for quadrature integration with the omega_n closure; otherwise None (the
         driver differences the rate)."""
-        if self.closed_form or self.closure is not core.Closure.OMEGA_N:
+        if (self.closed_form or self.closure is not core.Closure.OMEGA_N
+                or self.stiffness is core.Stiffness.HS_FABRIC):
             return None
         from granfab_models._second_order_jacobian import second_order_jacobian
 
