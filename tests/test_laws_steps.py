@@ -120,3 +120,16 @@ def test_the_reservoir_returns_recently_lost_lateral_contacts_first_on_reversal(
     assert lateral_regain > 5.0 * max(lateral_regain0, 1e-12)
     assert Z_unload - Z_load > Z_unload0 - Z_load0
     assert Z_unload <= 4.0 + 1e-12  # no more contacts than before loading
+
+
+@pytest.mark.parametrize("name", ["loss_gain", "loss_gain_2nd", "loss_only"])
+def test_compiled_outputs_equal_the_derived_outputs(name):
+    law = get_law(name)
+    params = law.pack_parameters({})
+    y = law.initial_state(params, {"stress": [1.4, 0.9, 0.1], "Z": 3.7, "a_c": 0.3,
+                                   "theta_c": 2.9})
+    out = np.empty(len(law.output_kernel_names))
+    assert law.output_kernel(params, y, out) == 0
+    d = law.derived(params, y)
+    for k, key in enumerate(law.output_kernel_names):
+        assert out[k] == pytest.approx(float(d[key]), rel=1e-12, abs=1e-14), key

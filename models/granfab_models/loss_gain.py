@@ -262,6 +262,22 @@ def grid_rate(params, y, deps, dsig, stress_given, out):
 
 
 @njit(cache=True)
+def grid_outputs(params, y, out):
+    """Compiled outputs for the driver's stop events: out = (Z, a_c, theta_c, p, q, eta)."""
+    st, Z, ax, ay = _fabric(y, int(params[T_BINS]))
+    if st != _OK:
+        return st
+    out[0] = Z
+    out[1] = math.hypot(ax, ay)
+    out[2] = (0.5 * math.atan2(ay, ax)) % math.pi
+    p = 0.5 * (y[3] + y[4])
+    out[3] = p
+    out[4] = math.hypot(0.5 * (y[3] - y[4]), y[5])
+    out[5] = out[4] / p if p > 0.0 else math.nan
+    return _OK
+
+
+@njit(cache=True)
 def _project(v, K):
     """Replace v[6:6+K] by its projection onto 1, cos 2theta, sin 2theta (bin centres)."""
     h = math.pi / K
@@ -564,9 +580,16 @@ class LossGainLaw(LossGainFamily):
         return y
 
     # -- kernels ------------------------------------------------------------------------------
+    output_kernel_names = ("Z", "a_c", "theta_c", "p", "q", "eta")
+
     @property
     def rate_kernel(self):
         return grid_rate
+
+    @property
+    def output_kernel(self):
+        """njit ``outputs(params, y, out) -> int`` (names in ``output_kernel_names``)."""
+        return grid_outputs
 
     @property
     def tangent_kernel(self):

@@ -352,6 +352,19 @@ def second_order_max_step(params, y, deps, dsig, stress_given):
     return params[I_XMAX] / xmax
 
 
+@njit(cache=True)
+def second_order_outputs(params, y, out):
+    """Compiled outputs for the driver's stop events: out = (Z, a_c, theta_c, p, q, eta)."""
+    out[0] = y[6]
+    out[1] = math.hypot(y[7], y[8])
+    out[2] = (0.5 * math.atan2(y[8], y[7])) % math.pi
+    p = 0.5 * (y[3] + y[4])
+    out[3] = p
+    out[4] = math.hypot(0.5 * (y[3] - y[4]), y[5])
+    out[5] = out[4] / p if p > 0.0 else math.nan
+    return _OK
+
+
 class LossGain2ndLaw(LossGainFamily):
     """Loss and gain with the fabric kept in second-order form (Z, a_c, theta_c)."""
 
@@ -396,9 +409,16 @@ class LossGain2ndLaw(LossGainFamily):
         y[8] = init["a_c"] * math.sin(2.0 * init["theta_c"])
         return y
 
+    output_kernel_names = ("Z", "a_c", "theta_c", "p", "q", "eta")
+
     @property
     def rate_kernel(self):
         return second_order_rate
+
+    @property
+    def output_kernel(self):
+        """njit ``outputs(params, y, out) -> int`` (names in ``output_kernel_names``)."""
+        return second_order_outputs
 
     @property
     def tangent_kernel(self):
