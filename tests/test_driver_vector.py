@@ -40,3 +40,16 @@ def test_a_failing_point_does_not_stop_the_others():
                 initial=INITIAL, max_cutbacks=0, check=False)
     assert list(res.status) == [0, 2, 0]
     assert "1 of 3 points failed" in res.message and res.extra["failed_point"] == 1
+
+
+def test_a_sweep_is_written_to_a_drive_file_with_p_k_arrays(tmp_path):
+    from granfab.io import read_drive, write_drive
+
+    sweep = {"K0": np.array([0.8e7, 1.2e7, 1.6e7])}
+    res = drive(LAW, paths.drained_biaxial(1e-3, 5), "rk4", points=sweep, initial=INITIAL,
+                record="all")
+    d = read_drive(write_drive(tmp_path / "sweep.h5", res))
+    assert d.y.shape == (3, 6, LAW.n_state) and d.series["stress"].shape == (3, 6, 3)
+    assert d.series["p"].shape == (3, 6) and int(d.attrs["n_points"]) == 3
+    # stiffer points carry more axial stress for the same strain
+    assert np.all(np.diff(d.series["stress"][:, -1, 0]) > 0)

@@ -94,8 +94,12 @@ class DriveResult:
         and state variables, n_steps, n_rhs, err_est."""
         y = self.y
         out: dict[str, np.ndarray] = {"strain": y[..., 0:3], "stress": y[..., 3:6]}
-        derived = self.law.derived(self.params if self.params.ndim == 1
-                                   else self.params[:, None, :], y)
+        if self.params.ndim == 1:
+            derived = self.law.derived(self.params, y)
+        else:  # one parameter vector per point: the law's outputs point by point
+            per_point = [self.law.derived(self.params[k], y[k]) for k in range(len(y))]
+            derived = {name: np.stack([np.asarray(d[name]) for d in per_point])
+                       for name in per_point[0]}
         for name, arr in derived.items():
             out[name] = np.asarray(arr)
         for k, v in enumerate(self.law.state_variables):
