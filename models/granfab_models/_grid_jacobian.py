@@ -27,9 +27,14 @@ from granfab_models._lossgain_core import (
     T_BINS,
     T_FLAGS,
     T_STIFF,
+    all_finite,
+    bin_moments,
+    bin_rotation,
     loss_bracket,
-    moduli,
+    project_bins,
     rate_p0,
+    stress_rate_dZ,
+    stress_rate_values,
     tangent,
 )
 
@@ -45,16 +50,7 @@ def _bin_sum(y, K):
 @njit(cache=True)
 def grid_tangent(params, y, deps, D):
     """Tangent of the grid law's stiffness at its current Z and fabric."""
-    K = int(params[T_BINS])
-    h = math.pi / K
-    Z = 0.0
-    Wx = 0.0
-    Wy = 0.0
-    for k in range(K):
-        ph = (2 * k + 1) * h
-        Z += y[6 + k]
-        Wx += y[6 + k] * math.cos(ph)
-        Wy += y[6 + k] * math.sin(ph)
+    Z, Wx, Wy = bin_moments(y, int(params[T_BINS]))
     if Z <= 0.0:
         return core._NEG_Z
     return tangent(params, Z, 2.0 * Wx / Z, 2.0 * Wy / Z, D)
@@ -85,18 +81,10 @@ def grid_jacobian(params, y, deps, dsig, stress_given, J):
     sxy = y[5]
     if p <= 0.0:
         return core._INVALID
-    Kb, G, dK, dG = moduli(params, Z)
     hs = int(params[T_STIFF]) == 1 and not stress_given
-    if stress_given:
-        ds0, ds1, ds2 = dsig[0], dsig[1], dsig[2]
-    else:
-        ds0 = (Kb + G) * deps[0] + (Kb - G) * deps[1]
-        ds1 = (Kb - G) * deps[0] + (Kb + G) * deps[1]
-        ds2 = 2.0 * G * deps[2]
+    ds0, ds1, ds2 = stress_rate_values(params, Z, 0.0, 0.0, deps, dsig, stress_given)
     if hs:  # stress rate proportional to Z = sum of the bins
-        r0 = (dK + dG) * deps[0] + (dK - dG) * deps[1]
-        r1 = (dK - dG) * deps[0] + (dK + dG) * deps[1]
-        r2 = 2.0 * dG * deps[2]
+        r0, r1, r2 = stress_rate_dZ(params, Z, deps, stress_given)
         for j in range(K):
             J[3, 6 + j] = r0
             J[4, 6 + j] = r1
@@ -106,14 +94,10 @@ def grid_jacobian(params, y, deps, dsig, stress_given, J):
     dsxy = ds2
     depsv = deps[0] + deps[1]
     ded = 0.5 * (deps[0] - deps[1])
-    h = math.pi / K
-    cr = math.cos(2.0 * h)
-    sr = math.sin(2.0 * h)
     reservoir = (flags & 4) != 0
     if reservoir:
         rate_r = params[I_CHIG] / params[I_RESGAP]
-        c = math.cos(h)
-        s = math.sin(h)
+        c, s, cr, sr = bin_rotation(K)
         for k in range(K):
             enn = 0.5 * depsv + ded * c + deps[2] * s
             J[6 + k, 6 + K + k] = rate_r * max(enn, 0.0)
@@ -126,8 +110,7 @@ def grid_jacobian(params, y, deps, dsig, stress_given, J):
         m = np.empty(K)
         dm = np.zeros((K, 4))  # d m_k / d(y3, y4, y5, Z)
         ok = np.zeros(K, dtype=np.bool_)
-        c = math.cos(h)
-        s = math.sin(h)
+        c, s, cr, sr = bin_rotation(K)
         m2 = 0.0
         for k in range(K):
             g = p + 2.0 * w * (d * c + sxy * s)
@@ -155,8 +138,7 @@ def grid_jacobian(params, y, deps, dsig, stress_given, J):
                 if ok[k]:
                     for i in range(4):
                         dspread[i] += f * m[k] * dm[k, i]
-        c = math.cos(h)
-        s = math.sin(h)
+        c, s, cr, sr = bin_rotation(K)
         for k in range(K):
             z = y[6 + k]
             if ok[k]:
@@ -191,33 +173,9 @@ def grid_jacobian(params, y, deps, dsig, stress_given, J):
         for j in range(n):
             for i in range(n):
                 col[i] = J[i, j]
-            _project_column(col, K)
+            project_bins(col, K)
             for i in range(K):
                 J[6 + i, j] = col[6 + i]
-    for i in range(n):
-        for j in range(n):
-            if not math.isfinite(J[i, j]):
-                return core._NON_FINITE
+    if not all_finite(J.ravel()):
+        return core._NON_FINITE
     return core._OK
-
-
-@njit(cache=True)
-def _project_column(v, K):
-    h = math.pi / K
-    cr = math.cos(2.0 * h)
-    sr = math.sin(2.0 * h)
-    c = math.cos(h)
-    s = math.sin(h)
-    M0 = 0.0
-    Mc = 0.0
-    Ms = 0.0
-    for k in range(K):
-        M0 += v[6 + k]
-        Mc += v[6 + k] * c
-        Ms += v[6 + k] * s
-        c, s = c * cr - s * sr, s * cr + c * sr
-    c = math.cos(h)
-    s = math.sin(h)
-    for k in range(K):
-        v[6 + k] = (M0 + 2.0 * (Mc * c + Ms * s)) / K
-        c, s = c * cr - s * sr, s * cr + c * sr

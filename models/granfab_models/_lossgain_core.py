@@ -304,23 +304,89 @@ def tangent(params, Z, ax, ay, D):
 
 
 @njit(cache=True)
-def stress_rate(params, Z, ax, ay, deps, dsig, stress_given, out):
-    """Write the stress rate into out[3:6] (given, or from the law's tangent)."""
+def stress_rate_values(params, Z, ax, ay, deps, dsig, stress_given):
+    """The stress rate (xx, yy, xy): given, or from the law's tangent at (Z, fabric)."""
     if stress_given:
-        out[3] = dsig[0]
-        out[4] = dsig[1]
-        out[5] = dsig[2]
-        return
+        return dsig[0], dsig[1], dsig[2]
     if int(params[T_STIFF]) == 2:
         D = np.empty((3, 3))
         tangent(params, Z, ax, ay, D)
-        for i in range(3):
-            out[3 + i] = D[i, 0] * deps[0] + D[i, 1] * deps[1] + D[i, 2] * deps[2]
-        return
+        return (D[0, 0] * deps[0] + D[0, 1] * deps[1] + D[0, 2] * deps[2],
+                D[1, 0] * deps[0] + D[1, 1] * deps[1] + D[1, 2] * deps[2],
+                D[2, 0] * deps[0] + D[2, 1] * deps[1] + D[2, 2] * deps[2])
     K, G, _, _ = moduli(params, Z)
-    out[3] = (K + G) * deps[0] + (K - G) * deps[1]
-    out[4] = (K - G) * deps[0] + (K + G) * deps[1]
-    out[5] = 2.0 * G * deps[2]
+    return ((K + G) * deps[0] + (K - G) * deps[1], (K - G) * deps[0] + (K + G) * deps[1],
+            2.0 * G * deps[2])
+
+
+@njit(cache=True)
+def stress_rate_dZ(params, Z, deps, stress_given):
+    """d(stress rate)/dZ of the isotropic stiffness (zero if given or direct moduli)."""
+    if stress_given or int(params[T_STIFF]) != 1:
+        return 0.0, 0.0, 0.0
+    _, _, dK, dG = moduli(params, Z)
+    return ((dK + dG) * deps[0] + (dK - dG) * deps[1], (dK - dG) * deps[0] + (dK + dG) * deps[1],
+            2.0 * dG * deps[2])
+
+
+@njit(cache=True)
+def kinematics(params, y, Z, ax, ay, deps, dsig, stress_given, out):
+    """Write out[0:6] (strain and stress rates); return (status, p, d, sxy, dp, dd, dsxy).
+
+    p = (sxx + syy)/2 must be positive; d = (sxx - syy)/2; the d-prefixed values are rates.
+    """
+    p = 0.5 * (y[3] + y[4])
+    if p <= 0.0:
+        return _INVALID, p, 0.0, 0.0, 0.0, 0.0, 0.0
+    s0, s1, s2 = stress_rate_values(params, Z, ax, ay, deps, dsig, stress_given)
+    out[0] = deps[0]
+    out[1] = deps[1]
+    out[2] = deps[2]
+    out[3] = s0
+    out[4] = s1
+    out[5] = s2
+    return _OK, p, 0.5 * (y[3] - y[4]), y[5], 0.5 * (s0 + s1), 0.5 * (s0 - s1), s2
+
+
+@njit(cache=True)
+def all_finite(v):
+    for k in range(v.shape[0]):
+        if not math.isfinite(v[k]):
+            return False
+    return True
+
+
+# -- the angular grid (bins of width pi/K on [0, pi), centres (k + 1/2) pi/K) -------------------
+@njit(cache=True)
+def bin_rotation(K):
+    """(cos, sin) of phi = 2 theta at the first bin centre and the rotation between bins."""
+    h = math.pi / K
+    return math.cos(h), math.sin(h), math.cos(2.0 * h), math.sin(2.0 * h)
+
+
+@njit(cache=True)
+def bin_moments(v, K):
+    """(sum, sum v cos phi, sum v sin phi) over the bins v[6:6+K]."""
+    c, s, cr, sr = bin_rotation(K)
+    M0 = 0.0
+    Mc = 0.0
+    Ms = 0.0
+    for k in range(K):
+        M0 += v[6 + k]
+        Mc += v[6 + k] * c
+        Ms += v[6 + k] * s
+        c, s = c * cr - s * sr, s * cr + c * sr
+    return M0, Mc, Ms
+
+
+@njit(cache=True)
+def project_bins(v, K):
+    """Replace v[6:6+K] by its projection onto 1, cos 2theta, sin 2theta (bin centres)."""
+    M0, Mc, Ms = bin_moments(v, K)
+    c, s, cr, sr = bin_rotation(K)
+    for k in range(K):
+        v[6 + k] = (M0 + 2.0 * (Mc * c + Ms * s)) / K
+        c, s = c * cr - s * sr, s * cr + c * sr
 
 
 # -- closure: normal part of the deviator -------------------------------------------------------

@@ -24,11 +24,15 @@ from granfab_models._lossgain_core import (
     I_SF,
     T_FLAGS,
     T_STIFF,
+    all_finite,
     loss_bracket,
-    moduli,
     rate_p0,
+    stress_rate_dZ,
+    stress_rate_values,
 )
-from granfab_models.loss_gain_2nd import _gain_moments
+from granfab_models.loss_gain_2nd import _gain_moments, check_state
+
+_OK = core._OK
 
 
 @njit(cache=True)
@@ -84,34 +88,22 @@ def second_order_jacobian(params, y, deps, dsig, stress_given, J):
     """J = d(rate)/dy (9 x 9) of loss_gain_2nd; returns a LawStatus code."""
     flags = int(params[T_FLAGS])
     for i in range(9):
-        if not math.isfinite(y[i]):
-            return core._NON_FINITE
         for j in range(9):
             J[i, j] = 0.0
+    st = check_state(y)
+    if st != _OK:
+        return st
     Z = y[6]
     ax = y[7]
     ay = y[8]
-    if Z <= 0.0:
-        return core._NEG_Z
-    if ax * ax + ay * ay >= 1.0:
-        return core._ANISO
     p = 0.5 * (y[3] + y[4])
     d = 0.5 * (y[3] - y[4])
     sxy = y[5]
     if p <= 0.0:
         return core._INVALID
-    Kb, G, dK, dG = moduli(params, Z)
+    s0, s1, s2 = stress_rate_values(params, Z, ax, ay, deps, dsig, stress_given)
     hs = int(params[T_STIFF]) == 1 and not stress_given
-    if stress_given:
-        s0, s1, s2 = dsig[0], dsig[1], dsig[2]
-    else:
-        s0 = (Kb + G) * deps[0] + (Kb - G) * deps[1]
-        s1 = (Kb - G) * deps[0] + (Kb + G) * deps[1]
-        s2 = 2.0 * G * deps[2]
-    if hs:
-        J[3, 6] = (dK + dG) * deps[0] + (dK - dG) * deps[1]
-        J[4, 6] = (dK - dG) * deps[0] + (dK + dG) * deps[1]
-        J[5, 6] = 2.0 * dG * deps[2]
+    J[3, 6], J[4, 6], J[5, 6] = stress_rate_dZ(params, Z, deps, stress_given)
     dp = 0.5 * (s0 + s1)
     dd = 0.5 * (s0 - s1)
     dsxy = s2
@@ -183,8 +175,6 @@ def second_order_jacobian(params, y, deps, dsig, stress_given, J):
         J[6, j] = ddZ
         J[7, j] = (ddWx - dax_j * dZ - ax * ddZ) / Z - (dWx - ax * dZ) * dz_j / (Z * Z)
         J[8, j] = (ddWy - day_j * dZ - ay * ddZ) / Z - (dWy - ay * dZ) * dz_j / (Z * Z)
-    for i in range(9):
-        for j in range(9):
-            if not math.isfinite(J[i, j]):
-                return core._NON_FINITE
+    if not all_finite(J.ravel()):
+        return core._NON_FINITE
     return core._OK

@@ -49,17 +49,21 @@ from granfab_models._lossgain_core import (
     I_XMAX,
     T_BINS,
     T_FLAGS,
+    all_finite,
+    bin_moments,
+    bin_rotation,
     closure_kappa,
     finite_step_loss,
     gain_bracket,
     gain_weights,
+    kinematics,
     loss_bracket,
     newton2,
     normal_deviator,
     normal_deviator_rate,
     p0_direction,
+    project_bins,
     rate_p0,
-    stress_rate,
 )
 
 _OK = core._OK
@@ -68,22 +72,10 @@ _OK = core._OK
 @njit(cache=True)
 def _fabric(y, K):
     """(status, Z, ax, ay) of the bin counts y[6:6+K]."""
-    h = math.pi / K
-    cr = math.cos(2.0 * h)
-    sr = math.sin(2.0 * h)
-    c = math.cos(h)
-    s = math.sin(h)
-    Z = 0.0
-    Wx = 0.0
-    Wy = 0.0
     for k in range(K):
-        z = y[6 + k]
-        if z < 0.0:
+        if y[6 + k] < 0.0:
             return core._NEG_DENSITY, 0.0, 0.0, 0.0
-        Z += z
-        Wx += z * c
-        Wy += z * s
-        c, s = c * cr - s * sr, s * cr + c * sr
+    Z, Wx, Wy = bin_moments(y, K)
     if Z <= 0.0:
         return core._NEG_Z, 0.0, 0.0, 0.0
     return _OK, Z, 2.0 * Wx / Z, 2.0 * Wy / Z
@@ -95,11 +87,7 @@ def _loss_pass(params, y, K, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, spr
 
     With ``write`` the loss is subtracted from out[6+k] (and fed to the reservoir slots).
     """
-    h = math.pi / K
-    cr = math.cos(2.0 * h)
-    sr = math.sin(2.0 * h)
-    c = math.cos(h)
-    s = math.sin(h)
+    c, s, cr, sr = bin_rotation(K)
     L = 0.0
     Lx = 0.0
     Ly = 0.0
@@ -154,32 +142,19 @@ def grid_rate(params, y, deps, dsig, stress_given, out):
     K = int(params[T_BINS])
     flags = int(params[T_FLAGS])
     n = y.shape[0]
-    for k in range(n):
-        if not math.isfinite(y[k]):
-            return core._NON_FINITE
+    if not all_finite(y):
+        return core._NON_FINITE
     st, Z, ax, ay = _fabric(y, K)
     if st != _OK:
         return st
-    p = 0.5 * (y[3] + y[4])
-    d = 0.5 * (y[3] - y[4])
-    sxy = y[5]
-    if p <= 0.0:
-        return core._INVALID
-    out[0] = deps[0]
-    out[1] = deps[1]
-    out[2] = deps[2]
-    stress_rate(params, Z, ax, ay, deps, dsig, stress_given, out)
-    dp = 0.5 * (out[3] + out[4])
-    dd = 0.5 * (out[3] - out[4])
-    dsxy = out[5]
+    st, p, d, sxy, dp, dd, dsxy = kinematics(params, y, Z, ax, ay, deps, dsig, stress_given, out)
+    if st != _OK:
+        return st
     depsv = deps[0] + deps[1]
     ded = 0.5 * (deps[0] - deps[1])
     dexy = deps[2]
     for k in range(6, n):
         out[k] = 0.0
-    h = math.pi / K
-    cr = math.cos(2.0 * h)
-    sr = math.sin(2.0 * h)
     # gains: static gap population and reservoir (independent of the closure)
     Gs = 0.0
     Gx = 0.0
@@ -190,14 +165,13 @@ def grid_rate(params, y, deps, dsig, stress_given, out):
         chi = params[I_CHIG]
         enorm = math.sqrt(deps[0] ** 2 + deps[1] ** 2 + 2.0 * deps[2] ** 2)
         spread = params[I_SG] * chi * enorm
-        c = math.cos(h)
-        s = math.sin(h)
+        c, s, cr, sr = bin_rotation(K)
         for k in range(K):
             enn = 0.5 * depsv + ded * c + dexy * s
             gain = 0.0
             if (flags & 2) != 0:
                 gm, _, _ = gain_bracket(chi * enn, spread)
-                gain = h / math.pi * amp * (1.0 + wc * c + ws * s) * gm
+                gain = amp * (1.0 + wc * c + ws * s) * gm / K  # bin width / pi = 1/K
             if reservoir:
                 r = y[6 + K + k]
                 if r < 0.0:
@@ -254,10 +228,9 @@ def grid_rate(params, y, deps, dsig, stress_given, out):
         if st != _OK:
             return st
     if (flags & 8) != 0:
-        _project(out, K)
-    for k in range(n):
-        if not math.isfinite(out[k]):
-            return core._NON_FINITE
+        project_bins(out, K)
+    if not all_finite(out):
+        return core._NON_FINITE
     return _OK
 
 
@@ -277,27 +250,7 @@ def grid_outputs(params, y, out):
     return _OK
 
 
-@njit(cache=True)
-def _project(v, K):
-    """Replace v[6:6+K] by its projection onto 1, cos 2theta, sin 2theta (bin centres)."""
-    h = math.pi / K
-    cr = math.cos(2.0 * h)
-    sr = math.sin(2.0 * h)
-    c = math.cos(h)
-    s = math.sin(h)
-    M0 = 0.0
-    Mc = 0.0
-    Ms = 0.0
-    for k in range(K):
-        M0 += v[6 + k]
-        Mc += v[6 + k] * c
-        Ms += v[6 + k] * s
-        c, s = c * cr - s * sr, s * cr + c * sr
-    c = math.cos(h)
-    s = math.sin(h)
-    for k in range(K):
-        v[6 + k] = (M0 + 2.0 * (Mc * c + Ms * s)) / K
-        c, s = c * cr - s * sr, s * cr + c * sr
+_project = project_bins  # the name the plastic variant imports
 
 
 @njit(cache=True)
@@ -315,27 +268,14 @@ def grid_max_step(params, y, deps, dsig, stress_given):
     dp = 0.5 * (out[3] + out[4])
     dd = 0.5 * (out[3] - out[4])
     dsxy = out[5]
-    dZ = 0.0
-    Wx = 0.0
-    Wy = 0.0
-    h = math.pi / K
-    cr = math.cos(2.0 * h)
-    sr = math.sin(2.0 * h)
-    c = math.cos(h)
-    s = math.sin(h)
-    for k in range(K):
-        dZ += out[6 + k]
-        Wx += out[6 + k] * c
-        Wy += out[6 + k] * s
-        c, s = c * cr - s * sr, s * cr + c * sr
+    dZ, Wx, Wy = bin_moments(out, K)
     dax = (2.0 * Wx - ax * dZ) / Z
     day = (2.0 * Wy - ay * dZ) / Z
     dn, sxyn, c0 = normal_deviator(params, p, d, sxy, ax, ay)
     ddn, dsxyn = normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy, dax, day)
     depsv = deps[0] + deps[1]
     xmax = 0.0
-    c = math.cos(h)
-    s = math.sin(h)
+    c, s, cr, sr = bin_rotation(K)
     for k in range(K):
         g = p + 2.0 * (dn * c + sxyn * s)
         if g > 0.0 and y[6 + k] > 0.0:
@@ -355,11 +295,7 @@ def _step_bins(params, y, K, dn1, sxyn1, p0, p1, de, y_out, ratio_area, reservoi
     ``gains`` holds the static gains per bin, ``y_out`` receives bins (and reservoir).
     Returns (status, max shift u over occupied bins).
     """
-    h = math.pi / K
-    cr = math.cos(2.0 * h)
-    sr = math.sin(2.0 * h)
-    c = math.cos(h)
-    s = math.sin(h)
+    c, s, cr, sr = bin_rotation(K)
     p = 0.5 * (y[3] + y[4])
     d = 0.5 * (y[3] - y[4])
     sxy = y[5]
@@ -420,19 +356,15 @@ def grid_increment(params, y, deps, dsig, stress_given, ds, y_out):
     K = int(params[T_BINS])
     flags = int(params[T_FLAGS])
     n = y.shape[0]
-    for k in range(n):
-        if not math.isfinite(y[k]):
-            return core._NON_FINITE
+    if not all_finite(y):
+        return core._NON_FINITE
     st, Z, ax, ay = _fabric(y, K)
     if st != _OK:
         return st
-    if 0.5 * (y[3] + y[4]) <= 0.0:
-        return core._INVALID
     rate = np.empty(n)
-    rate[0] = deps[0]
-    rate[1] = deps[1]
-    rate[2] = deps[2]
-    stress_rate(params, Z, ax, ay, deps, dsig, stress_given, rate)
+    st, _, _, _, _, _, _ = kinematics(params, y, Z, ax, ay, deps, dsig, stress_given, rate)
+    if st != _OK:
+        return st
     for k in range(6):
         y_out[k] = y[k] + ds * rate[k]
     de = np.empty(3)
@@ -443,20 +375,16 @@ def grid_increment(params, y, deps, dsig, stress_given, ds, y_out):
     sxy1 = y_out[5]
     if p1 <= 0.0:
         return core._INVALID
-    h = math.pi / K
-    cr = math.cos(2.0 * h)
-    sr = math.sin(2.0 * h)
     gains = np.zeros(K)
     if (flags & 2) != 0:
         amp, wc, ws = gain_weights(params)
         chi = params[I_CHIG]
         enorm = math.sqrt(de[0] ** 2 + de[1] ** 2 + 2.0 * de[2] ** 2)
-        c = math.cos(h)
-        s = math.sin(h)
+        c, s, cr, sr = bin_rotation(K)
         for k in range(K):
             enn = 0.5 * (de[0] + de[1]) + 0.5 * (de[0] - de[1]) * c + de[2] * s
             gm, _, _ = gain_bracket(chi * enn, params[I_SG] * chi * enorm)
-            gains[k] = h / math.pi * amp * (1.0 + wc * c + ws * s) * gm
+            gains[k] = amp * (1.0 + wc * c + ws * s) * gm / K
             c, s = c * cr - s * sr, s * cr + c * sr
     ratio_area = math.exp(-(de[0] + de[1]))
     p0 = rate_p0(params)
@@ -497,9 +425,8 @@ def grid_increment(params, y, deps, dsig, stress_given, ds, y_out):
         return core._BEYOND
     if (flags & 8) != 0 and ax1 * ax1 + ay1 * ay1 >= 1.0:
         return core._ANISO
-    for k in range(n):
-        if not math.isfinite(y_out[k]):
-            return core._NON_FINITE
+    if not all_finite(y_out):
+        return core._NON_FINITE
     return _OK
 
 
@@ -508,7 +435,7 @@ def _project_increment(y, y_out, K):
     """Project the bin increment y_out - y onto the second-order form."""
     for k in range(K):
         y_out[6 + k] -= y[6 + k]
-    _project(y_out, K)
+    project_bins(y_out, K)
     for k in range(K):
         y_out[6 + k] += y[6 + k]
 

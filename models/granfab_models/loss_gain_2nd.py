@@ -54,16 +54,17 @@ from granfab_models._lossgain_core import (
     I_THETAG,
     I_XMAX,
     T_FLAGS,
+    all_finite,
     closure_kappa,
     gain_bracket,
     gain_weights,
+    kinematics,
     loss_bracket,
     newton2,
     normal_deviator,
     normal_deviator_rate,
     p0_direction,
     rate_p0,
-    stress_rate,
 )
 
 _OK = core._OK
@@ -171,6 +172,18 @@ def _gain_moments(params, deps):
 
 
 @njit(cache=True)
+def check_state(y):
+    """Status of a second-order state: finite, Z > 0, |a_c| < 1."""
+    if not all_finite(y[:9]):
+        return core._NON_FINITE
+    if y[6] <= 0.0:
+        return core._NEG_Z
+    if y[7] * y[7] + y[8] * y[8] >= 1.0:
+        return core._ANISO
+    return _OK
+
+
+@njit(cache=True)
 def _cf_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd, dsxy, depsv, ded, dexy, p0, anx,
             any_, rho, agx, agy, chi, lod, dax, day):
     """Closed-form (dZ, dax', day') for a guess (dax, day) of the fabric rate."""
@@ -214,26 +227,37 @@ def _closed_form(params, flags, Z, ax, ay, p, d, sxy, dp, dd, dsxy, deps, out):
     agx = params[I_AG] * math.cos(tg)
     agy = params[I_AG] * math.sin(tg)
     lod = params[I_LBAR] / (2.0 * params[I_RMEAN])
-    depsv = deps[0] + deps[1]
-    ded = 0.5 * (deps[0] - deps[1])
-    scale = (abs(dp) + abs(dd) + abs(dsxy)) / p + abs(depsv) + abs(ded) + abs(deps[2])
+    # the rates are positively homogeneous of degree one: evaluate them for a unit-size
+    # increment and scale back (keeps the closed forms away from under- and overflow)
+    scale = (abs(dp) + abs(dd) + abs(dsxy)) / p + abs(deps[0]) + abs(deps[1]) + abs(deps[2])
+    if scale == 0.0:
+        out[6] = 0.0
+        out[7] = 0.0
+        out[8] = 0.0
+        return _OK
+    dp /= scale
+    dd /= scale
+    dsxy /= scale
+    depsv = (deps[0] + deps[1]) / scale
+    ded = 0.5 * (deps[0] - deps[1]) / scale
+    dexy = deps[2] / scale
     dax = 0.0
     day = 0.0
     chi = params[I_CHIG]
     for _ in range(FIXED_POINT_ITERATIONS):
         dZ, nax, nay = _cf_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd, dsxy, depsv,
-                               ded, deps[2], p0, anx, any_, rho, agx, agy, chi, lod, dax, day)
+                               ded, dexy, p0, anx, any_, rho, agx, agy, chi, lod, dax, day)
         if kap < 0.0 or abs(nax - dax) + abs(nay - day) <= FIXED_POINT_TOL * (
-                scale + abs(nax) + abs(nay)):
-            out[6] = dZ
-            out[7] = nax
-            out[8] = nay
+                1.0 + abs(nax) + abs(nay)):
+            out[6] = dZ * scale
+            out[7] = nax * scale
+            out[8] = nay * scale
             return _OK
-        hh = 1e-7 * (scale + abs(dax) + abs(day)) + 1e-300
+        hh = 1e-7 * (1.0 + abs(dax) + abs(day))
         _, gxx, gyx = _cf_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd, dsxy, depsv,
-                              ded, deps[2], p0, anx, any_, rho, agx, agy, chi, lod, dax + hh, day)
+                              ded, dexy, p0, anx, any_, rho, agx, agy, chi, lod, dax + hh, day)
         _, gxy, gyy = _cf_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd, dsxy, depsv,
-                              ded, deps[2], p0, anx, any_, rho, agx, agy, chi, lod, dax, day + hh)
+                              ded, dexy, p0, anx, any_, rho, agx, agy, chi, lod, dax, day + hh)
         dax, day = newton2(dax, day, nax, nay, gxx, gyx, gxy, gyy, hh)
     return core._NOT_CONVERGED
 
@@ -242,37 +266,21 @@ def _closed_form(params, flags, Z, ax, ay, p, d, sxy, dp, dd, dsxy, deps, out):
 def second_order_rate(params, y, deps, dsig, stress_given, out):
     """dy/ds of the second-order law (see the module docstring). Returns a LawStatus code."""
     flags = int(params[T_FLAGS])
-    for k in range(9):
-        if not math.isfinite(y[k]):
-            return core._NON_FINITE
+    st = check_state(y)
+    if st != _OK:
+        return st
     Z = y[6]
     ax = y[7]
     ay = y[8]
-    if Z <= 0.0:
-        return core._NEG_Z
-    if ax * ax + ay * ay >= 1.0:
-        return core._ANISO
-    p = 0.5 * (y[3] + y[4])
-    d = 0.5 * (y[3] - y[4])
-    sxy = y[5]
-    if p <= 0.0:
-        return core._INVALID
-    out[0] = deps[0]
-    out[1] = deps[1]
-    out[2] = deps[2]
-    stress_rate(params, Z, ax, ay, deps, dsig, stress_given, out)
-    dp = 0.5 * (out[3] + out[4])
-    dd = 0.5 * (out[3] - out[4])
-    dsxy = out[5]
+    st, p, d, sxy, dp, dd, dsxy = kinematics(params, y, Z, ax, ay, deps, dsig, stress_given, out)
+    if st != _OK:
+        return st
     depsv = deps[0] + deps[1]
     if (flags & 16) != 0:
         st = _closed_form(params, flags, Z, ax, ay, p, d, sxy, dp, dd, dsxy, deps, out)
         if st != _OK:
             return st
-        for k in range(9):
-            if not math.isfinite(out[k]):
-                return core._NON_FINITE
-        return _OK
+        return _OK if all_finite(out[:9]) else core._NON_FINITE
     G0 = 0.0
     Gc = 0.0
     Gs = 0.0
@@ -317,10 +325,7 @@ def second_order_rate(params, y, deps, dsig, stress_given, out):
     out[6] = dZ
     out[7] = (dWx - ax * dZ) / Z
     out[8] = (dWy - ay * dZ) / Z
-    for k in range(9):
-        if not math.isfinite(out[k]):
-            return core._NON_FINITE
-    return _OK
+    return _OK if all_finite(out[:9]) else core._NON_FINITE
 
 
 @njit(cache=True)
