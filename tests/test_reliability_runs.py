@@ -15,6 +15,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -161,8 +162,6 @@ def _bytes_without_created(path) -> bytes:
 
 
 def test_driver_same_input_bitwise_identical(tmp_path):
-    from pathlib import Path
-
     models = Path(__file__).resolve().parents[1] / "models"
     card = models / "cards" / "benchmark_exponential_w08.toml"
     path = models / "paths" / "benchmark_drained_eta045.toml"
@@ -170,3 +169,17 @@ def test_driver_same_input_bitwise_identical(tmp_path):
     for out in outs:
         granfab("drive", card, path, "-o", out)
     assert _bytes_without_created(outs[0]) == _bytes_without_created(outs[1])
+
+
+def test_resume_with_another_load_path_is_refused(runs, tmp_path):
+    scene, _ = runs
+    out = tmp_path / "run.h5"
+    from granfab_dem.runfile import RunWriter
+
+    w = RunWriter(out, scene_text=TINY_SCENE, seed=3, attrs={"load_path": ""})
+    w.write_checkpoint({"x": np.zeros(1)}, {"step": 0})
+    w.abandon()
+    other = Path(__file__).resolve().parents[1] / "models" / "paths" / "drained_biaxial.toml"
+    proc = granfab("dem", "run", scene, "-o", out, "--resume", "--path", other, check=False)
+    assert proc.returncode == 2 and "--path" in proc.stderr
+    assert checkpoint_path(out).exists()

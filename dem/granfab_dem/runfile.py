@@ -67,7 +67,7 @@ import numpy as np
 
 from granfab_dem.atomic import atomic_path, remove_stale_temporaries, temporary_name
 from granfab_dem.errors import FileFormatError, InputError, UnstableError
-from granfab_dem.h5files import LIBVER, copy_attrs, copy_tree, create_dataset
+from granfab_dem.h5files import LIBVER, copy_attrs, copy_tree, create_dataset, plain
 from granfab_dem.runreader import (
     CHECKPOINT_SUFFIX,
     SCHEMA,
@@ -316,6 +316,12 @@ class RunWriter:
         return spec or None
 
     # -- writing -----------------------------------------------------------------------------
+
+    @property
+    def attrs(self) -> dict[str, Any]:
+        """The root attributes so far (plain Python values; after a resume, the original run's)."""
+        self._check_open()
+        return {k: plain(v) for k, v in self._f.attrs.items()}
 
     @property
     def n_outputs(self) -> int:

@@ -116,6 +116,13 @@ def run_run(args) -> int:
             from granfab_dem.simulation import Simulation
 
             w = RunWriter.resume(args.out, scene_text=scene.text, seed=scene.seed)
+            before = w.attrs.get("load_path", "")
+            if before != (args.path or ""):
+                from granfab_dem.errors import InputError
+
+                w.abandon()  # the sidecar stays for a resume with the right --path
+                raise InputError("give the same --path as the interrupted run", key="--path",
+                                 value=args.path, allowed=repr(before))
             arrays, attrs = w.resumed_checkpoint
             with w:
                 sim = Simulation.from_checkpoint(scene, arrays, attrs)
