@@ -40,33 +40,14 @@ def drained_stress_rate(y: np.ndarray) -> np.ndarray:
     return np.array([2.0 * syy / (1.0 - eta) ** 2, 0.0, 0.0])
 
 
-def rk4_stress_path(law, params, y, rate_of_stress, s_end: float, n: int) -> np.ndarray:
-    """Integrate the rate kernel along a stress-driven path (deps = 0) with n RK4 steps."""
+def rk4(law, params, y, deps_of, dsig_of, stress_given: bool, s_end: float, n: int):
+    """Integrate the rate kernel with n fixed RK4 steps; deps_of/dsig_of map a state to rates."""
     out = np.empty_like(y)
-    zero = np.zeros(3)
 
     def f(state):
-        st = law.rate_kernel(params, state, zero, rate_of_stress(state), True, out)
-        assert st == 0, law.explain(st, params, state, zero)
-        return out.copy()
-
-    h = s_end / n
-    for _ in range(n):
-        k1 = f(y)
-        k2 = f(y + 0.5 * h * k1)
-        k3 = f(y + 0.5 * h * k2)
-        k4 = f(y + h * k3)
-        y = y + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return y
-
-
-def rk4_strain_path(law, params, y, deps, s_end: float, n: int) -> np.ndarray:
-    """Integrate the rate kernel along a strain-driven path (law's own stiffness)."""
-    out = np.empty_like(y)
-    zero = np.zeros(3)
-
-    def f(state):
-        st = law.rate_kernel(params, state, deps, zero, False, out)
+        deps = np.asarray(deps_of(state), dtype=float)
+        st = law.rate_kernel(params, state, deps, np.asarray(dsig_of(state), dtype=float),
+                             stress_given, out)
         assert st == 0, law.explain(st, params, state, deps)
         return out.copy()
 
@@ -78,3 +59,8 @@ def rk4_strain_path(law, params, y, deps, s_end: float, n: int) -> np.ndarray:
         k4 = f(y + h * k3)
         y = y + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
     return y
+
+
+def rk4_stress_path(law, params, y, rate_of_stress, s_end: float, n: int) -> np.ndarray:
+    """RK4 along a stress-driven path (deps = 0, stress rate from ``rate_of_stress(y)``)."""
+    return rk4(law, params, y, lambda _: np.zeros(3), rate_of_stress, True, s_end, n)

@@ -8,7 +8,7 @@ The difference at larger loading (the cos 4theta content the projection throws a
 
 import numpy as np
 import pytest
-from _laws_helpers import drained_stress_rate
+from _laws_helpers import drained_stress_rate, rk4
 
 from granfab.laws import get_law
 
@@ -20,21 +20,8 @@ DEPS_PER_ETA = np.array([2e-3, -2e-3, 0.0])  # isochoric shear accompanying the 
 def _run(name, eta_end, n):
     law = get_law(name, bins=360) if name == "loss_gain" else get_law(name)
     params = law.pack_parameters(VALUES)
-    y = law.initial_state(params, START)
-    out = np.empty_like(y)
-
-    def f(state):
-        assert law.rate_kernel(params, state, DEPS_PER_ETA, drained_stress_rate(state), True,
-                               out) == 0
-        return out.copy()
-
-    h = eta_end / n
-    for _ in range(n):
-        k1 = f(y)
-        k2 = f(y + 0.5 * h * k1)
-        k3 = f(y + 0.5 * h * k2)
-        k4 = f(y + h * k3)
-        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    y = rk4(law, params, law.initial_state(params, START), lambda _: DEPS_PER_ETA,
+            drained_stress_rate, True, eta_end, n)
     d = law.derived(params, y)
     return float(d["Z"]), float(d["a_c"])
 

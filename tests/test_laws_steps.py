@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from _laws_helpers import drained_stress_rate, rk4_stress_path
+from _laws_helpers import drained_stress_rate, rk4, rk4_stress_path
 
 from granfab.laws import LawStatus, get_law
 
@@ -88,21 +88,11 @@ def _cycle(reservoir):
     params = law.pack_parameters({"omega_n": 0.9, "rho_g": 1.0, "chi_g": 1.0,
                                   **({"reservoir_gap": 1e-3} if reservoir else {})})
     y = law.initial_state(params, ISOTROPIC)
-    out = np.empty_like(y)
     deps = np.array([1e-3, -1e-3, 0.0])  # per unit eta: axial shortening, lateral extension
 
     def run(y, sign, eta_span, n=60):
-        h = eta_span / n
-        for _ in range(n):
-            ks = []
-            for c in (0.0, 0.5, 0.5, 1.0):
-                yy = y if not ks else y + c * h * ks[-1]
-                st = law.rate_kernel(params, yy, sign * deps, sign * drained_stress_rate(yy), True,
-                                     out)
-                assert st == 0
-                ks.append(out.copy())
-            y = y + h / 6 * (ks[0] + 2 * ks[1] + 2 * ks[2] + ks[3])
-        return y
+        return rk4(law, params, y, lambda _: sign * deps,
+                   lambda yy: sign * drained_stress_rate(yy), True, eta_span, n)
 
     loaded = run(y, 1.0, 0.3)
     unloaded = run(loaded, -1.0, 0.2)

@@ -15,7 +15,8 @@ isotropic elasticity with K, G (or the given stress rate). Along a constant-dire
 
 What a plugin must provide (see ``granfab.laws.protocol``): class attributes ``name``,
 ``description``, ``parameters``; the ``state_variables`` property; ``initial_state``; the njit
-``rate_kernel``; ``derived``. Optional: ``tangent_kernel``, ``jacobian_kernel``.
+``rate_kernel``; ``derived``. Optional: ``tangent_kernel``, ``jacobian_kernel``. A plugin may
+reuse granfab's kernels (here the elastic part of the built-in ``frozen`` law).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+from granfab_models.frozen import frozen_rate, frozen_tangent  # K, G first, as here
 from numba import njit
 
 from granfab.errors import InputError
@@ -36,41 +38,21 @@ _NEG_Z = int(LawStatus.NEGATIVE_COORDINATION)
 
 
 @njit(cache=True)
-def relaxation_tangent(params, y, deps, D):
-    """Isotropic tangent from K = params[0], G = params[1] (Voigt, tensor shear)."""
-    K = params[0]
-    G = params[1]
-    for i in range(3):
-        for j in range(3):
-            D[i, j] = 0.0
-    D[0, 0] = K + G
-    D[0, 1] = K - G
-    D[1, 0] = K - G
-    D[1, 1] = K + G
-    D[2, 2] = 2.0 * G
-    return _OK
-
-
-@njit(cache=True)
 def relaxation_rate(params, y, deps, dsig, stress_given, out):
-    """dy/ds of the example law; returns a LawStatus code (never raises)."""
-    K, G, c_Z, Z_cs, c_a, a_max = params[0], params[1], params[2], params[3], params[4], params[5]
+    """dy/ds of the example law; returns a LawStatus code (never raises).
+
+    The kinematic part (strain rate, elastic stress rate from K = params[0], G = params[1]) is
+    the ``frozen`` law's kernel, reused rather than copied; the structure rates follow.
+    """
+    c_Z, Z_cs, c_a, a_max = params[2], params[3], params[4], params[5]
     for k in range(9):
         if not math.isfinite(y[k]):
             return _NON_FINITE
     if y[6] <= 0.0:
         return _NEG_Z
-    out[0] = deps[0]
-    out[1] = deps[1]
-    out[2] = deps[2]
-    if stress_given:
-        out[3] = dsig[0]
-        out[4] = dsig[1]
-        out[5] = dsig[2]
-    else:
-        out[3] = (K + G) * deps[0] + (K - G) * deps[1]
-        out[4] = (K - G) * deps[0] + (K + G) * deps[1]
-        out[5] = 2.0 * G * deps[2]
+    status = frozen_rate(params, y, deps, dsig, stress_given, out)
+    if status != _OK:
+        return status
     gx = 0.5 * (deps[0] - deps[1])
     gy = deps[2]
     g = math.sqrt(gx * gx + gy * gy)
@@ -146,7 +128,7 @@ class ExampleRelaxationLaw(EvolutionLaw):
 
     @property
     def tangent_kernel(self):
-        return relaxation_tangent
+        return frozen_tangent
 
     @property
     def jacobian_kernel(self):
