@@ -70,7 +70,11 @@ def _cause(status: int, law, params, y, info, finfo, integ: Integrator, lo, hi) 
                 f"determinant changed sign (cond = {finfo[kn.F_COND]:.3g}); the imposed stress "
                 "cannot be carried (peak passed)")
     if st is DriveStatus.STEP_TOO_SMALL:
-        return f"the adaptive substep fell below dt_min = {integ.dt_min:g}"
+        msg = f"the adaptive substep fell below dt_min = {integ.dt_min:g}"
+        if int(info[kn.I_LAW_STATUS]) != 0:
+            msg += ("; the law's last failure: "
+                    + law.explain(int(info[kn.I_LAW_STATUS]), params, y, np.zeros(3)))
+        return msg
     if st is DriveStatus.MIXED_NOT_CONVERGED:
         return f"the mixed-control iteration did not converge in {integ.mixed_maxit} iterations"
     return st.name.lower()
