@@ -356,6 +356,19 @@ def all_finite(v):
     return True
 
 
+@njit(cache=True)
+def fabric_stress_outputs(y, Z, ax, ay, out):
+    """out = (Z, a_c, theta_c in [0, pi), p, q, eta) for the driver's compiled stop events."""
+    out[0] = Z
+    out[1] = math.hypot(ax, ay)
+    out[2] = (0.5 * math.atan2(ay, ax)) % math.pi
+    p = 0.5 * (y[3] + y[4])
+    out[3] = p
+    out[4] = math.hypot(0.5 * (y[3] - y[4]), y[5])
+    out[5] = out[4] / p if p > 0.0 else math.nan
+    return _OK
+
+
 # -- the angular grid (bins of width pi/K on [0, pi), centres (k + 1/2) pi/K) -------------------
 @njit(cache=True)
 def bin_rotation(K):

@@ -53,6 +53,7 @@ from granfab_models._lossgain_core import (
     bin_moments,
     bin_rotation,
     closure_kappa,
+    fabric_stress_outputs,
     finite_step_loss,
     gain_bracket,
     gain_weights,
@@ -118,6 +119,22 @@ def _loss_pass(params, y, K, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, spr
 
 
 @njit(cache=True)
+def _static_gains(params, K, deps, v):
+    """v[6 + k] = gains of bin k from the static gap population for the strain rate (or step)
+    deps (§4.2: rho_g (lbar/dbar) E<chi_g d eps_nn>_+ times the gap fabric, per bin 1/K)."""
+    amp, wc, ws = gain_weights(params)
+    chi = params[I_CHIG]
+    spread = params[I_SG] * chi * math.sqrt(deps[0] ** 2 + deps[1] ** 2 + 2.0 * deps[2] ** 2)
+    depsv = deps[0] + deps[1]
+    ded = 0.5 * (deps[0] - deps[1])
+    c, s, cr, sr = bin_rotation(K)
+    for k in range(K):
+        gm, _, _ = gain_bracket(chi * (0.5 * depsv + ded * c + deps[2] * s), spread)
+        v[6 + k] = amp * (1.0 + wc * c + ws * s) * gm / K  # bin width / pi = 1/K
+        c, s = c * cr - s * sr, s * cr + c * sr
+
+
+@njit(cache=True)
 def _fabric_map(params, y, K, p0, p, d, sxy, ax, ay, c0, dn, sxyn, dp, dd, dsxy, depsv, Z, Gs,
                 Gx, Gy, dax, day, out):
     """Fabric rate implied by a guess (dax, day) of it (the closure feeds it back into the
@@ -156,35 +173,23 @@ def grid_rate(params, y, deps, dsig, stress_given, out):
     for k in range(6, n):
         out[k] = 0.0
     # gains: static gap population and reservoir (independent of the closure)
-    Gs = 0.0
-    Gx = 0.0
-    Gy = 0.0
     reservoir = (flags & 4) != 0
-    if (flags & 2) != 0 or reservoir:
-        amp, wc, ws = gain_weights(params)
+    if (flags & 2) != 0:
+        _static_gains(params, K, deps, out)
+    if reservoir:
         chi = params[I_CHIG]
-        enorm = math.sqrt(deps[0] ** 2 + deps[1] ** 2 + 2.0 * deps[2] ** 2)
-        spread = params[I_SG] * chi * enorm
         c, s, cr, sr = bin_rotation(K)
         for k in range(K):
             enn = 0.5 * depsv + ded * c + dexy * s
-            gain = 0.0
-            if (flags & 2) != 0:
-                gm, _, _ = gain_bracket(chi * enn, spread)
-                gain = amp * (1.0 + wc * c + ws * s) * gm / K  # bin width / pi = 1/K
-            if reservoir:
-                r = y[6 + K + k]
-                if r < 0.0:
-                    return core._NEG_DENSITY
-                rate_r = r * chi / params[I_RESGAP]
-                closing = rate_r * max(enn, 0.0)
-                out[6 + K + k] = -closing - rate_r * max(-enn, 0.0)
-                gain += closing
-            out[6 + k] = gain
-            Gs += gain
-            Gx += gain * c
-            Gy += gain * s
+            r = y[6 + K + k]
+            if r < 0.0:
+                return core._NEG_DENSITY
+            rate_r = r * chi / params[I_RESGAP]
+            closing = rate_r * max(enn, 0.0)
+            out[6 + K + k] = -closing - rate_r * max(-enn, 0.0)
+            out[6 + k] += closing
             c, s = c * cr - s * sr, s * cr + c * sr
+    Gs, Gx, Gy = bin_moments(out, K)
     if (flags & 1) != 0:
         p0 = rate_p0(params)
         dn, sxyn, c0 = normal_deviator(params, p, d, sxy, ax, ay)
@@ -240,14 +245,7 @@ def grid_outputs(params, y, out):
     st, Z, ax, ay = _fabric(y, int(params[T_BINS]))
     if st != _OK:
         return st
-    out[0] = Z
-    out[1] = math.hypot(ax, ay)
-    out[2] = (0.5 * math.atan2(ay, ax)) % math.pi
-    p = 0.5 * (y[3] + y[4])
-    out[3] = p
-    out[4] = math.hypot(0.5 * (y[3] - y[4]), y[5])
-    out[5] = out[4] / p if p > 0.0 else math.nan
-    return _OK
+    return fabric_stress_outputs(y, Z, ax, ay, out)
 
 
 _project = project_bins  # the name the plastic variant imports
@@ -292,7 +290,7 @@ def _step_bins(params, y, K, dn1, sxyn1, p0, p1, de, y_out, ratio_area, reservoi
                gains, fab0):
     """Apply the finite-step loss to the bins given the end-of-step normal deviator.
 
-    ``gains`` holds the static gains per bin, ``y_out`` receives bins (and reservoir).
+    ``gains[6 + k]`` holds the static gains of bin k, ``y_out`` receives bins (and reservoir).
     Returns (status, max shift u over occupied bins).
     """
     c, s, cr, sr = bin_rotation(K)
@@ -320,7 +318,7 @@ def _step_bins(params, y, K, dn1, sxyn1, p0, p1, de, y_out, ratio_area, reservoi
             umax = max(umax, u)
             lost = z * min(lam, 1.0)
         enn = 0.5 * (de[0] + de[1]) + 0.5 * (de[0] - de[1]) * c + de[2] * s
-        znew = z - lost + gains[k]
+        znew = z - lost + gains[6 + k]
         if reservoir:
             r = y[6 + K + k]
             closing = r * (1.0 - math.exp(-chi * max(enn, 0.0) / resgap))
@@ -375,17 +373,9 @@ def grid_increment(params, y, deps, dsig, stress_given, ds, y_out):
     sxy1 = y_out[5]
     if p1 <= 0.0:
         return core._INVALID
-    gains = np.zeros(K)
+    gains = np.zeros(n)
     if (flags & 2) != 0:
-        amp, wc, ws = gain_weights(params)
-        chi = params[I_CHIG]
-        enorm = math.sqrt(de[0] ** 2 + de[1] ** 2 + 2.0 * de[2] ** 2)
-        c, s, cr, sr = bin_rotation(K)
-        for k in range(K):
-            enn = 0.5 * (de[0] + de[1]) + 0.5 * (de[0] - de[1]) * c + de[2] * s
-            gm, _, _ = gain_bracket(chi * enn, params[I_SG] * chi * enorm)
-            gains[k] = amp * (1.0 + wc * c + ws * s) * gm / K
-            c, s = c * cr - s * sr, s * cr + c * sr
+        _static_gains(params, K, de, gains)
     ratio_area = math.exp(-(de[0] + de[1]))
     p0 = rate_p0(params)
     fab0 = np.array([ax, ay])

@@ -56,6 +56,7 @@ from granfab_models._lossgain_core import (
     T_FLAGS,
     all_finite,
     closure_kappa,
+    fabric_stress_outputs,
     gain_bracket,
     gain_weights,
     kinematics,
@@ -360,14 +361,7 @@ def second_order_max_step(params, y, deps, dsig, stress_given):
 @njit(cache=True)
 def second_order_outputs(params, y, out):
     """Compiled outputs for the driver's stop events: out = (Z, a_c, theta_c, p, q, eta)."""
-    out[0] = y[6]
-    out[1] = math.hypot(y[7], y[8])
-    out[2] = (0.5 * math.atan2(y[8], y[7])) % math.pi
-    p = 0.5 * (y[3] + y[4])
-    out[3] = p
-    out[4] = math.hypot(0.5 * (y[3] - y[4]), y[5])
-    out[5] = out[4] / p if p > 0.0 else math.nan
-    return _OK
+    return fabric_stress_outputs(y, y[6], y[7], y[8], out)
 
 
 class LossGain2ndLaw(LossGainFamily):
