@@ -85,3 +85,19 @@ def raises_input_error(fn: Callable[[], Any]) -> InputError:
         assert str(exc), "an InputError needs a message"
         return exc
     raise AssertionError(f"accepted invalid input, returned {result!r:.300}")
+
+
+def loads_or_input_error(parse: Callable[[str], Any], text: str) -> None:
+    """parse(text) either returns or raises InputError; any other exception fails the test."""
+    try:
+        parse(text)
+    except InputError:
+        pass
+
+
+def refuses_non_utf8_file(load: Callable[[Any], Any], path, raw: bytes) -> InputError:
+    """A file starting with an invalid UTF-8 byte is refused with an InputError naming it."""
+    path.write_bytes(b"\xff" + raw)
+    exc = raises_input_error(lambda: load(path))
+    assert str(path) in str(exc), str(exc)
+    return exc

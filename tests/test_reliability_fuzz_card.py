@@ -10,7 +10,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from _reliability_toml import raises_input_error, to_toml
+from _reliability_toml import (
+    loads_or_input_error,
+    raises_input_error,
+    refuses_non_utf8_file,
+    to_toml,
+)
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
@@ -130,7 +135,7 @@ def mutate(card: dict, draw) -> str | None:
     if kind == "initial_length":
         name = draw(st.sampled_from(["strain", "stress"]))
         initial[name] = draw(st.lists(finite, max_size=5).filter(lambda v: len(v) != 3))
-        return "initial"  # the generic conversion names the table only (frozen law)
+        return f"initial.{name}"
     if kind == "initial_non_finite":
         initial["Z"] = draw(st.sampled_from([math.nan, math.inf]))
         return "initial.Z"
@@ -178,10 +183,7 @@ def test_loss_gain_options_are_validated(bins, pdf):
 @settings(max_examples=200, deadline=None)
 @given(text=st.text(max_size=150))
 def test_any_text_is_a_card_or_an_input_error(text):
-    try:
-        loads_card(text)
-    except InputError:
-        pass
+    loads_or_input_error(loads_card, text)
 
 
 @settings(
@@ -189,7 +191,4 @@ def test_any_text_is_a_card_or_an_input_error(text):
 )
 @given(raw=st.binary(max_size=60))
 def test_non_utf8_card_file_is_an_input_error(tmp_path, raw):
-    path = tmp_path / "card.toml"
-    path.write_bytes(b"\xff" + raw)
-    exc = raises_input_error(lambda: load_card(path))
-    assert str(path) in str(exc)
+    refuses_non_utf8_file(load_card, tmp_path / "card.toml", raw)

@@ -5,8 +5,12 @@ from __future__ import annotations
 
 import math
 
-from _reliability_toml import raises_input_error, to_toml
-from granfab_dem.errors import InputError
+from _reliability_toml import (
+    loads_or_input_error,
+    raises_input_error,
+    refuses_non_utf8_file,
+    to_toml,
+)
 from granfab_dem.loadpath import ControlKind, load_path, loads_path
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
@@ -182,18 +186,13 @@ def test_invalid_paths_raise_input_error_naming_the_key(data, choice):
 @settings(max_examples=300, deadline=None)
 @given(text=st.text(max_size=200))
 def test_any_text_is_a_path_or_an_input_error(text):
-    try:
-        loads_path(text)
-    except InputError:
-        pass
+    loads_or_input_error(loads_path, text)
 
 
 @FILES
 @given(raw=st.binary(max_size=60), suffix=st.sampled_from([".toml", ".csv"]))
 def test_non_utf8_file_is_an_input_error(tmp_path, raw, suffix):
-    path = tmp_path / f"path{suffix}"
-    path.write_bytes(b"\xff" + raw)
-    raises_input_error(lambda: load_path(path))
+    refuses_non_utf8_file(load_path, tmp_path / f"path{suffix}", raw)
 
 
 COLUMNS = ["strain_xx", "strain_yy", "strain_xy", "stress_xx", "stress_yy", "stress_xy"]

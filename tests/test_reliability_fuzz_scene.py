@@ -11,8 +11,12 @@ import math
 from pathlib import Path
 
 import pytest
-from _reliability_toml import raises_input_error, to_toml
-from granfab_dem.errors import InputError
+from _reliability_toml import (
+    loads_or_input_error,
+    raises_input_error,
+    refuses_non_utf8_file,
+    to_toml,
+)
 from granfab_dem.scene import SPEC, Key, load_scene, parse_scene
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
@@ -149,22 +153,22 @@ def with_value(base: dict, table: str, name: str, value) -> dict:
     return data
 
 
+def refused_naming_key(base: dict, where: tuple[str, str], value) -> None:
+    table, name = where
+    exc = raises_input_error(lambda: parse_scene(to_toml(with_value(base, table, name, value))))
+    assert exc.key == (f"{table}.{name}" if table else name)
+
+
 @FUZZ
 @given(base=valid_scenes(), where=st.sampled_from(KEYS), data=st.data())
 def test_wrong_type_names_the_key(base, where, data):
-    table, name = where
-    value = data.draw(wrong_type_values(SPEC[table][name]))
-    exc = raises_input_error(lambda: parse_scene(to_toml(with_value(base, *where, value))))
-    assert exc.key == (f"{table}.{name}" if table else name)
+    refused_naming_key(base, where, data.draw(wrong_type_values(SPEC[where[0]][where[1]])))
 
 
 @FUZZ
 @given(base=valid_scenes(), where=st.sampled_from(RANGED), data=st.data())
 def test_out_of_range_or_non_finite_names_the_key(base, where, data):
-    table, name = where
-    value = data.draw(out_of_range_values(SPEC[table][name]))
-    exc = raises_input_error(lambda: parse_scene(to_toml(with_value(base, *where, value))))
-    assert exc.key == (f"{table}.{name}" if table else name)
+    refused_naming_key(base, where, data.draw(out_of_range_values(SPEC[where[0]][where[1]])))
 
 
 @FUZZ
@@ -204,10 +208,7 @@ def test_stiffness_overflowing_to_infinity_is_refused():
 @settings(max_examples=300, deadline=None)
 @given(text=st.text(max_size=200))
 def test_any_text_is_a_scene_or_an_input_error(text):
-    try:
-        parse_scene(text)
-    except InputError:
-        pass
+    loads_or_input_error(parse_scene, text)
 
 
 @settings(
@@ -215,10 +216,7 @@ def test_any_text_is_a_scene_or_an_input_error(text):
 )
 @given(raw=st.binary(max_size=100))
 def test_any_bytes_file_is_a_scene_or_an_input_error(tmp_path, raw):
-    path = tmp_path / "scene.toml"
-    path.write_bytes(raw + b"\xff\xfe")  # never valid UTF-8
-    exc = raises_input_error(lambda: load_scene(path))
-    assert str(path) in str(exc)
+    refuses_non_utf8_file(load_scene, tmp_path / "scene.toml", raw)
 
 
 def test_missing_scene_file(tmp_path):

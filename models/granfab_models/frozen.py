@@ -106,8 +106,12 @@ class FrozenLaw(EvolutionLaw):
 
     def initial_state(self, params: np.ndarray, initial: Mapping[str, Any]) -> np.ndarray:
         y = np.zeros(self.n_state)
-        y[0:3] = np.asarray(initial.get("strain", (0.0, 0.0, 0.0)), dtype=float)
-        y[3:6] = np.asarray(initial.get("stress", (0.0, 0.0, 0.0)), dtype=float)
+        for key, rows in (("strain", slice(0, 3)), ("stress", slice(3, 6))):
+            value = np.asarray(initial.get(key, (0.0, 0.0, 0.0)), dtype=float)
+            if value.shape != (3,):  # no broadcasting of a 1-element list
+                raise InputError("needs three components", key=f"initial.{key}",
+                                 value=value.tolist(), allowed="[xx, yy, xy]")
+            y[rows] = value
         y[6] = float(initial.get("Z", 4.0))
         y[7] = float(initial.get("a_c", 0.0))
         y[8] = float(initial.get("theta_c", 0.0))
