@@ -142,25 +142,36 @@ def test_digest_sees_a_one_ulp_change(tmp_path):
     assert run_digest(a) != run_digest(b)
 
 
+def run_killed_writer(out: Path, body: str) -> None:
+    """Run a writer of ``out`` (edges set) and then ``body`` in a subprocess; body must SIGKILL."""
+    script = textwrap.dedent(
+        f"""
+        import os, signal, sys
+        sys.path.insert(0, {str(Path(__file__).parent)!r})
+        from granfab_dem import runfile
+        from test_io_runfile import (RunWriter, SCENE, THETA, np, output, snapshot, state,
+                                     write_outputs)
+        w = RunWriter({str(out)!r}, scene_text=SCENE, seed=7, attrs={{"n_particles": 4}})
+        w.set_hist_edges(theta_edges=THETA, force_edges=np.linspace(0, 4, 6))
+        """
+    ) + textwrap.dedent(body)
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, timeout=60)
+    assert proc.returncode == -9, proc.stderr.decode()
+
+
 def test_resume_after_kill_is_bitwise_identical(tmp_path):
     """A writer killed (SIGKILL) mid-run is resumed from its sidecar; final bytes match."""
     (tmp_path / "ref").mkdir()
     ref = write_run(tmp_path / "ref" / "run.h5")
     out = tmp_path / "run.h5"
-    script = textwrap.dedent(
-        f"""
-        import os, signal, sys
-        sys.path.insert(0, {str(Path(__file__).parent)!r})
-        from test_io_runfile import RunWriter, SCENE, THETA, np, output, write_outputs
-        w = RunWriter({str(out)!r}, scene_text=SCENE, seed=7, attrs={{"n_particles": 4}})
-        w.set_hist_edges(theta_edges=THETA, force_edges=np.linspace(0, 4, 6))
+    run_killed_writer(
+        out,
+        """
         write_outputs(w, 0, 3)
         w.append(*output(3))          # written after the last checkpoint: must be redone
         os.kill(os.getpid(), signal.SIGKILL)
-        """
+        """,
     )
-    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, timeout=60)
-    assert proc.returncode == -9, proc.stderr.decode()
     assert not out.exists()
     assert checkpoint_path(out).is_file()
     with open_run(checkpoint_path(out)) as ck:
@@ -302,25 +313,18 @@ def test_working_file_is_hidden_until_close(tmp_path):
 def test_kill_during_checkpoint_keeps_previous_checkpoint(tmp_path):
     """SIGKILL while the new sidecar is being written: the old sidecar survives and resumes."""
     out = tmp_path / "run.h5"
-    script = textwrap.dedent(
-        f"""
-        import os, signal, sys
-        sys.path.insert(0, {str(Path(__file__).parent)!r})
-        from granfab_dem import runfile
-        from test_io_runfile import RunWriter, SCENE, THETA, np, output, state, write_outputs
-        w = RunWriter({str(out)!r}, scene_text=SCENE, seed=7, attrs={{"n_particles": 4}})
-        w.set_hist_edges(theta_edges=THETA, force_edges=np.linspace(0, 4, 6))
+    run_killed_writer(
+        out,
+        """
         write_outputs(w, 0, 2)
         w.append(*output(2))
-        w.write_snapshot(2, **__import__("test_io_runfile").snapshot(2))
+        w.write_snapshot(2, **snapshot(2))
         def die(*args, **kwargs):
             os.kill(os.getpid(), signal.SIGKILL)
         runfile._write_checkpoint_group = die     # dies after the copy, before the rename
         w.write_checkpoint(*state(2))
-        """
+        """,
     )
-    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, timeout=60)
-    assert proc.returncode == -9, proc.stderr.decode()
     with open_run(checkpoint_path(out)) as ck:
         assert ck.n_outputs == 2 and ck.checkpoint()[1] == state(1)[1]
     with RunWriter.resume(out) as w:
