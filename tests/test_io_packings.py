@@ -153,10 +153,13 @@ TEXT_BAD = [
 
 @pytest.mark.parametrize(("text", "line", "pattern"), TEXT_BAD)
 def test_text_malformed_names_file_and_line(tmp_path, text, line, pattern):
-    path = tmp_path / "bad.txt"
+    refused_naming_file_and_line(read_packing, tmp_path / "bad.txt", text, line, pattern)
+
+
+def refused_naming_file_and_line(reader, path, text, line, pattern) -> None:
     path.write_text(text)
     with pytest.raises(InputError, match=pattern) as info:
-        read_packing(path)
+        reader(path)
     assert str(path) in str(info.value)
     if line is not None:
         assert f"line {line} " in str(info.value)
@@ -186,13 +189,7 @@ LAMMPS_BAD = [
 
 @pytest.mark.parametrize(("text", "line", "pattern"), LAMMPS_BAD)
 def test_lammps_malformed_names_file_and_line(tmp_path, text, line, pattern):
-    path = tmp_path / "bad.data"
-    path.write_text(text)
-    with pytest.raises(InputError, match=pattern) as info:
-        read_lammps(path)
-    assert str(path) in str(info.value)
-    if line is not None:
-        assert f"line {line} " in str(info.value)
+    refused_naming_file_and_line(read_lammps, tmp_path / "bad.data", text, line, pattern)
 
 
 def test_missing_and_binary_files(tmp_path):
