@@ -4,8 +4,9 @@ One "increment" is one evaluation of a law's rate kernel for one material point 
 explicit integrator pays per stage). Measured for ``loss_gain`` (K = 72 and 360 bins) and
 ``loss_gain_2nd``, on a single point (a loop of calls) and vectorised over 10^5 points (a numba
 loop over points calling the kernel), single-threaded (per core). Compilation / cache loading
-is timed separately (first call). Prints ONE JSON line. The machine may be shared: the load
-average is reported with the numbers.
+is timed separately (first call). Prints ONE JSON line. Rates are per CPU second of this
+process (time.process_time), so other processes sharing the core do not count against them; the
+wall-clock rates and the load average are reported too.
 
     NUMBA_NUM_THREADS=1 python benchmarks/laws.py [--points 100000] [--repeat 3]
 """
@@ -70,18 +71,21 @@ def measure(name, options, n_points, repeat, n_single):
     single(params, y0, deps, dsig, out, 10)
     many(params, Y[:10], deps, dsig, OUT[:10])
     t_loops = time.perf_counter() - t
-    best_single = 0.0
-    best_many = 0.0
+    best = {"single": 0.0, "many": 0.0, "single_wall": 0.0, "many_wall": 0.0}
     for _ in range(repeat):
-        t = time.perf_counter()
+        w, c = time.perf_counter(), time.process_time()
         if single(params, y0, deps, dsig, out, n_single)[0] != 0:
             raise RuntimeError(f"{name}: the rate kernel failed")
-        best_single = max(best_single, n_single / (time.perf_counter() - t))
-        t = time.perf_counter()
+        w, c = time.perf_counter() - w, time.process_time() - c
+        best["single"] = max(best["single"], n_single / c)
+        best["single_wall"] = max(best["single_wall"], n_single / w)
+        w, c = time.perf_counter(), time.process_time()
         if many(params, Y, deps, dsig, OUT) != 0:
             raise RuntimeError(f"{name}: the rate kernel failed on some points")
-        best_many = max(best_many, n_points / (time.perf_counter() - t))
-    return best_single, best_many, t_kernel, t_loops
+        w, c = time.perf_counter() - w, time.process_time() - c
+        best["many"] = max(best["many"], n_points / c)
+        best["many_wall"] = max(best["many_wall"], n_points / w)
+    return best, t_kernel, t_loops
 
 
 def main() -> None:
@@ -91,17 +95,23 @@ def main() -> None:
     args = ap.parse_args()
     cases = {
         "loss_gain_2nd": ("loss_gain_2nd", {}, 2_000_000),
+        "loss_gain_2nd_closed_form": ("loss_gain_2nd", {"integration": "closed_form"}, 2_000_000),
         "loss_gain_k72": ("loss_gain", {"bins": 72}, 400_000),
         "loss_gain_k360": ("loss_gain", {"bins": 360}, 100_000),
     }
-    result: dict[str, object] = {"benchmark": "laws", "unit": "rate evaluations per s per core"}
+    result: dict[str, object] = {
+        "benchmark": "laws",
+        "unit": "rate evaluations per CPU second of this process, 1 thread (per core); "
+                "*_wall_per_s: per wall-clock second (lower when the machine is shared)",
+    }
     compile_s = 0.0
     for key, (name, opts, n_single) in cases.items():
         points = args.points if key != "loss_gain_k360" else max(args.points // 5, 1)
-        s, m, tk, tl = measure(name, opts, points, args.repeat, n_single)
-        result[f"{key}_per_s"] = round(min(s, m))
-        result[f"{key}_single_per_s"] = round(s)
-        result[f"{key}_vectorised_per_s"] = round(m)
+        best, tk, tl = measure(name, opts, points, args.repeat, n_single)
+        result[f"{key}_per_s"] = round(min(best["single"], best["many"]))
+        result[f"{key}_single_per_s"] = round(best["single"])
+        result[f"{key}_vectorised_per_s"] = round(best["many"])
+        result[f"{key}_wall_per_s"] = round(min(best["single_wall"], best["many_wall"]))
         result[f"{key}_kernel_load_s"] = round(tk, 3)
         compile_s += tk + tl
     result["compile_s"] = round(compile_s, 3)
