@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from granfab_dem.contact import (
     DampingMode,
+    LinearParams,
     contact_duration,
     linear_coulomb,
     restitution_coefficient,
@@ -79,7 +80,7 @@ def test_energy_conserved_without_friction_and_damping():
 
 def test_coulomb_kernel_saturates_and_slips():
     """The law caps |f_t| at mu f_n, keeps xi = -f_t/k_t and reports the plastic slip."""
-    params = (1e5, 5e4, 0.5, 1)
+    params = tuple(LinearParams.make(1e5, 5e4, 0.5, True))
     xi = 0.0
     total_slip = 0.0
     dt, vt = 1e-4, 1e-2

@@ -36,14 +36,21 @@ class LinearParams(NamedTuple):
     Attributes:
         kn: normal stiffness [N/m per unit thickness, i.e. Pa].
         kt: tangential stiffness [Pa].
+        inv_kt: 1 / kt (0 when kt = 0: no tangential spring), mixed once, not per contact.
         mu: Coulomb friction coefficient [-].
         limit_damping: if 1, the total normal force is clipped at 0 (no dashpot attraction).
     """
 
     kn: float
     kt: float
+    inv_kt: float
     mu: float
     limit_damping: int
+
+    @classmethod
+    def make(cls, kn: float, kt: float, mu: float, limit_damping: bool) -> LinearParams:
+        return cls(float(kn), float(kt), 1.0 / kt if kt > 0 else 0.0, float(mu),
+                   1 if limit_damping else 0)
 
 
 @njit(cache=True, inline="always")
@@ -51,7 +58,7 @@ def linear_coulomb(params, overlap, v_n, v_t, xi, dt, c_n):
     """Linear spring-dashpot normal force, linear tangential spring with a Coulomb limit.
 
     Args:
-        params: ``(kn, kt, mu, limit_damping)`` (:class:`LinearParams` as a tuple).
+        params: :class:`LinearParams` as a plain tuple ``(kn, kt, inv_kt, mu, limit_damping)``.
         overlap: ``r_i + r_j - |branch|`` > 0 [m].
         v_n, v_t: relative velocity of j with respect to i at the contact, along n and t [m/s].
         xi: tangential spring elongation at the start of the step [m] (history).
@@ -63,19 +70,17 @@ def linear_coulomb(params, overlap, v_n, v_t, xi, dt, c_n):
         tangential force (on j along t), new history, whether the contact slid, and the
         plastic slip increment |xi_trial - xi_new| [m]. Friction dissipates ``|ft| * slip``.
     """
-    kn, kt, mu, limit_damping = params
+    kn, kt, inv_kt, mu, limit_damping = params
     fn_el = kn * overlap
     fn = fn_el - c_n * v_n
     if limit_damping != 0 and fn < 0.0:
         fn = 0.0
     xi_trial = xi + v_t * dt
-    if kt <= 0.0:
-        return fn_el, fn, 0.0, 0.0, False, 0.0
     ft = -kt * xi_trial
     f_max = mu * fn if fn > 0.0 else 0.0
-    if abs(ft) > f_max:
+    if abs(ft) > f_max:  # rare in quasi-static loading: a predictable branch
         ft = f_max if ft > 0.0 else -f_max
-        xi_new = -ft / kt
+        xi_new = -ft * inv_kt
         return fn_el, fn, ft, xi_new, True, abs(xi_trial - xi_new)
     return fn_el, fn, ft, xi_trial, False, 0.0
 

@@ -21,7 +21,7 @@ import numba
 import numpy as np
 
 from granfab_dem import cell as cellmod
-from granfab_dem.contact import DampingMode, mix_damping
+from granfab_dem.contact import DampingMode, LinearParams, mix_damping
 from granfab_dem.contactset import ContactSet, empty_contact_set
 from granfab_dem.control import ControlProgram, Mode, Until, affine_stiffness, check_reachable
 from granfab_dem.errors import InputError, UnstableError
@@ -119,6 +119,7 @@ class Simulation:
         self.acc = np.zeros(N_ACC)
         self.istate = np.zeros(2, dtype=np.int64)
         self.part = np.zeros((N_CHUNKS, N_PART))
+        self._pp = np.zeros((n, 8))
         self.ctrl_mode = np.zeros(3, dtype=np.int64)
         self.ctrl_value = np.zeros(3)
         self.ctrl_gain = np.array([e.servo_gain, e.servo_integral])
@@ -148,8 +149,9 @@ class Simulation:
 
     # -- parameters ----------------------------------------------------------------------------
     @property
-    def params(self) -> tuple[float, float, float, int]:
-        return (self.kn, self.kt, self.mu, 1 if self.scene.contact.limit_damping else 0)
+    def params(self) -> tuple:
+        return tuple(LinearParams.make(self.kn, self.kt, self.mu,
+                                       self.scene.contact.limit_damping))
 
     def set_friction(self, mu: float) -> None:
         self.mu = float(mu)
@@ -209,9 +211,9 @@ class Simulation:
         numba.set_num_threads(self.threads)
         return advance(
             self.s, self.v, self.om, self.frc, self.tq, self.r, self.inv_m, self.inv_I,
-            self.s_ref, self.H, self.Hdot, self.H_ref_inv,
+            self.s_ref, self._pp, self.H, self.Hdot, self.H_ref_inv,
             t.pi, t.pj, t.kx, t.ky, t.c_n, t.xi, t.fn, t.fn_el, t.ft, t.fx, t.fy, t.slip,
-            t.sliding, t.adj_start, t.adj_row,
+            t.sliding, t.i_start, t.j_start, t.j_row,
             self.params, self.ctrl_mode, self.ctrl_value, self.ctrl_gain, self.ctrl_K,
             self.ctrl_rate_max, self.ctrl_integral, self.acc, self.istate, self.part,
             self.dt, int(max_steps), self.skin, self.cutoff, self.drag,
@@ -369,7 +371,7 @@ class Simulation:
 
     def memory_bytes(self) -> int:
         """Bytes held by the particle arrays, the contact table and the pair buffers."""
-        arrays = [self.s, self.w, self.v, self.om, self.r, self.m, self.inv_m, self.inv_I,
+        arrays = [self.s, self.w, self.v, self.om, self.r, self.m, self.inv_m, self.inv_I, self._pp,
                   self.frc, self.tq, self.s_ref]
         return sum(a.nbytes for a in arrays) + self.table.nbytes() + self._buffers.nbytes()
 
@@ -425,6 +427,7 @@ class Simulation:
         sim.skin = scene.engine.skin * float(sim.r.max())
         sim.cutoff = 2.0 * float(sim.r.max()) + sim.skin
         sim.part = np.zeros((N_CHUNKS, N_PART))
+        sim._pp = np.zeros((sim.n, 8))
         sim.threads = threads_for(sim.n)
         sim.ctrl_gain = np.array([scene.engine.servo_gain, scene.engine.servo_integral])
         sim.n_rebuilds = int(attrs["n_rebuilds"])

@@ -34,6 +34,9 @@ from numba import njit, prange
 from granfab_dem.contact import linear_coulomb
 
 N_CHUNKS = 64
+# Contractions (FMA), reciprocal division and signed zeros only: never 'nnan'/'ninf', so the
+# blow-up checks (isfinite) stay; results stay bitwise reproducible for a given build.
+FASTMATH = {"contract", "arcp", "nsz"}
 
 
 class StepStatus(IntEnum):
@@ -81,10 +84,13 @@ def _inv2(a00, a01, a10, a11):
     return a11 / det, -a01 / det, -a10 / det, a00 / det
 
 
-@njit(cache=True, inline="always")
-def _kick_drift(k, v, om, frc, tq, inv_m, inv_I, s, s_ref, dt, keep, use_drag,
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _kick_drift(k, v, om, frc, tq, inv_m, inv_I, s, s_ref, pp, dt, keep, use_drag,
                 m00, m01, m10, m11, Hn00, Hn01, Hn10, Hn11):
-    """Half kick, optional drag, drift of particle k; returns (|displacement|^2, drag energy)."""
+    """Half kick, optional drag, drift of particle k; returns (|displacement|^2, drag energy).
+
+    Also refreshes k's row of ``pp`` (the packed copy the pair loop reads).
+    """
     vx = v[k, 0] + 0.5 * dt * frc[k, 0] * inv_m[k]
     vy = v[k, 1] + 0.5 * dt * frc[k, 1] * inv_m[k]
     w = om[k] + 0.5 * dt * tq[k] * inv_I[k]
@@ -98,41 +104,46 @@ def _kick_drift(k, v, om, frc, tq, inv_m, inv_I, s, s_ref, dt, keep, use_drag,
     v[k, 0] = vx
     v[k, 1] = vy
     om[k] = w
-    s[k, 0] += dt * (m00 * vx + m01 * vy)
-    s[k, 1] += dt * (m10 * vx + m11 * vy)
-    dsx = s[k, 0] - s_ref[k, 0]
-    dsy = s[k, 1] - s_ref[k, 1]
+    sx = s[k, 0] + dt * (m00 * vx + m01 * vy)
+    sy = s[k, 1] + dt * (m10 * vx + m11 * vy)
+    s[k, 0] = sx
+    s[k, 1] = sy
+    pp[k, 0] = sx
+    pp[k, 1] = sy
+    pp[k, 2] = vx
+    pp[k, 3] = vy
+    pp[k, 4] = w
+    dsx = sx - s_ref[k, 0]
+    dsy = sy - s_ref[k, 1]
     ux = Hn00 * dsx + Hn01 * dsy
     uy = Hn10 * dsx + Hn11 * dsy
     return ux * ux + uy * uy, edrag
 
 
 @njit(cache=True, inline="always")
-def _gather(k, adj_start, adj_row, fx, fy, ft, r):
-    """Net force and torque on particle k from its rows (row >= 0: k is j; ~row: k is i)."""
+def _gather(k, i_start, j_start, j_row, fx, fy, ft, r):
+    """Net force and torque on particle k: its rows as i (contiguous) and as j (CSR)."""
     gx = 0.0
     gy = 0.0
     t = 0.0
-    for a in range(adj_start[k], adj_start[k + 1]):
-        row = adj_row[a]
-        if row >= 0:
-            gx += fx[row]
-            gy += fy[row]
-            t += ft[row]
-        else:
-            row = -row - 1
-            gx -= fx[row]
-            gy -= fy[row]
-            t += ft[row]
+    for p in range(i_start[k], i_start[k + 1]):
+        gx -= fx[p]
+        gy -= fy[p]
+        t += ft[p]
+    for a in range(j_start[k], j_start[k + 1]):
+        p = j_row[a]
+        gx += fx[p]
+        gy += fy[p]
+        t += ft[p]
     return gx, gy, -r[k] * t
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
 def advance(
-    s, v, om, frc, tq, r, inv_m, inv_I, s_ref,
+    s, v, om, frc, tq, r, inv_m, inv_I, s_ref, pp,
     H, Hdot, H_ref_inv,
     pi, pj, kx, ky, c_n, xi, fn, fn_el, ft, fx, fy, slip, sliding,
-    adj_start, adj_row,
+    i_start, j_start, j_row,
     params, ctrl_mode, ctrl_value, ctrl_gain, ctrl_K, ctrl_rate_max, ctrl_integral,
     acc, istate, part,
     dt, max_steps, skin, cutoff, drag, overlap_limit,
@@ -142,6 +153,8 @@ def advance(
 
     ``istate`` (int64): [0] step counter, [1] phase (Phase) on entry and on exit.
     ``part`` (N_CHUNKS, N_PART) float64 scratch for per-chunk partial sums.
+    ``pp`` (N, 8) float64 scratch: packed (s_x, s_y, v_x, v_y, omega, r) rows, so that the pair
+    loop touches one cache line per particle.
     All arrays are updated in place. Between two steps that stay inside this call, the gather +
     second half kick of one step and the first half kick + drift of the next run in one fused
     parallel loop (two parallel regions per step).
@@ -152,7 +165,19 @@ def advance(
     keep = 1.0 / (1.0 + drag * dt)
     use_drag = drag > 0.0
     phase = istate[1]
-    if phase == 0:
+    if phase != 0:
+        for c in prange(C):
+            for k in range(c * n // C, (c + 1) * n // C):
+                pp[k, 0] = s[k, 0]
+                pp[k, 1] = s[k, 1]
+                pp[k, 2] = v[k, 0]
+                pp[k, 3] = v[k, 1]
+                pp[k, 4] = om[k]
+                pp[k, 5] = r[k]
+    else:
+        for c in prange(C):
+            for k in range(c * n // C, (c + 1) * n // C):
+                pp[k, 5] = r[k]
         # 1. kick + drift (only at entry; later steps fuse it with the gather)
         Hn00 = H[0, 0] + dt * Hdot[0, 0]
         Hn01 = H[0, 1] + dt * Hdot[0, 1]
@@ -168,7 +193,7 @@ def advance(
             dmax = 0.0
             edrag = 0.0
             for k in range(lo, hi):
-                d2, ed = _kick_drift(k, v, om, frc, tq, inv_m, inv_I, s, s_ref, dt, keep,
+                d2, ed = _kick_drift(k, v, om, frc, tq, inv_m, inv_I, s, s_ref, pp, dt, keep,
                                      use_drag, m00, m01, m10, m11, Hn00, Hn01, Hn10, Hn11)
                 edrag += ed
                 if d2 > dmax:
@@ -208,13 +233,13 @@ def advance(
             for p in range(lo, hi):
                 i = pi[p]
                 j = pj[p]
-                dx = s[j, 0] + kx[p] - s[i, 0]
-                dy = s[j, 1] + ky[p] - s[i, 1]
+                dx = pp[j, 0] + kx[p] - pp[i, 0]
+                dy = pp[j, 1] + ky[p] - pp[i, 1]
                 lx = h00 * dx + h01 * dy
                 ly = h10 * dx + h11 * dy
                 d2 = lx * lx + ly * ly
-                ri = r[i]
-                rj = r[j]
+                ri = pp[i, 5]
+                rj = pp[j, 5]
                 rs = ri + rj
                 if d2 >= rs * rs:
                     if fn_el[p] != 0.0:
@@ -234,10 +259,10 @@ def advance(
                 rmin = ri if ri < rj else rj
                 if ov > omax * rmin:
                     omax = ov / rmin
-                vrx = v[j, 0] - v[i, 0] + L00 * lx + L01 * ly
-                vry = v[j, 1] - v[i, 1] + L10 * lx + L11 * ly
+                vrx = pp[j, 2] - pp[i, 2] + L00 * lx + L01 * ly
+                vry = pp[j, 3] - pp[i, 3] + L10 * lx + L11 * ly
                 vn = vrx * nx + vry * ny
-                vt = -vrx * ny + vry * nx - ri * om[i] - rj * om[j]
+                vt = -vrx * ny + vry * nx - ri * pp[i, 4] - rj * pp[j, 4]
                 f_el, f_n, f_t, xi_new, sl, dslip = linear_coulomb(
                     params, ov, vn, vt, xi[p], dtf, c_n[p]
                 )
@@ -336,7 +361,7 @@ def advance(
                 lo = c * n // C
                 hi = (c + 1) * n // C
                 for k in range(lo, hi):
-                    gx, gy, t = _gather(k, adj_start, adj_row, fx, fy, ft, r)
+                    gx, gy, t = _gather(k, i_start, j_start, j_row, fx, fy, ft, r)
                     frc[k, 0] = gx
                     frc[k, 1] = gy
                     tq[k] = t
@@ -358,14 +383,14 @@ def advance(
             dmax = 0.0
             edrag = 0.0
             for k in range(lo, hi):
-                gx, gy, t = _gather(k, adj_start, adj_row, fx, fy, ft, r)
+                gx, gy, t = _gather(k, i_start, j_start, j_row, fx, fy, ft, r)
                 frc[k, 0] = gx
                 frc[k, 1] = gy
                 tq[k] = t
                 v[k, 0] += 0.5 * dt * gx * inv_m[k]
                 v[k, 1] += 0.5 * dt * gy * inv_m[k]
                 om[k] += 0.5 * dt * t * inv_I[k]
-                d2, ed = _kick_drift(k, v, om, frc, tq, inv_m, inv_I, s, s_ref, dt, keep,
+                d2, ed = _kick_drift(k, v, om, frc, tq, inv_m, inv_I, s, s_ref, pp, dt, keep,
                                      use_drag, m00, m01, m10, m11, Hn00, Hn01, Hn10, Hn11)
                 edrag += ed
                 if d2 > dmax:

@@ -9,8 +9,10 @@ diffing two contact sets.
 History carried across rebuilds: ``xi`` (tangential spring elongation [m]), ``slip`` (|plastic
 slip| since the last output [m]) and ``sliding``.
 
-A particle -> row CSR (``adj_start``, ``adj_row``) lets the force gather run in
-parallel without races: each particle sums its own rows (``~p`` marks the ``i`` side).
+Two particle -> row maps let the force gather run in parallel without races, each particle
+summing its own rows: rows are sorted by ``i``, so the rows where particle k is ``i`` are the
+contiguous range ``[i_start[k], i_start[k+1])``; the rows where it is ``j`` are listed in the
+CSR ``j_start``, ``j_row``.
 """
 
 from __future__ import annotations
@@ -40,8 +42,9 @@ class ContactTable(NamedTuple):
     fy: np.ndarray  # (M,) force on j, y [N/m]
     slip: np.ndarray  # (M,) |plastic slip| since the last output [m]
     sliding: np.ndarray  # (M,) uint8, 1 while at the Coulomb limit
-    adj_start: np.ndarray  # (N+1,) int64
-    adj_row: np.ndarray  # (2M,) int32: row p where the particle is j, ~p (= -p-1) where it is i
+    i_start: np.ndarray  # (N+1,) int64: rows of particle k as i are i_start[k]:i_start[k+1]
+    j_start: np.ndarray  # (N+1,) int64: CSR offsets of the rows where particle k is j
+    j_row: np.ndarray  # (M,) int32
 
     @property
     def n_rows(self) -> int:
@@ -54,34 +57,34 @@ class ContactTable(NamedTuple):
 def new_table(pi, pj, kx, ky, key, c_n, n_particles: int) -> ContactTable:
     """A table for the given pairs with empty history."""
     m = key.shape[0]
-    start, row = particle_rows(pi, pj, n_particles)
+    i_start, j_start, j_row = particle_rows(pi, pj, n_particles)
     z = np.zeros
     return ContactTable(
         key.copy(), pi.copy(), pj.copy(), kx.copy(), ky.copy(), c_n, z(m), z(m), z(m), z(m),
-        z(m), z(m), z(m), np.zeros(m, dtype=np.uint8), start, row,
+        z(m), z(m), z(m), np.zeros(m, dtype=np.uint8), i_start,
+        j_start, j_row,
     )
 
 
 @njit(cache=True)
 def particle_rows(pi, pj, n):
-    """CSR of the rows each particle takes part in (rows in increasing order per particle)."""
+    """Row ranges by i (rows sorted by i) and the CSR of rows by j (increasing per particle)."""
     m = pi.shape[0]
-    start = np.zeros(n + 1, dtype=np.int64)
+    i_start = np.zeros(n + 1, dtype=np.int64)
+    j_start = np.zeros(n + 1, dtype=np.int64)
     for p in range(m):
-        start[pi[p] + 1] += 1
-        start[pj[p] + 1] += 1
+        i_start[pi[p] + 1] += 1
+        j_start[pj[p] + 1] += 1
     for k in range(n):
-        start[k + 1] += start[k]
-    fill = start[:-1].copy()
-    row = np.empty(2 * m, dtype=np.int32)
+        i_start[k + 1] += i_start[k]
+        j_start[k + 1] += j_start[k]
+    fill = j_start[:-1].copy()
+    row = np.empty(m, dtype=np.int32)
     for p in range(m):
-        a = pi[p]
-        row[fill[a]] = -p - 1
-        fill[a] += 1
         b = pj[p]
         row[fill[b]] = p
         fill[b] += 1
-    return start, row
+    return i_start, j_start, row
 
 
 @njit(cache=True)
