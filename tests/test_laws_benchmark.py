@@ -6,6 +6,7 @@ from _laws_helpers import (
     benchmark_exponential,
     drained_stress_rate,
     pos_part_integrals,
+    rk4,
     rk4_stress_path,
 )
 
@@ -102,3 +103,34 @@ def test_initial_loss_rates_match_the_table_and_the_closed_forms(name, omega, ha
     assert abs(dW.imag) < 1e-12
     assert -dZ / 4.0 == pytest.approx(dz, abs=6e-5)
     assert dW.real / 4.0 == pytest.approx(da, abs=6e-5)
+
+
+@pytest.mark.parametrize(("kappa", "Z_ref", "a_ref"), [(0.0, "3.762", "0.115"),
+                                                      (0.4, "3.912", "0.043"),
+                                                      (None, "4.002", "0.0006")])
+def test_section_55_prototype_numbers_from_the_hand_filled_card(kappa, Z_ref, a_ref):
+    """THEORY §5.5: P(0) = 0.8, rho_g = 5, drained biaxial to eta = 0.25 at eps_q = 1e-3 (the
+    losses depend only on the eta path and the gains only on the strain path, so a linear
+    eta(eps_q) gives the prototype's hyperbolic-path numbers); kappa = 1 is 'gains only'."""
+    card = load_card("models/cards/section55_kappa04.toml")
+    law, params, y0 = card.build()
+    if kappa is None:
+        law = get_law("gain_only", bins=law.bins)
+        values = {k: v for k, v in card.parameters.items()
+                  if k in law.used_parameters()}
+        params = law.pack_parameters(values)
+        y0 = law.initial_state(params, dict(card.initial, stress=list(card.initial["stress"])))
+    else:
+        params = params.copy()
+        params[law.parameter_names.index("kappa")] = kappa
+    p0 = y0[4]
+
+    def dsig(y):  # d sigma/d eps_q on eta = 250 eps_q with sigma_yy held
+        eta = (y[3] - y[4]) / (y[3] + y[4])
+        return np.array([2.0 * p0 / (1.0 - eta) ** 2 * 250.0, 0.0, 0.0])
+
+    y = rk4(law, params, y0, lambda _: np.array([1.0, -1.0, 0.0]), dsig, True, 1e-3, 40)
+    d = law.derived(params, y)
+    assert f"{float(d['eta']):.4f}" == "0.2500"
+    assert f"{float(d['Z']):.3f}" == Z_ref
+    assert f"{float(d['a_c']):.{len(a_ref) - 2}f}" == a_ref
