@@ -54,3 +54,31 @@ def test_adaptive_meets_its_tolerance(reference, rtol):
     assert err < 10 * rtol
     assert r.counters["n_substeps"] > 1 and r.err_est.max() <= rtol
     assert r.counters["n_substeps"] >= 2 * (np.log10(1e-4 / rtol) + 1)
+
+
+@pytest.mark.parametrize("rtol", [1e-4, 1e-6])
+def test_dense_output_rows_meet_the_tolerance_at_a_fraction_of_the_cost(rtol):
+    path = paths.drained_biaxial(1.0e-2, 2000)
+    fine = drive(LAW, path, "rk4", params=PARAMS, initial=INITIAL)
+    plain = drive(LAW, path, "adaptive", rtol=rtol, params=PARAMS, initial=INITIAL)
+    dense = drive(LAW, path, "adaptive", rtol=rtol, dense_output=True, params=PARAMS,
+                  initial=INITIAL)
+    assert dense.y.shape == fine.y.shape
+    err = max(np.max(np.abs(scaled(a) - scaled(b))) for a, b in zip(dense.y, fine.y))
+    assert err < 10 * rtol
+    # a plain adaptive run needs at least one substep per row, the dense one only what the
+    # tolerance asks for
+    assert dense.counters["n_rhs"] < plain.counters["n_rhs"] / (4 if rtol >= 1e-4 else 1)
+    # the held lateral stress is exact on the interpolated rows too
+    np.testing.assert_allclose(dense.y[:, 4], 1.0e5, rtol=1e-12)
+
+
+def test_dense_output_locates_a_stop_event_inside_a_long_substep():
+    path = paths.drained_biaxial(1.0e-2, 400, stop={"eta_above": 0.15})
+    dense = drive(LAW, path, "adaptive", rtol=1e-6, dense_output=True, params=PARAMS,
+                  initial=INITIAL)
+    eta = dense.series()["eta"]
+    assert eta[-1] == pytest.approx(0.15, rel=1e-11) and eta[-2] < 0.15
+    fine = drive(LAW, path, "rk4", params=PARAMS, initial=INITIAL)
+    assert len(fine.y) == len(dense.y)
+    assert np.max(np.abs(scaled(dense.final) - scaled(fine.final))) < 1e-5

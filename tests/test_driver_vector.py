@@ -10,17 +10,19 @@ LAW = ToyLaw()
 INITIAL = {"stress": [1.0e5, 1.0e5, 0.0], "Z": 4.0, "a_c": 0.0, "x": 0.5}
 
 
-@pytest.mark.parametrize("method", ["rk4", "adaptive", "backward_euler"])
+@pytest.mark.parametrize("method", ["rk4", "adaptive", "adaptive_dense", "backward_euler"])
 def test_sweep_equals_single_points_bitwise(method):
+    opts = {"dense_output": True} if method == "adaptive_dense" else {}
+    method = method.replace("_dense", "")
     path = paths.drained_biaxial(5e-3, 20, stop={"eta_above": 0.08})
     sweep = {"alpha": np.linspace(10.0, 80.0, 5), "Z": np.linspace(3.6, 4.4, 5),
              "K0": np.linspace(0.5e7, 2e7, 5)}
-    many = drive(LAW, path, method, points=sweep, initial=INITIAL, record="all")
+    many = drive(LAW, path, method, points=sweep, initial=INITIAL, record="all", **opts)
     assert many.y.shape[0] == 5 and many.success
     for k in range(5):
         one = drive(LAW, path, method,
                     params={"alpha": sweep["alpha"][k], "K0": sweep["K0"][k]},
-                    initial=INITIAL | {"Z": sweep["Z"][k]})
+                    initial=INITIAL | {"Z": sweep["Z"][k]}, **opts)
         rows = many.extra["n_rows"][k]
         assert len(one.y) == rows
         assert np.array_equal(one.y, many.y[k, :rows]), k
@@ -30,7 +32,7 @@ def test_sweep_equals_single_points_bitwise(method):
     assert len(set(many.extra["n_rows"].tolist())) > 1
     # the points really differ, and the final-only record holds the same end states
     assert len({float(v) for v in many.final[:, 6]}) == 5
-    final = drive(LAW, path, method, points=sweep, initial=INITIAL)
+    final = drive(LAW, path, method, points=sweep, initial=INITIAL, **opts)
     assert final.y.shape[1] == 2 and np.array_equal(final.final, many.final)
 
 

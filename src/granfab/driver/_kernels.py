@@ -60,7 +60,8 @@ O_STIFF_RUN = 7
 O_EVENT_TOL = 8
 O_MIXED_TOL = 9
 O_MIXED_MAXIT = 10
-N_OPTIONS = 11
+O_DENSE = 11  # adaptive: substeps may span path steps; rows from the dense output
+N_OPTIONS = 12
 
 # counters
 C_STEPS = 0
@@ -600,6 +601,167 @@ def quantity(code, y, params, qbuf):
 
 
 @njit(cache=True)
+def _record(out_y, out_seg, out_sub, out_rhs, out_err, row, y, s, n_sub, n_rhs, err, cnt):
+    """Write one output row (every row, or only row 1 when there are two rows); returns the
+    next row, or -1 when the buffer is full."""
+    K = out_y.shape[0]
+    record_all = K > 2
+    r_out = row if record_all else 1
+    if r_out >= K:
+        return -1
+    for i in range(y.shape[0]):
+        out_y[r_out, i] = y[i]
+    out_seg[r_out] = s
+    if record_all:
+        out_sub[r_out] = n_sub
+        out_rhs[r_out] = n_rhs
+        out_err[r_out] = err
+    else:
+        out_sub[r_out] = cnt[C_STEPS]
+        out_rhs[r_out] = cnt[C_RHS]
+        out_err[r_out] = max(out_err[r_out], err)
+    return r_out + 1
+
+
+@njit(cache=True)
+def adaptive_segment(params, y, nst, s, E, S, Rr, mode, Einv, gs, W, aux, cnt, opt, info,
+                     finfo, M3, floor, lo, hi, Jm, stop_code, stop_dir, stop_val, qbuf, out_y,
+                     out_seg, out_sub, out_rhs, out_err, row, gstep):
+    """The adaptive scheme over a whole segment with dense output (``opt[O_DENSE]``).
+
+    The control rates are the same in every path step of a segment, so a substep may span
+    several of them; the rows at whole path steps come from the quadratic interpolant through
+    the substep's start (value and slope) and end, whose error is of the order of the scheme's
+    local error. A stop event is located inside the substep where it happens by regula falsi on
+    the fraction of that substep, re-integrated from its start. Returns (status, row, stopped,
+    path steps done).
+    """
+    n = y.shape[0]
+    rtol = opt[O_RTOL]
+    ya = np.empty(n)
+    fa = np.empty(n)
+    yb = np.empty(n)
+    yo = np.empty(n)
+    ye = np.empty(n)
+    y1 = W[W_Y1]
+    T = 0.0
+    dT = aux[A_DT]
+    next_out = 1
+    last_fail = False
+    stopped = False
+    c_steps0 = cnt[C_STEPS]
+    c_rhs0 = cnt[C_RHS]
+    errrow = 0.0
+    n_stop = stop_code.shape[1]
+    while next_out <= nst and not stopped:
+        h = min(dT, nst - T)
+        last = h >= nst - T
+        for i in range(n):
+            ya[i] = y[i]
+        st = substep(ADAPTIVE, params, ya, h, E, S, Rr, mode, Einv, gs, y1, W, aux, cnt, opt,
+                     info, finfo, M3, floor, Jm)
+        if st == OK:
+            st = check_state(y1, lo, hi, info, finfo)
+        err = aux[A_ERR] if st == OK else np.inf
+        if not (st == OK and err <= rtol):
+            cnt[C_REJECTED] += 1
+            q = 0.5 if st != OK else max(0.9 * math.sqrt(rtol / err), 0.1)
+            dT = h * q
+            last_fail = True
+            if dT < opt[O_DT_MIN]:
+                return (st if st != OK else STEP_TOO_SMALL), row, stopped, gstep
+            continue
+        cnt[C_STEPS] += 1
+        stiff_bookkeeping(aux, cnt, opt)
+        errrow = max(errrow, err)
+        for i in range(n):
+            fa[i] = W[W_K1, i]
+            yb[i] = y1[i]
+        hb = h
+        Tb = float(nst) if last else T + h
+        # stop events inside this substep
+        tau_best = 2.0
+        for e in range(n_stop):
+            d = stop_dir[s, e]
+            if d == 0:
+                continue
+            g1 = d * (quantity(stop_code[s, e], yb, params, qbuf) - stop_val[s, e])
+            if g1 < 0.0:
+                continue
+            g0 = d * (quantity(stop_code[s, e], ya, params, qbuf) - stop_val[s, e])
+            a, ga, b, gb = 0.0, g0, 1.0, g1
+            side = 0
+            tol = opt[O_EVENT_TOL] * max(abs(stop_val[s, e]), 1e-300)
+            for _it in range(200):
+                if b - a <= 1e-15 or gb <= tol:
+                    break
+                c = (a * gb - b * ga) / (gb - ga)
+                if not (a < c < b):
+                    c = 0.5 * (a + b)
+                cnt[C_EVENT_ITER] += 1
+                st = substep(ADAPTIVE, params, ya, c * h, E, S, Rr, mode, Einv, gs, ye, W, aux,
+                             cnt, opt, info, finfo, M3, floor, Jm)
+                if st != OK:
+                    return st, row, stopped, gstep
+                gc = d * (quantity(stop_code[s, e], ye, params, qbuf) - stop_val[s, e])
+                if gc >= 0.0:
+                    b, gb = c, gc
+                    if side == 1:
+                        ga *= 0.5
+                    side = 1
+                else:
+                    a, ga = c, gc
+                    if side == -1:
+                        gb *= 0.5
+                    side = -1
+            tau_best = min(tau_best, b)
+        if tau_best < 2.0:
+            stopped = True
+            if tau_best < 1.0:
+                st = substep(ADAPTIVE, params, ya, tau_best * h, E, S, Rr, mode, Einv, gs, yb,
+                             W, aux, cnt, opt, info, finfo, M3, floor, Jm)
+                if st != OK:
+                    return st, row, stopped, gstep
+                hb = tau_best * h
+                Tb = T + hb
+        # rows at the whole path steps inside (T, Tb]
+        while next_out <= nst and (next_out < Tb or (next_out <= Tb and not stopped)):
+            th = (next_out - T) / hb
+            if th >= 1.0 - 1e-12:
+                for i in range(n):
+                    yo[i] = yb[i]
+            else:
+                for i in range(n):
+                    yo[i] = ya[i] + th * hb * fa[i] + th * th * (yb[i] - ya[i] - hb * fa[i])
+            row = _record(out_y, out_seg, out_sub, out_rhs, out_err, row, yo, s,
+                          cnt[C_STEPS] - c_steps0, cnt[C_RHS] - c_rhs0, errrow, cnt)
+            if row < 0:
+                return BUFFER_FULL, 0, stopped, gstep
+            c_steps0 = cnt[C_STEPS]
+            c_rhs0 = cnt[C_RHS]
+            errrow = 0.0
+            next_out += 1
+            gstep += 1
+        if stopped:
+            row = _record(out_y, out_seg, out_sub, out_rhs, out_err, row, yb, s,
+                          cnt[C_STEPS] - c_steps0, cnt[C_RHS] - c_rhs0, errrow, cnt)
+            if row < 0:
+                return BUFFER_FULL, 0, stopped, gstep
+            gstep += 1
+        for i in range(n):
+            y[i] = yb[i]
+        T = Tb
+        q = 1.1 if err == 0.0 else min(0.9 * math.sqrt(rtol / err), 1.1)
+        if last_fail:
+            q = min(q, 1.0)
+        if not last:
+            dT = max(h * q, opt[O_DT_MIN])
+        last_fail = False
+    aux[A_DT] = dT
+    return OK, row, stopped, gstep
+
+
+@njit(cache=True)
 def drive_point(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_gsig, seg_mode,
                 seg_steps, seg_inc, stop_code, stop_dir, stop_val, seg_end, opt, floor, lo, hi,
                 out_y, out_seg, out_sub, out_rhs, out_err, cnt, info, finfo, fail_y, fail_ctl):
@@ -683,6 +845,27 @@ def drive_point(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_g
                 g = quantity(stop_code[s, e], y, params, qbuf) - stop_val[s, e]
                 if stop_dir[s, e] * g >= 0.0:
                     stopped = True
+        if method == ADAPTIVE and opt[O_DENSE] > 0.0 and not stopped:
+            st, row, stopped, gstep = adaptive_segment(
+                params, y, nst, s, E, S, Rr, mode, Einv, gs, W, aux, cnt, opt, info, finfo, M3,
+                floor, lo, hi, Jm, stop_code, stop_dir, stop_val, qbuf, out_y, out_seg,
+                out_sub, out_rhs, out_err, row, gstep)
+            if st != OK:
+                info[I_STEP] = gstep
+                info[I_SEGMENT] = s
+                info[I_LAW_STATUS] = int(aux[A_LAW_STATUS])
+                for i in range(n):
+                    fail_y[i] = y[i]
+                for i in range(3):
+                    for j in range(3):
+                        fail_ctl[3 * i + j] = E[i, j]
+                        fail_ctl[9 + 3 * i + j] = S[i, j]
+                    fail_ctl[18 + i] = Rr[i]
+                    fail_ctl[21 + i] = gs[i]
+                fail_ctl[24] = mode
+                cnt[C_ROWS] = row
+                return st, row
+            nst = 0  # the segment is done
         for _k in range(nst):
             if stopped:
                 break

@@ -121,13 +121,23 @@ class RK4(Integrator):
 class Adaptive(Integrator):
     """Sloan (1987) modified-Euler substepping with the Euler error estimate (NUMERICS §1.2):
     accept when the relative error R <= rtol, ``ΔT ← q ΔT`` with ``q = 0.9 sqrt(rtol/R)`` clipped
-    to [0.1, 1.1] (q <= 1 right after a rejection); the second-order solution is kept."""
+    to [0.1, 1.1] (q <= 1 right after a rejection); the second-order solution is kept.
+
+    ``dense_output=True`` lets a substep span several path steps of a segment (their control
+    rates are equal) and gives the rows at the path steps by quadratic interpolation, so the
+    cost follows the smoothness of the solution rather than the number of output rows."""
 
     name: ClassVar[str] = "adaptive"
     method_id: ClassVar[int] = kn.ADAPTIVE
     order: ClassVar[int] = 2
     stability_bound: ClassVar[float] = 2.0
     suggest_instead: ClassVar[str] = "backward_euler or reference (Radau)"
+    dense_output: bool = False
+
+    def options_vector(self) -> np.ndarray:
+        o = super().options_vector()
+        o[kn.O_DENSE] = 1.0 if self.dense_output else 0.0
+        return o
 
 
 @dataclass(frozen=True)
