@@ -1,0 +1,152 @@
+"""``loss_gain_plastic``: ``loss_gain`` plus the plastic relaxation of Z of THEORY §8.1 (grid form).
+
+The stress-driven losses and the strain-driven gains are exactly those of ``loss_gain`` (its
+kernel runs first, on the family's parameter layout); then, per bin of the angular grid,
+
+    dz_k/ds += dZ^p/ds * z_k w_k / sum_j z_j w_j ,   dZ^p/ds = -beta F(Z - Z_cs) d eps_q^p/ds,
+
+with ``w_k ~ 1/f_n(theta_k) = z_k / g_k`` (``g = p + 2 n.s^n.n`` from the closure, proportional
+to the directional normal force T) or ``w_k = 1`` (see :mod:`granfab_models._plastic_core` for
+d eps_q^p, F and the options). The sum of the bin rates therefore changes Z by exactly
+``dZ^p``. ``beta = 0`` gives ``loss_gain`` bit for bit. The plastic losses do not feed the
+reservoir (they are sliding-driven, not the small-gap openings §7.2 regains first).
+
+Not provided: a finite-step ``increment_kernel`` (the family's would ignore the plastic term)
+and an analytic Jacobian (the driver differences the rate). With ``stress_given`` false the
+stress rate comes from the family's (elastic) stiffness, so d eps_q^p is non-zero only where
+that stiffness is softer than G0: this law is meant to be driven by a measured stress path.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from granfab_models import _lossgain_core as core
+from granfab_models._grid_jacobian import grid_tangent
+from granfab_models._lossgain_core import I_XMAX, T_BINS, T_FLAGS, normal_deviator
+from granfab_models._plastic_core import (
+    PlasticMixin,
+    family_params,
+    plastic_dZ,
+    uses_force_weight,
+)
+from granfab_models.loss_gain import LossGainLaw, _fabric, _project, grid_max_step, grid_rate
+
+_OK = core._OK
+
+
+@njit(cache=True)
+def _plastic_bins(params, fp, y, deps, out, write):
+    """Add the plastic bin rates to out[6:6+K] (if ``write``); return (status, largest
+    relative rate |dz_k/ds| / z_k of the plastic term)."""
+    K = int(fp[T_BINS])
+    st, Z, ax, ay = _fabric(y, K)
+    if st != _OK:
+        return st, 0.0
+    dZp = plastic_dZ(params, y, deps, out, Z)
+    if dZp == 0.0:
+        return _OK, 0.0
+    if not uses_force_weight(params):
+        if write:
+            for k in range(K):
+                out[6 + k] += dZp * y[6 + k] / Z
+        return _OK, abs(dZp) / Z
+    p = 0.5 * (y[3] + y[4])
+    dn, sxyn, _ = normal_deviator(fp, p, 0.5 * (y[3] - y[4]), y[5], ax, ay)
+    h = math.pi / K
+    cr = math.cos(2.0 * h)
+    sr = math.sin(2.0 * h)
+    c = math.cos(h)
+    s = math.sin(h)
+    total = 0.0
+    wmax = 0.0
+    for k in range(K):  # sum_j z_j w_j with w ~ z/g; g <= 0 where contacts remain is invalid
+        z = y[6 + k]
+        if z > 0.0:
+            g = p + 2.0 * (dn * c + sxyn * s)
+            if g <= 0.0:
+                return core._NEG_T, 0.0
+            total += z * z / g
+            wmax = max(wmax, z / g)
+        c, s = c * cr - s * sr, s * cr + c * sr
+    if write:
+        c = math.cos(h)
+        s = math.sin(h)
+        for k in range(K):
+            z = y[6 + k]
+            if z > 0.0:
+                out[6 + k] += dZp * z * z / ((p + 2.0 * (dn * c + sxyn * s)) * total)
+            c, s = c * cr - s * sr, s * cr + c * sr
+    return _OK, abs(dZp) * wmax / total
+
+
+@njit(cache=True)
+def plastic_grid_rate(params, y, deps, dsig, stress_given, out):
+    """dy/ds of ``loss_gain_plastic``: the ``loss_gain`` rate plus the plastic term."""
+    fp = family_params(params)
+    st = grid_rate(fp, y, deps, dsig, stress_given, out)
+    if st != _OK:
+        return st
+    st, _ = _plastic_bins(params, fp, y, deps, out, True)
+    if st != _OK:
+        return st
+    if (int(fp[T_FLAGS]) & 8) != 0:
+        _project(out, int(fp[T_BINS]))
+    for k in range(y.shape[0]):
+        if not math.isfinite(out[k]):
+            return core._NON_FINITE
+    return _OK
+
+
+@njit(cache=True)
+def plastic_grid_tangent(params, y, deps, D):
+    """The family's stiffness tangent (the plastic term does not change the stress)."""
+    return grid_tangent(family_params(params), y, deps, D)
+
+
+@njit(cache=True)
+def plastic_grid_max_step(params, y, deps, dsig, stress_given):
+    """The family's step hint, also keeping the plastic relative loss per step <= x_max."""
+    fp = family_params(params)
+    ds = grid_max_step(fp, y, deps, dsig, stress_given)
+    out = np.empty(y.shape[0])
+    if grid_rate(fp, y, deps, dsig, stress_given, out) != _OK:
+        return 0.0
+    st, rel = _plastic_bins(params, fp, y, deps, out, False)
+    if st != _OK:
+        return 0.0
+    if rel > 0.0:
+        ds = min(ds, fp[I_XMAX] / rel)
+    return ds
+
+
+class LossGainPlasticLaw(PlasticMixin, LossGainLaw):
+    """``loss_gain`` plus the THEORY §8.1 plastic relaxation of Z, on the angular grid."""
+
+    name = "loss_gain_plastic"
+    description = ("loss_gain on an angular grid plus a plastic relaxation of Z towards Z_cs "
+                   "paced by the plastic shear strain (THEORY §8.1, a candidate)")
+    option_doc = {**LossGainLaw.option_doc, **PlasticMixin.plastic_option_doc}
+
+    @property
+    def rate_kernel(self):
+        return plastic_grid_rate
+
+    @property
+    def tangent_kernel(self):
+        return plastic_grid_tangent
+
+    @property
+    def jacobian_kernel(self):
+        return None
+
+    @property
+    def max_step_kernel(self):
+        return plastic_grid_max_step
+
+    @property
+    def increment_kernel(self):
+        return None
