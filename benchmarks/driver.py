@@ -4,7 +4,8 @@ Measures, for the laws ``frozen`` and ``loss_gain_2nd`` (card models/cards/dem_l
 when it loads, else the law's defaults) on a drained biaxial path (mixed control: σ_yy held)
 with RK4 and with the adaptive scheme:
 
-* ``single``: one point, 10^4 steps (``single_path_10k_s`` is loss_gain_2nd with RK4);
+* ``single``: one point, 10^4 steps (``single_path_10k_s`` is loss_gain_2nd with RK4; the
+  adaptive scheme with dense output, rtol 1e-6 and 1e-4, is reported beside it);
 * ``vectorised``: P points (default 10^5) at once, one thread (per-core figure);
 * ``kernel``: the bare law kernel, rate evaluations per second, converted to point-steps per
   second with the stage count of the method (RK4: 4 per step; mixed control adds one tangent
@@ -78,20 +79,23 @@ def _bench_law(law_name: str, args, strain: float) -> tuple[dict, dict]:
     nkp = max(1, 4 * args.vsteps)
     tkp = _median_time(partial(mod.kernel_points, Pm, Y, deps, nkp), 1)
     results = {}
-    for method in ("rk4", "adaptive"):
+    for key, method, opts in (("rk4", "rk4", {}), ("adaptive", "adaptive", {}),
+                              ("adaptive_dense", "adaptive", {"dense_output": True}),
+                              ("adaptive_dense_rtol1e-4", "adaptive",
+                               {"dense_output": True, "rtol": 1e-4})):
         path = paths.drained_biaxial(strain, args.steps)
-        res = drive(card, path, method)
-        ts = _median_time(partial(drive, card, path, method), 3)
-        runs = [drive(card, path, method).run_seconds for _ in range(3)]
+        res = drive(card, path, method, **opts)
+        ts = _median_time(partial(drive, card, path, method, **opts), 3)
+        runs = [drive(card, path, method, **opts).run_seconds for _ in range(3)]
         # the same step size as the single path: the first vsteps steps of it
         vpath = paths.drained_biaxial(strain * args.vsteps / args.steps, args.vsteps)
-        vres = drive(card, vpath, method, points=P)
+        vres = drive(card, vpath, method, points=P, **opts)
         evals_per_step = res.counters["n_rhs"] / args.steps
         tan_per_step = res.counters["n_tangent"] / args.steps
         cost = max(evals_per_step + tan_per_step, 1e-300)
         kernel_steps = evals_per_s / cost
         vec_rate = P * args.vsteps / vres.run_seconds
-        results[f"{law_name}_{method}"] = {
+        results[f"{law_name}_{key}"] = {
             "single_path_s_with_python": ts,
             "single_run_s": float(np.median(runs)),
             "single_point_steps_per_s": args.steps / float(np.median(runs)),
@@ -134,6 +138,10 @@ def main() -> None:
     out["kernel_point_steps_per_s"] = lg["kernel_point_steps_per_s"]
     out["vectorised_within_2x_of_kernel"] = bool(lg["kernel_over_vectorised"] <= 2.0)
     out["single_path_10k_under_10ms"] = bool(lg["single_run_s"] < 0.010)
+    dense = results["loss_gain_2nd_adaptive_dense"]
+    out["single_path_10k_s_adaptive_dense_rtol1e-6"] = dense["single_run_s"]
+    out["single_path_10k_s_adaptive_dense_rtol1e-4"] = results[
+        "loss_gain_2nd_adaptive_dense_rtol1e-4"]["single_run_s"]
     print(json.dumps(out))
 
 

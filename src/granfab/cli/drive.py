@@ -25,6 +25,8 @@ def register(sub) -> None:
                    help="forward_euler, heun, rk4, adaptive, backward_euler, reference")
     p.add_argument("--rtol", type=float, default=None, help="tolerance (adaptive, reference)")
     p.add_argument("--steps", type=int, default=None, help="steps per segment (overrides)")
+    p.add_argument("--dense", action="store_true",
+                   help="adaptive: substeps may span path steps (rows from the dense output)")
     p.add_argument("--json", action="store_true", help="one-line JSON summary last on stdout")
     p.add_argument("--replay", metavar="CASE", help="rerun the failed step of a case file")
     p.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
@@ -93,8 +95,9 @@ def run(args) -> int:
                "first use)")
     failure = None
     try:
+        extra = {"dense_output": True} if args.dense else {}
         res = drive(card, path, args.integrator, rtol=args.rtol, steps=args.steps,
-                    case_file=str(case))
+                    case_file=str(case), **extra)
     except UnstableError as exc:
         if getattr(exc, "result", None) is None:
             raise
