@@ -183,3 +183,31 @@ def test_resume_with_another_load_path_is_refused(runs, tmp_path):
     proc = granfab("dem", "run", scene, "-o", out, "--resume", "--path", other, check=False)
     assert proc.returncode == 2 and "--path" in proc.stderr
     assert checkpoint_path(out).exists()
+
+
+def test_sigterm_closes_interrupted_and_resumes(runs, tmp_path):
+    """SIGTERM (a scheduler's kill) ends the run like Ctrl-C: exit 130, a run file marked
+    'interrupted' up to the last output, the sidecar kept; --resume completes it bitwise."""
+    scene, ref = runs
+    out = tmp_path / "term.h5"
+    side = checkpoint_path(out)
+    proc = granfab("dem", "run", scene, "-o", out, "--no-progress",
+                   stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 240
+        while not side.exists():
+            assert proc.poll() is None, proc.stderr.read().decode()[-3000:]
+            assert time.monotonic() < deadline, "no checkpoint was written"
+            time.sleep(0.005)
+        proc.terminate()
+        proc.wait(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, proc.stderr.read().decode()[-3000:]
+    with open_run(out) as r, open_run(ref) as full:
+        assert r.status is RunStatus.INTERRUPTED and r.n_outputs < full.n_outputs
+    assert side.exists()
+    granfab("dem", "run", scene, "-o", out, "--no-progress", "--resume")
+    assert run_digest(out) == run_digest(ref)
