@@ -214,3 +214,15 @@ def test_options_and_parameters_are_checked_and_documented():
     assert law.unpack_parameters(p)["beta"] == 7.0
     assert p[law.parameter_names.index("Z_cs")] == 2.5  # parameters index their own slots
     assert law.derived(p, _state(law, p))["Z"] == pytest.approx(Z0)
+
+
+def test_peer_card_holds_the_theory_magnitudes():
+    """models/cards/peer_plastic_2nd.toml carries THEORY §8.1's peer-run values."""
+    from granfab.config import load_card
+
+    law, params, y0 = load_card("models/cards/peer_plastic_2nd.toml").build()
+    pr = law.unpack_parameters(params)
+    p0 = 0.5 * (y0[3] + y0[4])
+    assert law.name == "loss_gain_plastic_2nd"
+    assert (pr["beta"], pr["Z_cs"], pr["P0"], pr["chi_g"]) == (3.1e3, 2.79, 0.67, 1.9)
+    assert pr["G0"] / p0 == pytest.approx(1700.0)
