@@ -226,3 +226,14 @@ def test_peer_card_holds_the_theory_magnitudes():
     assert law.name == "loss_gain_plastic_2nd"
     assert (pr["beta"], pr["Z_cs"], pr["P0"], pr["chi_g"]) == (3.1e3, 2.79, 0.67, 1.9)
     assert pr["G0"] / p0 == pytest.approx(1700.0)
+
+
+@pytest.mark.parametrize(("name", "base_name", "options"), LAWS)
+def test_compiled_outputs_read_the_plastic_layout(name, base_name, options):
+    law, pp, _, _ = _pair(name, base_name, options)
+    y = _state(law, pp)
+    out = np.empty(len(law.output_kernel_names))
+    assert law.output_kernel(pp, y, out) == 0
+    got = dict(zip(law.output_kernel_names, out, strict=True))
+    assert got["Z"] == pytest.approx(Z0, rel=1e-12)
+    assert got["a_c"] == pytest.approx(A_C, rel=1e-9)

@@ -19,21 +19,33 @@ that stiffness is softer than G0: this law is meant to be driven by a measured s
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
 from granfab_models import _lossgain_core as core
 from granfab_models._grid_jacobian import grid_tangent
-from granfab_models._lossgain_core import I_XMAX, T_BINS, T_FLAGS, normal_deviator
+from granfab_models._lossgain_core import (
+    I_XMAX,
+    T_BINS,
+    T_FLAGS,
+    all_finite,
+    bin_rotation,
+    normal_deviator,
+    project_bins,
+)
 from granfab_models._plastic_core import (
     PlasticMixin,
     family_params,
     plastic_dZ,
     uses_force_weight,
 )
-from granfab_models.loss_gain import LossGainLaw, _fabric, _project, grid_max_step, grid_rate
+from granfab_models.loss_gain import (
+    LossGainLaw,
+    _fabric,
+    grid_max_step,
+    grid_outputs,
+    grid_rate,
+)
 
 _OK = core._OK
 
@@ -56,11 +68,7 @@ def _plastic_bins(params, fp, y, deps, out, write):
         return _OK, abs(dZp) / Z
     p = 0.5 * (y[3] + y[4])
     dn, sxyn, _ = normal_deviator(fp, p, 0.5 * (y[3] - y[4]), y[5], ax, ay)
-    h = math.pi / K
-    cr = math.cos(2.0 * h)
-    sr = math.sin(2.0 * h)
-    c = math.cos(h)
-    s = math.sin(h)
+    c, s, cr, sr = bin_rotation(K)
     total = 0.0
     wmax = 0.0
     for k in range(K):  # sum_j z_j w_j with w ~ z/g; g <= 0 where contacts remain is invalid
@@ -73,8 +81,7 @@ def _plastic_bins(params, fp, y, deps, out, write):
             wmax = max(wmax, z / g)
         c, s = c * cr - s * sr, s * cr + c * sr
     if write:
-        c = math.cos(h)
-        s = math.sin(h)
+        c, s, cr, sr = bin_rotation(K)
         for k in range(K):
             z = y[6 + k]
             if z > 0.0:
@@ -94,11 +101,16 @@ def plastic_grid_rate(params, y, deps, dsig, stress_given, out):
     if st != _OK:
         return st
     if (int(fp[T_FLAGS]) & 8) != 0:
-        _project(out, int(fp[T_BINS]))
-    for k in range(y.shape[0]):
-        if not math.isfinite(out[k]):
-            return core._NON_FINITE
+        project_bins(out, int(fp[T_BINS]))
+    if not all_finite(out):
+        return core._NON_FINITE
     return _OK
+
+
+@njit(cache=True)
+def plastic_grid_outputs(params, y, out):
+    """The family's compiled outputs (Z, a_c, theta_c, p, q, eta) for stop events."""
+    return grid_outputs(family_params(params), y, out)
 
 
 @njit(cache=True)
@@ -134,6 +146,10 @@ class LossGainPlasticLaw(PlasticMixin, LossGainLaw):
     @property
     def rate_kernel(self):
         return plastic_grid_rate
+
+    @property
+    def output_kernel(self):
+        return plastic_grid_outputs
 
     @property
     def tangent_kernel(self):

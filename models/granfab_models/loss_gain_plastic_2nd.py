@@ -14,14 +14,12 @@ With ``plastic_weight = "uniform"`` (u = N) the fabric is left unchanged: a_c st
 
 from __future__ import annotations
 
-import math
-
 from numba import njit
 
 from granfab_models import _lossgain_core as core
 from granfab_models._arcs import _TRAP, _TRAP_C, _TRAP_S
 from granfab_models._grid_jacobian import second_order_tangent
-from granfab_models._lossgain_core import I_XMAX, normal_deviator
+from granfab_models._lossgain_core import I_XMAX, all_finite, normal_deviator
 from granfab_models._plastic_core import (
     PlasticMixin,
     family_params,
@@ -97,9 +95,8 @@ def plastic_2nd_rate(params, y, deps, dsig, stress_given, out):
     out[6] += dZp
     out[7] += dax
     out[8] += day
-    for k in range(9):
-        if not math.isfinite(out[k]):
-            return core._NON_FINITE
+    if not all_finite(out):
+        return core._NON_FINITE
     return _OK
 
 
