@@ -14,6 +14,7 @@ from granfab_dem.atomic import (
     atomic_path,
     atomic_write_text,
     remove_stale_temporaries,
+    save_figure,
     temporary_name,
 )
 from granfab_dem.errors import InputError
@@ -98,3 +99,19 @@ def test_final_file_mode_follows_umask(tmp_path):
     final = tmp_path / "card.toml"
     atomic_write_text(final, "a = 1\n")
     assert stat.S_IMODE(final.stat().st_mode) == 0o666 & ~umask
+
+
+def test_save_figure_checks_the_suffix_and_writes_atomically(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    fig = Figure()
+    fig.add_subplot().plot([0, 1], [1, 0])
+    out = save_figure(fig, tmp_path / "f.png", dpi=50)
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(InputError, match=r"unsupported figure format.*\.png") as info:
+        save_figure(fig, tmp_path / "f.xyz")
+    assert info.value.key == "--out"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.png"]

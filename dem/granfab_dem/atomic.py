@@ -28,6 +28,8 @@ Usage::
 
     atomic_write_text("card.toml", text)      # one call for small files
 
+    save_figure(fig, "fig.png", dpi=150)      # format from the suffix; bad suffix: InputError
+
 A killed process can leave a stray ``.NAME.*.tmp`` file behind; it is never mistaken for the
 result and :func:`remove_stale_temporaries` clears them.
 """
@@ -165,6 +167,30 @@ def atomic_h5(final: str | os.PathLike[str], **kwargs: Any) -> Iterator[Any]:
     with atomic_path(final) as tmp:
         with h5py.File(tmp, "w", **kwargs) as f:
             yield f
+
+
+def save_figure(fig: Any, final: str | os.PathLike[str], **savefig_kwargs: Any) -> Path:
+    """Save a matplotlib figure atomically, in the format its suffix names.
+
+    Raises:
+        InputError: the suffix is not a format the figure's canvas can write (key ``--out``,
+            allowed: the supported suffixes), or the folder does not exist.
+    """
+    from granfab_dem.errors import InputError
+
+    final = Path(final)
+    fmt = final.suffix.lstrip(".").lower()
+    supported = fig.canvas.get_supported_filetypes()
+    if fmt not in supported:
+        raise InputError(
+            "unsupported figure format",
+            key="--out",
+            value=str(final),
+            allowed=", ".join(f".{k}" for k in sorted(supported)),
+        )
+    with atomic_path(final) as tmp:
+        fig.savefig(tmp, format=fmt, **savefig_kwargs)
+    return final
 
 
 def atomic_write_bytes(final: str | os.PathLike[str], data: bytes) -> None:
