@@ -184,7 +184,7 @@ def parse_choice(enum: type[IntEnum], key: str, value, source: str | None) -> In
 
 
 # -- force PDF (granfab.theory.kernels: family 0 exponential, 1 Radjai, 2 gamma, 3 delta) ------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _family(params):
     """(theory family code, its parameter) of the selected PDF; -1 for the 'linear' family."""
     fam = int(params[T_PDF])
@@ -208,7 +208,7 @@ def pdf_cdf(params, x):
     return force_cdf(f, x, par)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def rate_p0(params):
     """Coefficient of the rate-form loss law dN/N = -P0 <-d ln T>_+ [-].
 
@@ -271,7 +271,7 @@ def gain_bracket(v, spread):
 
 
 # -- stiffness ----------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def moduli(params, Z):
     """(K, G) [Pa] and their derivatives with respect to Z: direct, or HS with beta factors.
 
@@ -304,16 +304,22 @@ def tangent(params, Z, ax, ay, D):
 
 
 @njit(cache=True)
+def _fabric_stress_rate(params, Z, ax, ay, deps):
+    """D(Z, fabric) deps with the reduced HS tangent (its own function: it allocates D)."""
+    D = np.empty((3, 3))
+    tangent(params, Z, ax, ay, D)
+    return (D[0, 0] * deps[0] + D[0, 1] * deps[1] + D[0, 2] * deps[2],
+            D[1, 0] * deps[0] + D[1, 1] * deps[1] + D[1, 2] * deps[2],
+            D[2, 0] * deps[0] + D[2, 1] * deps[1] + D[2, 2] * deps[2])
+
+
+@njit(cache=True, inline="always")
 def stress_rate_values(params, Z, ax, ay, deps, dsig, stress_given):
     """The stress rate (xx, yy, xy): given, or from the law's tangent at (Z, fabric)."""
     if stress_given:
         return dsig[0], dsig[1], dsig[2]
     if int(params[T_STIFF]) == 2:
-        D = np.empty((3, 3))
-        tangent(params, Z, ax, ay, D)
-        return (D[0, 0] * deps[0] + D[0, 1] * deps[1] + D[0, 2] * deps[2],
-                D[1, 0] * deps[0] + D[1, 1] * deps[1] + D[1, 2] * deps[2],
-                D[2, 0] * deps[0] + D[2, 1] * deps[1] + D[2, 2] * deps[2])
+        return _fabric_stress_rate(params, Z, ax, ay, deps)
     K, G, _, _ = moduli(params, Z)
     return ((K + G) * deps[0] + (K - G) * deps[1], (K - G) * deps[0] + (K + G) * deps[1],
             2.0 * G * deps[2])
@@ -329,7 +335,7 @@ def stress_rate_dZ(params, Z, deps, stress_given):
             2.0 * dG * deps[2])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def kinematics(params, y, Z, ax, ay, deps, dsig, stress_given, out):
     """Write out[0:6] (strain and stress rates); return (status, p, d, sxy, dp, dd, dsxy).
 
@@ -348,9 +354,19 @@ def kinematics(params, y, Z, ax, ay, deps, dsig, stress_given, out):
     return _OK, p, 0.5 * (y[3] - y[4]), y[5], 0.5 * (s0 + s1), 0.5 * (s0 - s1), s2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def all_finite(v):
+    """True if every entry of the 1-d array v is finite."""
     for k in range(v.shape[0]):
+        if not math.isfinite(v[k]):
+            return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def first_finite(v, n):
+    """True if the first n entries of v are finite (no slice: cheaper in a hot kernel)."""
+    for k in range(n):
         if not math.isfinite(v[k]):
             return False
     return True
@@ -370,14 +386,14 @@ def fabric_stress_outputs(y, Z, ax, ay, out):
 
 
 # -- the angular grid (bins of width pi/K on [0, pi), centres (k + 1/2) pi/K) -------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def bin_rotation(K):
     """(cos, sin) of phi = 2 theta at the first bin centre and the rotation between bins."""
     h = math.pi / K
     return math.cos(h), math.sin(h), math.cos(2.0 * h), math.sin(2.0 * h)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def bin_moments(v, K):
     """(sum, sum v cos phi, sum v sin phi) over the bins v[6:6+K]."""
     c, s, cr, sr = bin_rotation(K)
@@ -403,7 +419,7 @@ def project_bins(v, K):
 
 
 # -- closure: normal part of the deviator -------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def closure_kappa(params):
     """kappa = a_t/a_n of the closure, or -1 for the omega_n closure."""
     code = int(params[T_CLOSURE])
@@ -414,7 +430,7 @@ def closure_kappa(params):
     return 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def normal_deviator(params, p, d, sxy, ax, ay):
     """Normal part (dn, sxyn) of the deviator (d, sxy) = ((sxx - syy)/2, sxy) [Pa] and c0.
 
@@ -429,7 +445,7 @@ def normal_deviator(params, p, d, sxy, ax, ay):
     return (d + kap * c0 * ax) / (1.0 + kap), (sxy + kap * c0 * ay) / (1.0 + kap), c0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy, dax, day):
     """Rate of (dn, sxyn) for stress rate (dp, dd, dsxy) and fabric rate (dax, day)."""
     kap = closure_kappa(params)
@@ -453,7 +469,7 @@ def p0_direction(params, p0, p, d, sxy, c, s):
     return p0 * max(0.0, 1.0 - slope * (d * c + sxy * s) / p)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def gain_weights(params):
     """Gap-fabric weight coefficients: dZ_gain(theta) ~ amp (1 + wc cos phi + ws sin phi) E<v>_+.
 

@@ -45,6 +45,7 @@ from granfab_models._lossgain_core import (
     I_CHIG,
     I_LBAR,
     I_OMEGA,
+    I_P0SLOPE,
     I_PHI,
     I_R2MEAN,
     I_RHOG,
@@ -54,9 +55,9 @@ from granfab_models._lossgain_core import (
     I_THETAG,
     I_XMAX,
     T_FLAGS,
-    all_finite,
     closure_kappa,
     fabric_stress_outputs,
+    first_finite,
     gain_bracket,
     gain_weights,
     kinematics,
@@ -117,14 +118,23 @@ def _loss_moments(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay
     # an arc: Romberg on equal steps (the integrand is smooth on the closed arc)
     c = ca
     s = sa
-    for j in range(_N_ARC + 1):
-        v, _ = _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay,
-                           0.0, c, s)
-        v *= _ROMBERG[j]
-        I0 += v
-        Ic += v * c
-        Is += v * s
-        c, s = c * cs - s * ss, s * cs + c * ss
+    if params[I_P0SLOPE] == 0.0:  # the common case, written out: P(0) is the same everywhere
+        for j in range(_N_ARC + 1):
+            m = (dp + 2.0 * (ddn * c + dsxyn * s)) / (p + 2.0 * (dn * c + sxyn * s)) - depsv
+            v = _ROMBERG[j] * p0 * max(-m, 0.0) * (1.0 + ax * c + ay * s)
+            I0 += v
+            Ic += v * c
+            Is += v * s
+            c, s = c * cs - s * ss, s * cs + c * ss
+    else:
+        for j in range(_N_ARC + 1):
+            v, _ = _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay,
+                               0.0, c, s)
+            v *= _ROMBERG[j]
+            I0 += v
+            Ic += v * c
+            Is += v * s
+            c, s = c * cs - s * ss, s * cs + c * ss
     hw = _N_ARC / 2 * math.atan2(ss, cs)  # the step is 2 hw / _N_ARC
     return I0 * hw, Ic * hw, Is * hw
 
@@ -175,7 +185,7 @@ def _gain_moments(params, deps):
 @njit(cache=True)
 def check_state(y):
     """Status of a second-order state: finite, Z > 0, |a_c| < 1."""
-    if not all_finite(y[:9]):
+    if not first_finite(y, 9):
         return core._NON_FINITE
     if y[6] <= 0.0:
         return core._NEG_Z
@@ -281,7 +291,7 @@ def second_order_rate(params, y, deps, dsig, stress_given, out):
         st = _closed_form(params, flags, Z, ax, ay, p, d, sxy, dp, dd, dsxy, deps, out)
         if st != _OK:
             return st
-        return _OK if all_finite(out[:9]) else core._NON_FINITE
+        return _OK if first_finite(out, 9) else core._NON_FINITE
     G0 = 0.0
     Gc = 0.0
     Gs = 0.0
@@ -326,7 +336,7 @@ def second_order_rate(params, y, deps, dsig, stress_given, out):
     out[6] = dZ
     out[7] = (dWx - ax * dZ) / Z
     out[8] = (dWy - ay * dZ) / Z
-    return _OK if all_finite(out[:9]) else core._NON_FINITE
+    return _OK if first_finite(out, 9) else core._NON_FINITE
 
 
 @njit(cache=True)
