@@ -87,19 +87,25 @@ def _bench_law(law_name: str, args, strain: float) -> tuple[dict, dict]:
         res = drive(card, path, method, **opts)
         ts = _median_time(partial(drive, card, path, method, **opts), 3)
         runs = [drive(card, path, method, **opts).run_seconds for _ in range(3)]
-        # the same step size as the single path: the first vsteps steps of it
-        vpath = paths.drained_biaxial(strain * args.vsteps / args.steps, args.vsteps)
-        vres = drive(card, vpath, method, points=P, **opts)
+        if opts.get("dense_output"):
+            # dense output spans path steps: sweep the whole path, with fewer points
+            Pv, vsteps, vpath = max(100, P // 100), args.steps, path
+        else:  # the same step size as the single path: its first vsteps steps
+            Pv, vsteps = P, args.vsteps
+            vpath = paths.drained_biaxial(strain * vsteps / args.steps, vsteps)
+        vres = drive(card, vpath, method, points=Pv, **opts)
         evals_per_step = res.counters["n_rhs"] / args.steps
         tan_per_step = res.counters["n_tangent"] / args.steps
         cost = max(evals_per_step + tan_per_step, 1e-300)
         kernel_steps = evals_per_s / cost
-        vec_rate = P * args.vsteps / vres.run_seconds
+        vec_rate = Pv * vsteps / vres.run_seconds
         results[f"{law_name}_{key}"] = {
             "single_path_s_with_python": ts,
             "single_run_s": float(np.median(runs)),
             "single_point_steps_per_s": args.steps / float(np.median(runs)),
             "vectorised_point_steps_per_s": vec_rate,
+            "vectorised_points": Pv,
+            "vectorised_steps": vsteps,
             "kernel_point_steps_per_s": kernel_steps,
             "kernel_points_point_steps_per_s": P * nkp / tkp / cost,
             "rhs_per_step": evals_per_step,
