@@ -10,7 +10,8 @@ theta_c))``; the same rate-form loss and gain laws as ``loss_gain`` (see its doc
 the result give ``dZ`` and ``d(Z a_c e^{2i theta_c})`` (THEORY §5.1). The loss sector is the arc
 where ``dg - d eps_v g < 0`` (a single harmonic, so its ends are exact); the smooth integrand on
 it is integrated by Romberg's rule on 32 equal steps (nodes by rotation, no transcendental
-function per node), and so is the gain sector (``d eps_nn > 0``).
+function per node), while the gains (a first-harmonic driver with a first-harmonic weight) use
+the closed forms I, J, K of THEORY §5.2 (``granfab.theory.second_order``).
 With scatter (``s_f > 0`` or ``s_g > 0``) the integrand is smooth on the whole circle and the
 periodic trapezoidal rule (48 nodes) is used. Option ``integration = "closed_form"`` uses instead
 the theory engineer's closed forms (:func:`granfab.theory.second_order.second_order_rates_xy`,
@@ -33,7 +34,11 @@ from numba import njit
 from granfab.errors import InputError
 from granfab.laws import Variable
 from granfab.theory.kernels import sff_invert_kappa, sff_invert_omega
-from granfab.theory.second_order import second_order_rates_xy
+from granfab.theory.second_order import (
+    pos_part_integrals_core,
+    positive_half_width,
+    second_order_rates_xy,
+)
 from granfab_models import _lossgain_core as core
 from granfab_models._arcs import _N_ARC, _ROMBERG, _TRAP, _TRAP_C, _TRAP_S, _TWO_PI, _arc
 from granfab_models._grid_jacobian import second_order_tangent
@@ -151,35 +156,30 @@ def _gain_moments(params, deps):
     Ic = 0.0
     Is = 0.0
     spread = params[I_SG] * chi * math.sqrt(deps[0] ** 2 + deps[1] ** 2 + 2.0 * deps[2] ** 2)
-    if spread > 0.0:
-        kind = 2
-    else:  # gains where d eps_nn > 0, i.e. where -d eps_nn < 0
-        kind, ca, sa, cs, ss, _ = _arc(-0.5 * depsv, -ded, -dexy)
-    if kind == 0:
-        return 0.0, 0.0, 0.0
-    if kind == 2:  # smooth and periodic (or a trigonometric polynomial): the trapezoidal rule
-        c = 1.0
-        s = 0.0
-        for _ in range(_TRAP):
-            gm, _, _ = gain_bracket(chi * (0.5 * depsv + ded * c + dexy * s), spread)
-            v = amp * (1.0 + wc * c + ws * s) * gm
-            I0 += v
-            Ic += v * c
-            Is += v * s
-            c, s = c * _TRAP_C - s * _TRAP_S, s * _TRAP_C + c * _TRAP_S
-        w = _TWO_PI / _TRAP
-        return I0 * w, Ic * w, Is * w
-    c = ca
-    s = sa
-    for j in range(_N_ARC + 1):
-        v = _ROMBERG[j] * amp * (1.0 + wc * c + ws * s) * chi * max(
-            0.5 * depsv + ded * c + dexy * s, 0.0)
+    if spread <= 0.0:
+        # d eps_nn = A + B cos(phi - phi_e) and the weight is a first harmonic: the closed forms
+        # I, J, K of THEORY §5.2 (theory's pos_part_integrals_core), rotated to the strain frame
+        A = 0.5 * depsv
+        B = math.hypot(ded, dexy)
+        ce, se = (ded / B, dexy / B) if B > 0.0 else (1.0, 0.0)
+        a1 = wc * ce + ws * se  # the gap-fabric weight in the strain frame
+        a2 = ws * ce - wc * se
+        I, J, K = pos_part_integrals_core(A, B, a1, positive_half_width(A, B))
+        Ms = a2 * K
+        f = amp * chi
+        return f * I, f * (ce * J - se * Ms), f * (se * J + ce * Ms)
+    # with scatter the integrand is smooth and periodic: the trapezoidal rule
+    c = 1.0
+    s = 0.0
+    for _ in range(_TRAP):
+        gm, _, _ = gain_bracket(chi * (0.5 * depsv + ded * c + dexy * s), spread)
+        v = amp * (1.0 + wc * c + ws * s) * gm
         I0 += v
         Ic += v * c
         Is += v * s
-        c, s = c * cs - s * ss, s * cs + c * ss
-    hw = _N_ARC / 2 * math.atan2(ss, cs)
-    return I0 * hw, Ic * hw, Is * hw
+        c, s = c * _TRAP_C - s * _TRAP_S, s * _TRAP_C + c * _TRAP_S
+    w = _TWO_PI / _TRAP
+    return I0 * w, Ic * w, Is * w
 
 
 @njit(cache=True)
