@@ -68,11 +68,12 @@ def test_losses_lateral_gains_axial_and_symmetric(dense_run):
         edges = r.hist("theta_edges")
         eps = r.series("strain")[:, 0]
         sel = eps <= 1.0e-3 * (1 + 1e-6)
-        lost = r.hist("lost_dir")[sel].sum(axis=0)
-        gained = r.hist("gained_dir")[sel].sum(axis=0)
+        k = int(np.flatnonzero(sel)[-1])
+        lost = r.hist("lost_dir_net")[k]  # net since output 0
+        gained = r.hist("gained_dir_net")[k]
         contacts = r.hist("contacts_dir")
         snap = r.snapshot(0)
-    assert lost.sum() >= 40 and gained.sum() >= 15
+    assert lost.sum() >= 30 and gained.sum() >= 8
     c_l, s_l = _cos_sin(edges, lost)
     c_g, s_g = _cos_sin(edges, gained)
     # <cos 2 theta> = -1 for all losses along y, +1 for all gains along x; 0 if isotropic
@@ -100,14 +101,16 @@ def test_identities_on_engine_data(dense_run):
         Z, F, nc = r.series("Z"), r.series("fabric"), r.series("n_contacts")
         parts = {k: r.series(k) for k in ("fabric_e", "fabric_p", "fabric_d_gain",
                                           "fabric_d_loss")}
-        g, lo = r.series("n_gained"), r.series("n_lost")
-        assert r.series("n_lost")[-1] > 0
+        parts.update({k + "_path": r.series(k + "_path") for k in list(parts)})
+        counts = {k: r.series(k) for k in ("n_gained", "n_lost", "n_gained_path", "n_lost_path")}
+    assert counts["n_lost"][-1] > 0
     phi = (Z[:, None] / 2.0) * F
-    total = sum(parts.values())
-    assert np.max(np.abs(total - (phi - phi[0]))) < 1e-12
-    assert np.array_equal(nc - nc[0], g - lo)
-    for k in ("fabric_e", "fabric_p"):
-        assert np.max(np.abs(parts[k][:, 0] + parts[k][:, 1])) < 1e-13
+    for sfx in ("", "_path"):
+        total = sum(parts[f"fabric_{m}{sfx}"] for m in ("e", "p", "d_gain", "d_loss"))
+        assert np.max(np.abs(total - (phi - phi[0]))) < 1e-12
+        assert np.array_equal(nc - nc[0], counts["n_gained" + sfx] - counts["n_lost" + sfx])
+        for k in ("fabric_e", "fabric_p"):
+            assert np.max(np.abs(parts[k + sfx][:, 0] + parts[k + sfx][:, 1])) < 1e-13
 
 
 def test_refining_the_output_interval_keeps_dZ_and_dPhi():
@@ -131,11 +134,20 @@ def test_refining_the_output_interval_keeps_dZ_and_dPhi():
             out_c, _ = coarse.record(cs, x, sim.H)
         sim.mark_output()
     parts = ("fabric_e", "fabric_p", "fabric_d_gain", "fabric_d_loss")
-    tot_f = sum(out_f[p] for p in parts)
-    tot_c = sum(out_c[p] for p in parts)
-    assert out_f["n_lost"] > 0
-    assert np.max(np.abs(tot_f - tot_c)) < 1e-13
-    assert out_f["Z"] == out_c["Z"]
-    assert out_f["n_gained"] - out_f["n_lost"] == out_c["n_gained"] - out_c["n_lost"]
-    # the gross halves may only grow with refinement (events undone inside a coarse interval)
-    assert out_f["n_lost"] >= out_c["n_lost"] and out_f["n_gained"] >= out_c["n_gained"]
+    assert out_f["n_lost"] > 0 and out_f["Z"] == out_c["Z"]
+    for sfx in ("", "_path"):
+        tot_f = sum(out_f[p + sfx] for p in parts)
+        tot_c = sum(out_c[p + sfx] for p in parts)
+        assert np.max(np.abs(tot_f - tot_c)) < 1e-13
+        assert (out_f["n_gained" + sfx] - out_f["n_lost" + sfx]
+                == out_c["n_gained" + sfx] - out_c["n_lost" + sfx])
+    # net: nothing depends on the interval but the e/p split (slip seen per interval)
+    for k in ("n_gained", "n_lost"):
+        assert out_f[k] == out_c[k]
+    for k in ("fabric_d_gain", "fabric_d_loss"):
+        assert np.array_equal(out_f[k], out_c[k])
+    assert np.allclose(out_f["fabric_e"] + out_f["fabric_p"], out_c["fabric_e"] + out_c["fabric_p"],
+                       atol=1e-14)
+    # path counts only grow with refinement (breaks and re-formations inside a coarse interval)
+    assert out_f["n_lost_path"] >= out_c["n_lost_path"] >= out_c["n_lost"]
+    assert out_f["n_gained_path"] >= out_c["n_gained_path"] >= out_c["n_gained"]

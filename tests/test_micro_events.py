@@ -40,16 +40,21 @@ def test_split_sums_exactly_and_counts_match(seed):
         s, h = rec.record(cs, x, H)
         phi = micro.extensive_fabric(cs, n)
         phi0 = phi if phi0 is None else phi0
-        parts = s["fabric_e"] + s["fabric_p"] + s["fabric_d_gain"] + s["fabric_d_loss"]
-        assert np.max(np.abs(parts - (phi - phi0))) < 1e-13
-        assert s["n_gained"] - s["n_lost"] == cs.n - states[0][0].n
-        # e and p never change Z: both parts are traceless
-        assert abs(s["fabric_e"][0] + s["fabric_e"][1]) < 1e-13
-        assert abs(s["fabric_p"][0] + s["fabric_p"][1]) < 1e-13
         dZ = s["Z"] - 2.0 * states[0][0].n / n
-        assert dZ == pytest.approx(2.0 * (s["n_gained"] - s["n_lost"]) / n, abs=1e-14)
-        assert dZ == pytest.approx(2.0 * (parts[0] + parts[1]), abs=1e-13)
-        assert h["gained_dir"].sum() <= s["n_gained"] + s["n_chatter"] + 1e-9
+        for sfx in ("", "_path"):  # net and path bookkeeping
+            parts = sum(s[f"fabric_{m}{sfx}"] for m in ("e", "p", "d_gain", "d_loss"))
+            assert np.max(np.abs(parts - (phi - phi0))) < 1e-13
+            assert s[f"n_gained{sfx}"] - s[f"n_lost{sfx}"] == cs.n - states[0][0].n
+            # e and p never change Z: both parts are traceless
+            assert abs(s[f"fabric_e{sfx}"][0] + s[f"fabric_e{sfx}"][1]) < 1e-13
+            assert abs(s[f"fabric_p{sfx}"][0] + s[f"fabric_p{sfx}"][1]) < 1e-13
+            d_n = s[f"n_gained{sfx}"] - s[f"n_lost{sfx}"]
+            assert dZ == pytest.approx(2.0 * d_n / n, abs=1e-14)
+            assert dZ == pytest.approx(2.0 * (parts[0] + parts[1]), abs=1e-13)
+        assert h["gained_dir_net"].sum() == s["n_gained"] and h["lost_dir_net"].sum() == (
+            s["n_lost"])
+        # a path count includes every re-formation, so it is never below the net count
+        assert s["n_lost_path"] >= s["n_lost"] and s["n_gained_path"] >= s["n_gained"]
     # the trajectory does have events of every kind, so the checks above were not vacuous
     assert s["n_gained"] > 10 and s["n_lost"] > 10
     assert np.abs(s["fabric_p"]).max() > 0 and np.abs(s["fabric_e"]).max() > 0
@@ -132,18 +137,27 @@ def test_chatter_is_taken_back_and_refinement_changes_nothing():
     fine = _run(r, states, chatter_gap=1e-3)
     coarse = _run(r, states[::2], chatter_gap=1e-3)
     raw = _run(r, states, chatter_gap=0.0)
-    assert raw["n_lost"] == 1 and raw["n_gained"] == 1  # without hysteresis: counted
-    assert fine["n_lost"] == 0 and fine["n_gained"] == 0 and fine["n_chatter"] == 1
-    for k in ("n_gained", "n_lost"):
-        assert fine[k] == coarse[k]
-    for k in ("fabric_d_gain", "fabric_d_loss", "fabric_e", "fabric_p"):
-        assert np.allclose(fine[k], coarse[k], atol=1e-15)
-    # a real separation (gap beyond h_tol) is a loss and a gain, whatever the interval
+    # path counts without hysteresis see the flicker as a loss and a gain
+    assert raw["n_lost_path"] == 1 and raw["n_gained_path"] == 1
+    assert fine["n_lost_path"] == 0 and fine["n_gained_path"] == 0 and fine["n_chatter"] == 1
+    for sfx in ("", "_path"):
+        for k in ("n_gained", "n_lost"):
+            assert fine[k + sfx] == coarse[k + sfx] == 0
+        for k in ("fabric_d_gain", "fabric_d_loss", "fabric_e", "fabric_p"):
+            assert np.allclose(fine[k + sfx], coarse[k + sfx], atol=1e-15)
+    # net counts never see it, with or without hysteresis
+    assert raw["n_lost"] == 0 and raw["n_gained"] == 0
+    # a real separation (gap beyond h_tol) is a path loss and gain; net, nothing changed
     r, states = _pair_states([-1e-3, -1e-3, 0.05, -1e-3])
     s = _run(r, states, chatter_gap=1e-3)
-    assert s["n_lost"] == 1 and s["n_gained"] == 1 and s["n_chatter"] == 0
-    assert s["fabric_d_loss"][0] == pytest.approx(-1.0 / 3) and s["fabric_d_gain"][0] == (
-        pytest.approx(1.0 / 3))
+    assert s["n_lost_path"] == 1 and s["n_gained_path"] == 1 and s["n_chatter"] == 0
+    assert s["fabric_d_loss_path"][0] == pytest.approx(-1.0 / 3)
+    assert s["fabric_d_gain_path"][0] == pytest.approx(1.0 / 3)
+    assert s["n_lost"] == 0 and np.allclose(s["fabric_d_loss"], 0.0)
+    # a loss that lasts is one net loss, by the normal at output 0
+    r, states = _pair_states([-1e-3, -1e-3, 0.05, 0.05])
+    s = _run(r, states, chatter_gap=1e-3)
+    assert s["n_lost"] == 1 and s["fabric_d_loss"][0] == pytest.approx(-1.0 / 3)
 
 
 def test_recorder_state_round_trip_continues_bitwise():

@@ -36,8 +36,12 @@ def test_run_file_identities(run_file):
         assert np.array_equal(r.hist("contacts_dir").sum(axis=1), nc)
         lost = r.hist("lost_dir")
         assert lost[0].sum() == 0 and lost[1:].sum() > 0
-        # every recorded loss is in the histogram of its interval (no chatter in this run)
-        assert lost.sum() == r.series("n_lost")[-1] + r.series("n_chatter")[-1]
+        # every path loss is in the histogram of its interval (taken-back ones included)
+        assert lost.sum() == r.series("n_lost_path")[-1] + r.series("n_chatter")[-1]
+        assert np.array_equal(r.hist("lost_dir_net").sum(axis=1), r.series("n_lost"))
+        for sfx in ("", "_path"):
+            parts = sum(r.series(f"fabric_{m}{sfx}") for m in ("e", "p", "d_gain", "d_loss"))
+            assert np.max(np.abs(parts - (phi - phi[0]))) < 1e-12
         assert r.hist("force_pdf").shape[1] == len(r.hist("force_edges")) - 1
         assert np.all(np.isfinite(r.series("force_p0")))
 

@@ -19,12 +19,19 @@ Two contact sets ``prev`` (output k) and ``cur`` (output k+1) are diffed on thei
   and ``dZ = 2 tr dPhi = 2 (|G| - |L|) / N_p``; e and p are traceless (unit normals), so they
   never change ``Z``.
 
-Chatter (THEORY.md §2.5) is handled by the stateful :class:`ChatterFilter`: a lost contact whose
-gap at the output where it is first missing is below ``h_tol`` is *pending*; if the same key is
-back at a later output while every gap seen in between stayed below ``h_tol``, the loss is taken
-back (its ``-nn`` returns from the loss part) and the contact counts as persisting from its
-normal at the loss to its normal now. The cumulative parts still sum exactly to the change of
-``Phi`` and ``n_gained - n_lost`` to the change of ``N_c`` at every output.
+Two bookkeepings are offered (THEORY.md §2.5 "net vs gross"). :class:`NetTracker` diffs every
+output against output 0 (net, independent of the output interval). :func:`interval_events`
+diffs consecutive outputs; summed along the path these *path* counts approach the gross event
+counts as the interval shrinks (every break and re-formation seen at an output counts). Both
+give the same ``Phi(k) - Phi(0)`` and ``N_c(k) - N_c(0)`` exactly.
+
+Chatter (THEORY.md §2.5) in the path counts is handled by the stateful
+:class:`ChatterFilter`: a lost contact whose gap at the output where it is first missing is
+below ``h_tol`` is *pending*; if the same key is back at a later output while every gap seen in
+between stayed below ``h_tol``, the loss is taken back (its ``-nn`` returns from the loss part)
+and the contact counts as persisting from its normal at the loss to its normal now. The
+cumulative path parts still sum exactly to the change of ``Phi`` and ``n_gained - n_lost`` to
+the change of ``N_c`` at every output.
 """
 
 from __future__ import annotations
@@ -276,3 +283,48 @@ def interval_events(
         genuine,
         split,
     )
+
+
+class NetSplit(NamedTuple):
+    """Split of ``Phi(k) - Phi(0)`` against the contact set of output 0 (Voigt (3,) parts)."""
+
+    dphi_e: np.ndarray
+    dphi_p: np.ndarray
+    dphi_gain: np.ndarray
+    dphi_loss: np.ndarray
+    lost: np.ndarray  # rows of the output-0 set absent now
+    gained: np.ndarray  # rows of the current set absent at output 0
+
+
+class NetTracker:
+    """Net (snapshot-to-output-0) bookkeeping: ``L = C_0 \\ C_k``, ``G = C_k \\ C_0``.
+
+    Unlike a sum of interval diffs, this does not depend on the output interval: a contact that
+    breaks and re-forms between two outputs, or flickers at an output point, leaves no trace. A
+    persisting contact (in ``C_0`` and ``C_k``) is class p when it has slid in any interval
+    since output 0 at which it was present at both ends (sticky flag) or when its normal now is
+    turned from its normal at output 0 by more than the rolling bound; class e otherwise.
+    """
+
+    def __init__(self, first: ContactSet, n_particles: int) -> None:
+        self.first = first
+        self.inv = 1.0 / float(n_particles)
+        self.slid = np.zeros(first.n, dtype=bool)
+        self.nn0 = nn_voigt(first.normal)
+
+    def update(self, cur: ContactSet, *, mu: float, k_t: float | None, c_r: float) -> NetSplit:
+        """Mark slips seen in ``cur`` and return the net split of ``cur`` against output 0."""
+        d = diff_keys(self.first.key, cur.key)
+        po, pc = d.persist_prev, d.persist_cur
+        self.slid[po] |= cur.slip[pc] > 0.0
+        f = self.first
+        blen = np.hypot(cur.branch[pc, 0], cur.branch[pc, 1])
+        rolled = rolling_mask(f.normal[po], cur.normal[pc], f.fn_elastic[po],
+                              cur.fn_elastic[pc], blen, mu=mu, k_t=k_t, c_r=c_r)
+        plastic = self.slid[po] | rolled
+        change = nn_voigt(cur.normal[pc]) - self.nn0[po]
+        return NetSplit(
+            change[~plastic].sum(axis=0) * self.inv, change[plastic].sum(axis=0) * self.inv,
+            nn_voigt(cur.normal[d.gained]).sum(axis=0) * self.inv,
+            -self.nn0[d.lost].sum(axis=0) * self.inv, d.lost, d.gained,
+        )

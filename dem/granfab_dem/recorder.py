@@ -13,10 +13,19 @@ Usage (the engine)::
     series, hist = rec.record(cs, positions, H)     # at each output point
     writer.append(series | engine_series, hist)
 
-Cumulative series (``n_gained``, ``n_lost``, ``fabric_e`` ...) are zero at the first output
-point and then hold the change since it; interval histograms (``gained_dir``, ``lost_dir``,
-``dfn_*``, ``force_at_loss``, ``gap_at_gain``) refer to the interval ending at the current point
-and are zero at the first.
+Two bookkeepings of losses and gains (THEORY.md §2.5, :mod:`granfab_dem.events`):
+
+* **net** (``n_gained``, ``n_lost``, ``fabric_e``, ``fabric_p``, ``fabric_d_gain``,
+  ``fabric_d_loss``, ``*_rattler``; hist ``gained_dir_net``, ``lost_dir_net``): the contact set
+  now against the one of output 0. Independent of the output interval.
+* **path** (the same names with ``_path``, ``n_chatter``; hist ``gained_dir``, ``lost_dir``,
+  ``force_at_loss``, ``gap_at_gain``, ``dfn_*``): consecutive output points diffed and summed
+  along the path, with the chatter take-back. Breaks and re-formations seen at output points
+  count, so these grow as the output interval shrinks, towards the gross event counts.
+
+Both sets of four fabric parts sum to ``Phi(k) - Phi(0)`` and both count differences equal
+``N_c(k) - N_c(0)``, exactly. Series are zero at the first output point; interval histograms
+refer to the interval ending at the current point and are zero at the first.
 """
 
 from __future__ import annotations
@@ -28,19 +37,22 @@ from granfab_dem import distributions as dist
 from granfab_dem import micro
 from granfab_dem.contactset import ContactSet
 from granfab_dem.errors import InputError
-from granfab_dem.events import ChatterFilter, interval_events, min_image_gaps
+from granfab_dem.events import ChatterFilter, NetTracker, interval_events, min_image_gaps
 
 #: Series names the recorder returns (DESIGN.md §4 plus the extras documented in docs/dem.md).
 SERIES_NAMES = (
     "stress", "stress_n", "stress_t", "p", "q", "solid_fraction", "n_contacts", "Z", "Z_m",
     "n_rattlers", "fabric", "a_c", "theta_c", "f0", "a_n", "theta_n", "a_t", "theta_t", "omega_n",
     "mean_branch", "sliding_fraction", "plastic_fraction", "n_gained", "n_lost",
-    "n_gained_rattler", "n_lost_rattler", "n_chatter", "fabric_e", "fabric_p", "fabric_d_gain",
-    "fabric_d_loss", "force_p0", "force_p0_lo", "force_p0_hi", "gap_rho0", "gap_rho0_lo",
+    "n_gained_rattler", "n_lost_rattler", "fabric_e", "fabric_p", "fabric_d_gain",
+    "fabric_d_loss", "n_gained_path", "n_lost_path", "n_gained_path_rattler",
+    "n_lost_path_rattler", "n_chatter", "fabric_e_path", "fabric_p_path", "fabric_d_gain_path",
+    "fabric_d_loss_path", "force_p0", "force_p0_lo", "force_p0_hi", "gap_rho0", "gap_rho0_lo",
     "gap_rho0_hi",
 )
 HIST_NAMES = (
-    "contacts_dir", "gained_dir", "lost_dir", "neighbours_dir", "force_pdf", "gap_pdf",
+    "contacts_dir", "gained_dir", "lost_dir", "gained_dir_net", "lost_dir_net",
+    "neighbours_dir", "force_pdf", "gap_pdf",
     "dfn_mean_dir", "dfn_std_dir", "force_at_loss", "gap_at_gain", "force_p0_dir",
 )
 
@@ -108,11 +120,13 @@ class MicroRecorder:
         self._prev_rattler = None
         self._prev_fn_bin = None
         self._chatter = ChatterFilter()
-        self._cum = {k: np.zeros(3) for k in ("fabric_e", "fabric_p", "fabric_d_gain",
-                                               "fabric_d_loss")}
-        self._counts = {k: 0 for k in ("n_gained", "n_lost", "n_gained_rattler",
-                                       "n_lost_rattler", "n_chatter")}
+        self._cum = {k: np.zeros(3) for k in ("fabric_e_path", "fabric_p_path",
+                                               "fabric_d_gain_path", "fabric_d_loss_path")}
+        self._counts = {k: 0 for k in ("n_gained_path", "n_lost_path", "n_gained_path_rattler",
+                                       "n_lost_path_rattler", "n_chatter")}
         self._gross = [0, 0]
+        self._net: NetTracker | None = None
+        self._rattler0 = None
 
     def state_dict(self) -> tuple[dict, dict]:
         """What survives between output points, for an exact restart: (arrays, JSON attrs)."""
@@ -126,6 +140,10 @@ class MicroRecorder:
             arrays["chatter_" + name] = getattr(self._chatter, name)
         for name, value in self._cum.items():
             arrays["cum_" + name] = value
+        if self._net is not None:
+            for name, value in self._net.first._asdict().items():
+                arrays["net0_" + name] = np.asarray(value)
+            arrays.update(net_slid=self._net.slid, net_rattler0=self._rattler0)
         attrs = {"has_prev": self._prev is not None, "counts": dict(self._counts),
                  "gross": list(self._gross)}
         return {k: np.array(v, copy=True) for k, v in arrays.items()}, attrs
@@ -145,6 +163,11 @@ class MicroRecorder:
             self._cum[name] = np.array(arrays["cum_" + name])
         self._counts = {k: int(v) for k, v in attrs["counts"].items()}
         self._gross = [int(v) for v in attrs["gross"]]
+        if "net_slid" in arrays:
+            first = ContactSet(*[np.array(arrays["net0_" + f]) for f in ContactSet._fields])
+            self._net = NetTracker(first, self.n_particles)
+            self._net.slid = np.array(arrays["net_slid"])
+            self._rattler0 = np.array(arrays["net_rattler0"])
 
     def edges(self) -> dict:
         """Fixed ``/hist/`` edges: ``theta_edges`` (B+1), ``force_edges``, ``gap_edges``."""
@@ -163,7 +186,7 @@ class MicroRecorder:
             H: (2, 2) cell matrix [m]; the area is ``det H``.
             n_made, n_broken: optional gross (per-step event) counts of contacts made and
                 broken since the previous output, from the engine; accumulated into the series
-                ``n_made_gross`` and ``n_broken_gross``.
+                ``n_made_steps`` and ``n_broken_steps``.
 
         Returns:
             ``(series, hist)`` dicts keyed by run-file names (:data:`SERIES_NAMES`,
@@ -218,11 +241,12 @@ class MicroRecorder:
         series["plastic_fraction"] = plastic_fraction
         series.update({k: v.copy() for k, v in self._cum.items()})
         series.update(self._counts)
+        self._record_net(cs, rattler, series, hist)
         if n_made is not None or n_broken is not None:
             if self._prev is not None:
                 self._gross[0] += int(n_made or 0)
                 self._gross[1] += int(n_broken or 0)
-            series.update(n_made_gross=self._gross[0], n_broken_gross=self._gross[1])
+            series.update(n_made_steps=self._gross[0], n_broken_steps=self._gross[1])
 
         self._prev = cs
         self._prev_positions = positions
@@ -231,6 +255,25 @@ class MicroRecorder:
         fe_mean, _ = dirn.direction_mean_std(theta, cs.fn_elastic, B)
         self._prev_fn_bin = fe_mean
         return series, hist
+
+    def _record_net(self, cs, rattler, series, hist) -> None:
+        """Net bookkeeping against output 0 (module docstring)."""
+        if self._net is None:
+            self._net = NetTracker(cs, self.n_particles)
+            self._rattler0 = rattler
+        ns = self._net.update(cs, mu=self.mu, k_t=self.k_t, c_r=self.c_r)
+        first = self._net.first
+        rat = self._rattler0 | rattler
+        series.update(
+            fabric_e=ns.dphi_e, fabric_p=ns.dphi_p, fabric_d_gain=ns.dphi_gain,
+            fabric_d_loss=ns.dphi_loss, n_gained=int(ns.gained.size), n_lost=int(ns.lost.size),
+            n_gained_rattler=int(np.count_nonzero(rat[cs.i[ns.gained]] | rat[cs.j[ns.gained]])),
+            n_lost_rattler=int(np.count_nonzero(rat[first.i[ns.lost]] | rat[first.j[ns.lost]])),
+        )
+        hist["gained_dir_net"] = dirn.direction_counts(micro.fold_angle(cs.normal[ns.gained]),
+                                                       self.n_bins)
+        hist["lost_dir_net"] = dirn.direction_counts(micro.fold_angle(first.normal[ns.lost]),
+                                                     self.n_bins)
 
     def _interval(self, cs, positions, H, rattler):
         """Events and interval histograms between the stored output point and ``cs``."""
@@ -241,19 +284,19 @@ class MicroRecorder:
             prev, cs, self.n_particles, self._chatter, positions, self.radii, H,
             h_tol=self.chatter_gap * overlap, mu=self.mu, k_t=self.k_t, c_r=self.c_r,
         )
-        self._cum["fabric_e"] += ev.dphi_e
-        self._cum["fabric_p"] += ev.dphi_p
-        self._cum["fabric_d_gain"] += ev.dphi_gain
-        self._cum["fabric_d_loss"] += ev.dphi_loss
+        self._cum["fabric_e_path"] += ev.dphi_e
+        self._cum["fabric_p_path"] += ev.dphi_p
+        self._cum["fabric_d_gain_path"] += ev.dphi_gain
+        self._cum["fabric_d_loss_path"] += ev.dphi_loss
         rat = self._prev_rattler | rattler
         lost, gained = ev.lost, ev.gained
-        self._counts["n_gained"] += ev.d_gained
-        self._counts["n_lost"] += ev.d_lost
+        self._counts["n_gained_path"] += ev.d_gained
+        self._counts["n_lost_path"] += ev.d_lost
         self._counts["n_chatter"] += ev.n_chatter
-        self._counts["n_gained_rattler"] += int(np.count_nonzero(rat[cs.i[gained]]
-                                                                 | rat[cs.j[gained]]))
-        self._counts["n_lost_rattler"] += int(np.count_nonzero(rat[prev.i[lost]]
-                                                               | rat[prev.j[lost]]))
+        self._counts["n_gained_path_rattler"] += int(np.count_nonzero(rat[cs.i[gained]]
+                                                                      | rat[cs.j[gained]]))
+        self._counts["n_lost_path_rattler"] += int(np.count_nonzero(rat[prev.i[lost]]
+                                                                    | rat[prev.j[lost]]))
 
         th_lost = micro.fold_angle(prev.normal[lost])
         th_gain = micro.fold_angle(cs.normal[gained])
