@@ -62,6 +62,9 @@ def test_show_cli_writes_a_picture(run_file, tmp_path):
     info = show_run(run_file, 0.0, 0.016, tmp_path / "b.png")
     assert (info["from"], info["to"]) == (0, 8)
     with open_run(run_file) as r:
-        assert np.array_equal(info["lost_dir"], r.hist("lost_dir")[1:9].sum(axis=0))
+        assert np.array_equal(info["lost_path"], r.hist("lost_dir")[1:9].sum(axis=0))
+        # net A -> B with A = output 0 is what the recorder's net rose says at B
+        assert np.array_equal(info["lost_dir"], r.hist("lost_dir_net")[8])
+        assert np.array_equal(info["gained_dir"], r.hist("gained_dir_net")[8])
     with pytest.raises(InputError):
         show_run(run_file, 0.0, 0.0001, tmp_path / "c.png")

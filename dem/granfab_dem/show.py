@@ -8,8 +8,9 @@
   (present at A, absent at B, drawn at B's positions) and contacts gained (absent at A, present
   at B) in two colours;
 * right: polar histograms (mirrored to a full rose, they are pi-periodic) of the contacts at B
-  and of the losses and gains between the two output points, summed from the per-interval
-  ``/hist/lost_dir`` and ``gained_dir`` rows (so events that a snapshot diff would miss count).
+  and of the net losses (normal at A) and gains (normal at B) between the two snapshots, the
+  ones drawn on the left; an outline adds the path counts, summed from the per-interval
+  ``/hist/lost_dir`` and ``gained_dir`` rows (breaks and re-formations seen at output points).
 
 matplotlib is imported lazily with the Agg backend; the figure is written atomically.
 :func:`register_show` adds ``granfab dem show RUN.h5 --from A --to B -o FIG.png`` to the ``dem``
@@ -96,6 +97,13 @@ def _rose(ax, edges, counts, colour, title):
     ax.tick_params(axis="y", labelsize=6, colors="0.35")
 
 
+def _outline(ax, edges, counts, colour):
+    """Step outline of a pi-periodic histogram on a polar axes (mirrored)."""
+    th = np.concatenate([edges, edges[1:] + np.pi])
+    c = np.concatenate([counts, counts])
+    ax.step(th, np.concatenate([c, c[:1]]), where="post", color=colour, lw=0.8, alpha=0.7)
+
+
 def draw_packing(ax, snap, lost_pairs, gained_pairs, *, max_width: float = 3.0):
     """Disks, force chains (width ~ f_n/<f_n>), lost and gained contacts on one axes."""
     from matplotlib.collections import EllipseCollection, LineCollection, PolyCollection
@@ -150,27 +158,28 @@ def show_run(run_path, a: float, b: float, out, *, dpi: int = 150) -> dict:
         snap_a, snap_b = run.snapshot(ka), run.snapshot(kb)
         edges = np.asarray(run.hist("theta_edges"))
         has_events = {"lost_dir", "gained_dir"} <= set(run.hist_names)
-        lost_dir = (np.asarray(run.hist("lost_dir"))[ka + 1: kb + 1].sum(axis=0)
-                    if has_events else None)
-        gained_dir = (np.asarray(run.hist("gained_dir"))[ka + 1: kb + 1].sum(axis=0)
-                      if has_events else None)
+        lost_path = (np.asarray(run.hist("lost_dir"))[ka + 1: kb + 1].sum(axis=0)
+                     if has_events else None)
+        gained_path = (np.asarray(run.hist("gained_dir"))[ka + 1: kb + 1].sum(axis=0)
+                       if has_events else None)
         contacts_dir = np.asarray(run.hist("contacts_dir"))[kb]
         Z = np.asarray(run.series("Z")) if "Z" in run.series_names else None
     lost, gained = snapshot_changes(snap_a, snap_b)
     lost_pairs = np.asarray(snap_a["contacts"])[lost]
     gained_pairs = np.asarray(snap_b["contacts"])[gained]
-    if lost_dir is None:  # no event histograms: fall back on the snapshot diff
-        from granfab_dem.directional import direction_counts
-        from granfab_dem.micro import fold_angle
 
-        def _dirs(snap, pairs):
-            seg, _ = _segments(snap, pairs)
-            d = seg[:, 1] - seg[:, 0]
-            return direction_counts(fold_angle(d / np.hypot(d[:, 0], d[:, 1])[:, None]),
-                                    len(edges) - 1)
+    from granfab_dem.directional import direction_counts
+    from granfab_dem.micro import fold_angle
 
-        lost_dir = _dirs(snap_b, lost_pairs)
-        gained_dir = _dirs(snap_b, gained_pairs)
+    def _dirs(snap, pairs):
+        seg, _ = _segments(snap, pairs)
+        d = seg[:, 1] - seg[:, 0]
+        return direction_counts(fold_angle(d / np.hypot(d[:, 0], d[:, 1])[:, None]),
+                                len(edges) - 1)
+
+    # net A -> B, as drawn: losses by their normal at A, gains by their normal at B
+    lost_dir = _dirs(snap_a, lost_pairs)
+    gained_dir = _dirs(snap_b, gained_pairs)
 
     fig = plt.figure(figsize=(11.5, 8.0))
     grid = fig.add_gridspec(3, 2, width_ratios=[3.0, 1.0], hspace=0.5, wspace=0.02)
@@ -190,16 +199,21 @@ def show_run(run_path, a: float, b: float, out, *, dpi: int = 150) -> dict:
     ], loc="upper left", bbox_to_anchor=(0.0, -0.005), ncol=3, fontsize=8, frameon=False)
     _rose(fig.add_subplot(grid[0, 1], projection="polar"), edges, contacts_dir, "0.45",
           f"contacts at B ({int(contacts_dir.sum())})")
-    _rose(fig.add_subplot(grid[1, 1], projection="polar"), edges, lost_dir, LOST_COLOUR,
-          f"losses A->B, per interval ({int(lost_dir.sum())})")
-    _rose(fig.add_subplot(grid[2, 1], projection="polar"), edges, gained_dir, GAINED_COLOUR,
-          f"gains A->B, per interval ({int(gained_dir.sum())})")
+    for row, net, path, colour, what in ((1, lost_dir, lost_path, LOST_COLOUR, "losses"),
+                                         (2, gained_dir, gained_path, GAINED_COLOUR, "gains")):
+        rax = fig.add_subplot(grid[row, 1], projection="polar")
+        title = f"{what} A->B: net {int(net.sum())}"
+        if path is not None:
+            title += f", path {int(path.sum())} (outline)"
+            _outline(rax, edges, path, colour)
+        _rose(rax, edges, net, colour, title)
     out = Path(out)
     with atomic_path(out) as tmp:
         fig.savefig(tmp, format=out.suffix.lstrip(".") or "png", dpi=dpi, bbox_inches="tight")
     plt.close(fig)
     return {"from": ka, "to": kb, "n_lost": int(len(lost)), "n_gained": int(len(gained)),
-            "lost_dir": lost_dir, "gained_dir": gained_dir}
+            "lost_dir": lost_dir, "gained_dir": gained_dir, "lost_path": lost_path,
+            "gained_path": gained_path}
 
 
 def register_show(dem_sub):
