@@ -26,6 +26,7 @@ import time
 from pathlib import Path
 
 import h5py
+import numpy as np
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
@@ -114,7 +115,8 @@ def plot(out: Path = FIGURE) -> None:
             (axes[0, 1], -ev, "volumetric strain -eps_v (dilation +)"),
             (axes[0, 2], s["Z"], "Z (solid) and Z_m (dashed)"),
             (axes[1, 0], s["a_c"], "a_c (solid), a_n (dashed), a_t (dotted)"),
-            (axes[1, 1], s["n_lost"], "cumulative losses (solid), gains (dashed)"),
+            (axes[1, 1], s["n_lost"], "net losses (solid), gains (dashed) since 0;\n"
+             "path losses (dotted)"),
             (axes[1, 2], s["sliding_fraction"], "sliding fraction (solid), P(0) (dashed)"),
         ]
         for ax, y, title in panels:
@@ -124,6 +126,7 @@ def plot(out: Path = FIGURE) -> None:
         axes[1, 0].plot(e[m], s["a_n"][m], "--", color=colour)
         axes[1, 0].plot(e[m], s["a_t"][m], ":", color=colour)
         axes[1, 1].plot(e[m], s["n_gained"][m], "--", color=colour)
+        axes[1, 1].plot(e[m], s["n_lost_path"][m], ":", color=colour, lw=0.8)
         axes[1, 2].plot(e[m], s["force_p0"][m], "--", color=colour, lw=0.8)
     for ax in axes.flat:
         ax.set_xscale("log")
@@ -142,13 +145,45 @@ def plot(out: Path = FIGURE) -> None:
         print(f"wrote {SHOW_FIGURE}")
 
 
+def table(strains=(0.0, 1e-4, 2e-4, 1e-3, 2e-3, 1e-2)) -> str:
+    """Markdown table of the main quantities of both runs at a few axial strains."""
+    from granfab_dem.runreader import open_run
+
+    rows = ["| run | eps_xx | eta | eps_v | Z | Z_m | a_c | a_n | a_t | omega_n | P(0) [95 %] "
+            "| net lost / gained | path lost / gained | sliding |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name in NAMES:
+        path = HERE / f"{name}.h5"
+        if not path.exists():
+            continue
+        with open_run(path) as r:
+            s = {k: r.series(k) for k in r.series_names}
+        e = s["strain"][:, 0]
+        for want in strains:
+            k = int(np.argmin(np.abs(e - want)))
+            rows.append(
+                f"| {name.split('_')[1]} | {e[k]:.2g} | {s['q'][k] / s['p'][k]:.3f} "
+                f"| {s['strain'][k, 0] + s['strain'][k, 1]:.2e} | {s['Z'][k]:.3f} "
+                f"| {s['Z_m'][k]:.3f} | {s['a_c'][k]:.3f} | {s['a_n'][k]:.3f} "
+                f"| {s['a_t'][k]:.3f} | {s['omega_n'][k]:.2f} | {s['force_p0'][k]:.2f} "
+                f"[{s['force_p0_lo'][k]:.2f}, {s['force_p0_hi'][k]:.2f}] "
+                f"| {s['n_lost'][k]} / {s['n_gained'][k]} "
+                f"| {s['n_lost_path'][k]} / {s['n_gained_path'][k]} "
+                f"| {s['sliding_fraction'][k]:.3f} |")
+    return "\n".join(rows)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description="make the bundled reference runs")
     ap.add_argument("--figure", action="store_true", help="only redraw the figure")
+    ap.add_argument("--table", action="store_true", help="only print the table of docs")
     ap.add_argument("--only", choices=NAMES, help="make only this run")
     ap.add_argument("--finish", metavar="RAW.h5", help="only repack this finished raw run "
                     "(with --only NAME)")
     args = ap.parse_args()
+    if args.table:
+        print(table())
+        return
     if args.finish:
         finish(Path(args.finish), args.only)
     elif not args.figure:
