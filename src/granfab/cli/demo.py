@@ -113,10 +113,16 @@ def run(args) -> int:
     summary["picture"] = str(out / "contacts.png")
     show_run(run_file, 0.0, float(eps[k3]), out / "contacts.png")
 
-    _say("3/6 calibrating loss_gain_2nd on the run (P0 and chi_g fitted up to 2e-4)")
+    _say("3/6 calibrating loss_gain_2nd on the run (P0 and chi_g fitted up to 2e-4) and "
+         "loss_gain_plastic_2nd (beta too, up to 1e-3)")
     cal = calibrate(run_file, law="loss_gain_2nd")
     cal.write(out / "card.toml")
     summary["calibration"] = dict(cal.diagnostics)
+    # THEORY §8.1 candidate: plus a plastic relaxation of Z (beta fitted up to 1e-3, Z_cs from
+    # the friction table of granfab.compare.calibrate, docs/plastic.md)
+    cal_p = calibrate(run_file, law="loss_gain_plastic_2nd")
+    cal_p.write(out / "card_plastic.toml")
+    summary["calibration_plastic"] = dict(cal_p.diagnostics)
 
     _say("4/6 driving the card along the measured path")
     law = get_law(cal.law, **dict(cal.options))
@@ -130,6 +136,9 @@ def run(args) -> int:
     control = from_series(dem["strain"], dem["stress"], name="axial strain, lateral stress")
     drives = {
         "loss_gain_2nd, measured stress": (card, measured, out / "drive_measured.h5"),
+        "loss_gain_plastic_2nd, measured stress": (
+            bind(get_law(cal_p.law, **dict(cal_p.options)), dict(cal_p.parameters),
+                 dict(cal_p.initial)), measured, out / "drive_plastic.h5"),
         "loss_gain_2nd, strain + lateral stress": (card, control, out / "drive_control.h5"),
         "frozen baseline": (frozen, control, out / "drive_frozen.h5"),
     }
@@ -139,7 +148,8 @@ def run(args) -> int:
         # lateral contacts can no longer carry the minor stress); past it the drive stops
         # loudly, and the demo keeps what was computed up to there and says so.
         res = drive(c, path, integrator="rk4", check=False)
-        write_drive(file, res, card_text=cal.text, path_text=path.text)
+        write_drive(file, res, card_text=(cal_p if "plastic" in label else cal).text,
+                    path_text=path.text)
         models[label] = res.series()
         reach[label] = float(models[label]["strain"][-1, 0])
         metrics[label] = {"change_error": change_errors(dem, models[label], (2e-4, 1e-3)),
