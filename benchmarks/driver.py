@@ -8,8 +8,9 @@ with RK4 and with the adaptive scheme:
   adaptive scheme with dense output, rtol 1e-6 and 1e-4, is reported beside it);
 * ``vectorised``: P points (default 10^5) at once, one thread (per-core figure);
 * ``kernel``: the bare law kernel, rate evaluations per second, converted to point-steps per
-  second with the stage count of the method (RK4: 4 per step; mixed control adds one tangent
-  per stage), i.e. the ceiling a driver could reach;
+  second with the evaluations the run actually made per step (rate + tangent calls), i.e. the
+  ceiling a driver could reach for the same work (``kernel_over_vectorised`` compares the sweep
+  with the ceiling for its own work);
 * compile (or cache-load) time separately.
 
 Usage: ``python benchmarks/driver.py [--points P] [--steps S] [--quick]``. The machine may be
@@ -99,6 +100,10 @@ def _bench_law(law_name: str, args, strain: float) -> tuple[dict, dict]:
         cost = max(evals_per_step + tan_per_step, 1e-300)
         kernel_steps = evals_per_s / cost
         vec_rate = Pv * vsteps / vres.run_seconds
+        # the kernel ceiling for the same work as the sweep did (its own evaluations per step)
+        v_cost = (float(np.sum(vres.counters["n_rhs"]) + np.sum(vres.counters["n_tangent"]))
+                  / (Pv * vsteps))
+        kernel_steps_v = evals_per_s / max(v_cost, 1e-300)
         results[f"{law_name}_{key}"] = {
             "single_path_s_with_python": ts,
             "single_run_s": float(np.median(runs)),
@@ -111,7 +116,8 @@ def _bench_law(law_name: str, args, strain: float) -> tuple[dict, dict]:
             "rhs_per_step": evals_per_step,
             "tangents_per_step": tan_per_step,
             "substeps_per_step": res.counters["n_substeps"] / args.steps,
-            "kernel_over_vectorised": kernel_steps / vec_rate,
+            "kernel_over_vectorised": kernel_steps_v / vec_rate,
+            "vectorised_evals_per_step": v_cost,
         }
     return results, extra
 
