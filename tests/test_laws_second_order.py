@@ -100,3 +100,24 @@ def test_closed_form_integration_equals_quadrature_where_a_n_vanishes():
     np.testing.assert_allclose(rates[1], rates[0], rtol=1e-9)
     with pytest.raises(Exception, match="s_f"):
         get_law("loss_gain_2nd", integration="closed_form").pack_parameters({"s_f": 0.5})
+
+
+def test_grid_projected_every_step_follows_the_second_order_law():
+    """project_second_order keeps the grid in second-order form, which is what loss_gain_2nd
+    integrates: the two trajectories coincide (to the angular quadrature)."""
+    finals = []
+    for name in ("loss_gain", "loss_gain_2nd"):
+        law = get_law(name, bins=2000, project_second_order=True) if name == "loss_gain" \
+            else get_law(name)
+        params = law.pack_parameters(VALUES)
+        y = rk4(law, params, law.initial_state(params, START), lambda _: DEPS_PER_ETA,
+                drained_stress_rate, True, 0.45, 20)
+        d = law.derived(params, y)
+        finals.append((float(d["Z"]), float(d["a_c"])))
+        if name == "loss_gain":  # no harmonic beyond the second is ever created
+            z = y[6:]
+            h4 = abs((z * np.exp(4j * law.bin_centres)).sum()) / z.sum()
+            assert h4 < 1e-12
+    (zg, ag), (z2, a2) = finals
+    assert z2 == pytest.approx(zg, rel=1e-6)
+    assert a2 == pytest.approx(ag, rel=1e-5)

@@ -123,3 +123,14 @@ def test_compiled_outputs_equal_the_derived_outputs(name):
     d = law.derived(params, y)
     for k, key in enumerate(law.output_kernel_names):
         assert out[k] == pytest.approx(float(d[key]), rel=1e-12, abs=1e-14), key
+
+
+def test_closed_form_refuses_a_normal_force_anisotropy_beyond_one():
+    law = get_law("loss_gain_2nd", integration="closed_form")
+    params = law.pack_parameters({"omega_n": 1.0})
+    # eta = 0.6 on an isotropic fabric: a_n = 2 omega_n eta = 1.2 > 1
+    y = law.initial_state(params, {"stress": [1.6, 0.4, 0.0], "Z": 4.0})
+    status = law.rate_kernel(params, y, np.zeros(3), np.array([0.1, 0.0, 0.0]), True,
+                             np.empty(9))
+    assert status == LawStatus.ANISOTROPY_OUT_OF_RANGE
+    assert "a_n = 1.2" in law.explain(status, params, y, np.zeros(3))

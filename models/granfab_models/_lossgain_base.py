@@ -209,7 +209,9 @@ class LossGainFamily(EvolutionLaw):
         if status == LawStatus.NEGATIVE_COORDINATION:
             return f"{base}: Z = {float(Z):.6g}"
         if status == LawStatus.ANISOTROPY_OUT_OF_RANGE:
-            return f"{base}: a_c = {float(a_c):.6g} (the second-order form needs |a_c| < 1)"
+            a_n = float(np.abs(self.derived(params, y)["a_n"]))
+            return (f"{base}: a_c = {float(a_c):.6g}, a_n = {a_n:.6g} (the second-order forms "
+                    f"need |a_c| < 1 and |a_n| < 1)")
         if status == LawStatus.INVALID_STATE:
             return f"{base}: mean stress p = {p:.6g} (must be > 0)"
         if status == LawStatus.INCREMENT_BEYOND_PDF_VALIDITY:

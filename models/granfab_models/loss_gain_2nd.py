@@ -229,6 +229,8 @@ def _closed_form(params, flags, Z, ax, ay, p, d, sxy, dp, dd, dsxy, deps, out):
         r = sff_invert_kappa(p, d, sxy, Z, phi, R2, lbar, a_c, th_c, kap)
     anx = r[1]
     any_ = r[2]
+    if anx * anx + any_ * any_ >= 1.0:  # the second-order normal-force form turns negative
+        return core._ANISO
     dn, sxyn, c0 = normal_deviator(params, p, d, sxy, ax, ay)
     if p - 2.0 * math.hypot(dn, sxyn) <= 0.0:
         return core._NEG_T
