@@ -258,3 +258,20 @@ def test_no_first_order_loss_at_an_isotropic_start_when_omega_is_at_most_half(na
     y = law.initial_state(params, {"stress": [1.0, 1.0, 0.0], "Z": 4.0})
     out = rate(law, params, y, [0, 0, 0], [2.0, 0.0, 0.0])  # drained: d sigma_yy = 0
     assert np.all(np.abs(out[6:]) < 1e-14)
+
+
+@PROPS
+@given(fabric, stress, vec3)
+def test_the_ablations_add_up_to_the_full_law(fab, sts, v):
+    """With the omega_n closure losses do not feel gains: loss_only + gain_only = loss_gain."""
+    values = {"omega_n": 0.85, "rho_g": 3.0, "chi_g": 1.5, "a_g": 0.2}
+    rates = {}
+    for name in ("loss_gain", "loss_only", "gain_only"):
+        law = get_law(name, bins=K)
+        params = law.pack_parameters({k: x for k, x in values.items()
+                                      if k in law.used_parameters()})
+        y = state(law, params, fab, sts)
+        rates[name] = rate(law, params, y, 1e-3 * np.array(v), 0.1 * np.array(v[::-1]))
+    both = rates["loss_only"][6:] + rates["gain_only"][6:]
+    assert np.allclose(rates["loss_gain"][6:], both, rtol=1e-12, atol=1e-16)
+    assert np.all(rates["loss_only"][6:] <= 0.0) and np.all(rates["gain_only"][6:] >= 0.0)
