@@ -20,7 +20,8 @@ Rate form (what ``rate_kernel`` returns, per unit pseudo-time ``s``):
   sin 2theta`` (the seed's two-variable representation, for comparison).
 
 The finite-step form of §5.5 is ``increment_kernel`` (``lambda = C_P(R^-1(T'/T))`` with the
-family's mean residual R, a fixed point on the closure, ``INCREMENT_BEYOND_PDF_VALIDITY`` when the
+family's mean residual R, the closure's fabric feedback solved by Newton, and
+``INCREMENT_BEYOND_PDF_VALIDITY`` when the
 shift exceeds ``x_max``); ``max_step_kernel`` tells a driver the largest step keeping
 ``max x <= x_max``. Kernels never raise: they return a :class:`~granfab.laws.LawStatus`.
 """
