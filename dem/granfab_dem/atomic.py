@@ -169,8 +169,11 @@ def atomic_h5(final: str | os.PathLike[str], **kwargs: Any) -> Iterator[Any]:
             yield f
 
 
-def save_figure(fig: Any, final: str | os.PathLike[str], **savefig_kwargs: Any) -> Path:
-    """Save a matplotlib figure atomically, in the format its suffix names.
+def save_figure(
+    fig: Any, final: str | os.PathLike[str], default_format: str = "png", **savefig_kwargs: Any
+) -> Path:
+    """Save a matplotlib figure atomically, in the format its suffix names (no suffix:
+    ``default_format``).
 
     Raises:
         InputError: the suffix is not a format the figure's canvas can write (key ``--out``,
@@ -179,7 +182,7 @@ def save_figure(fig: Any, final: str | os.PathLike[str], **savefig_kwargs: Any) 
     from granfab_dem.errors import InputError
 
     final = Path(final)
-    fmt = final.suffix.lstrip(".").lower()
+    fmt = final.suffix.lstrip(".").lower() or default_format
     supported = fig.canvas.get_supported_filetypes()
     if fmt not in supported:
         raise InputError(

@@ -20,7 +20,6 @@ subparsers (called by :mod:`granfab.cli.dem`).
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 
@@ -149,7 +148,7 @@ def show_run(run_path, a: float, b: float, out, *, dpi: int = 150) -> dict:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from granfab_dem.atomic import atomic_path
+    from granfab_dem.atomic import save_figure
     from granfab_dem.runreader import open_run
 
     with open_run(run_path) as run:
@@ -207,10 +206,10 @@ def show_run(run_path, a: float, b: float, out, *, dpi: int = 150) -> dict:
             title += f", path {int(path.sum())} (outline)"
             _outline(rax, edges, path, colour)
         _rose(rax, edges, net, colour, title)
-    out = Path(out)
-    with atomic_path(out) as tmp:
-        fig.savefig(tmp, format=out.suffix.lstrip(".") or "png", dpi=dpi, bbox_inches="tight")
-    plt.close(fig)
+    try:
+        save_figure(fig, out, dpi=dpi, bbox_inches="tight")  # InputError for a bad suffix
+    finally:
+        plt.close(fig)
     return {"from": ka, "to": kb, "n_lost": int(len(lost)), "n_gained": int(len(gained)),
             "lost_dir": lost_dir, "gained_dir": gained_dir, "lost_path": lost_path,
             "gained_path": gained_path}

@@ -144,7 +144,11 @@ def run_run(args) -> int:
 
 def run_bench(args) -> int:
     from granfab_dem.bench import run_benchmark
+    from granfab_dem.errors import InputError
 
+    if args.steps < 1:
+        raise InputError("must be a whole number of steps", key="--steps", value=args.steps,
+                         allowed="an integer >= 1")
     result = run_benchmark(n=args.n, steps=args.steps)
     if args.json:
         print(json.dumps(result, allow_nan=False))

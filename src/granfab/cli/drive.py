@@ -87,6 +87,9 @@ def run(args) -> int:
     from granfab.driver.paths import resolve_path
     from granfab.io import write_drive
 
+    if args.steps is not None and args.steps < 1:
+        raise InputError("must be a whole number of steps", key="--steps", value=args.steps,
+                         allowed="an integer >= 1")
     card = load_card(args.card)
     path = resolve_path(args.path)
     out = Path(args.out)

@@ -10,7 +10,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
-from granfab_dem.atomic import atomic_path
+from granfab_dem import atomic
 
 from granfab.compare.metrics import derived_series
 from granfab.glossary import quantity
@@ -26,12 +26,9 @@ def _pyplot():
 
 
 def save_figure(fig, path: str | Path, dpi: int = 130) -> Path:
-    """Write ``fig`` to ``path`` atomically; the format comes from the final suffix."""
-    path = Path(path)
-    fmt = path.suffix.lstrip(".") or "png"
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=fmt, dpi=dpi, bbox_inches="tight")
-    return path
+    """Write ``fig`` to ``path`` atomically; the format comes from the final suffix
+    (an unsupported suffix is an InputError naming --out)."""
+    return atomic.save_figure(fig, path, dpi=dpi, bbox_inches="tight")
 
 
 def plot_model_vs_dem(
