@@ -1,12 +1,13 @@
 """Accuracy of the plastic loss laws against DEM runs: calibrate on one run, check on others.
 
-    python benchmarks/plastic_accuracy.py TRAIN.h5 CHECK.h5 [CHECK2.h5 ...] [--laws a,b] [--z-cs Z]
+    python benchmarks/plastic_accuracy.py TRAIN.h5 CHECK.h5 [CHECK2.h5 ...] [--laws a,b]
+        [--z-cs Z] [--hold chi_g=1.9]
 
 For each law: ``granfab.compare.calibrate.calibrate(TRAIN, law)`` with its default window (2e-4
 for the stress-driven laws, 1e-3 for the plastic ones), then the calibrated card, with each
 run's own initial state, is driven along that run's measured path (stress given) and the
-relative errors of dZ and da_c are taken at eps_a = 2e-4, 5e-4, 1e-3, 2e-3
-(``granfab.compare.metrics.change_errors``: +0.2 = a change 20 % larger than the DEM's).
+relative errors of dZ and da_c are taken at eps_a = 2e-4 ... 1e-2 (NaN past a run's end;
+``granfab.compare.metrics.change_errors``: +0.2 = a change 20 % larger than the DEM's).
 Prints ONE JSON line: {law: {"parameters": {...}, "errors": {run: {"Z": {...}, "a_c": {...}}}}}.
 The runs are inputs (e.g. ``granfab dem run dem/scenes/demo.toml -o s1.h5 --seed 1``).
 """
@@ -26,7 +27,7 @@ from granfab.compare.metrics import change_errors
 from granfab.driver import drive
 from granfab.laws import get_law
 
-AT = (2e-4, 5e-4, 1e-3, 2e-3)
+AT = (2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2)
 DEFAULT_LAWS = ("loss_gain_2nd", "loss_gain_plastic_2nd", "loss_gain_plastic")
 
 
@@ -58,10 +59,13 @@ def main() -> None:
     ap.add_argument("checks", nargs="+")
     ap.add_argument("--laws", default=",".join(DEFAULT_LAWS))
     ap.add_argument("--z-cs", type=float, default=None)
+    ap.add_argument("--hold", default="", help="fitted parameters held, e.g. chi_g=1.9")
     args = ap.parse_args()
+    hold = {k: float(v) for k, v in (item.split("=") for item in args.hold.split(",") if item)}
     out = {}
     for name in args.laws.split(","):
         kw = {"z_cs": args.z_cs} if name in PLASTIC_LAWS else {}
+        kw["hold"] = hold
         cal = calibrate(args.train, law=name, **kw)
         keys = ("P0", "chi_g", "omega_n", "beta", "Z_cs", "G0")
         out[name] = {
@@ -69,7 +73,7 @@ def main() -> None:
             "parameters": {k: cal.parameters[k] for k in keys if k in cal.parameters},
             "errors": {Path(f).name: check(cal, f) for f in [args.train, *args.checks]},
         }
-    print(json.dumps({"train": Path(args.train).name, "at": AT, "laws": out}))
+    print(json.dumps({"train": Path(args.train).name, "at": AT, "hold": hold, "laws": out}))
 
 
 if __name__ == "__main__":

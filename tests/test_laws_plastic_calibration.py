@@ -78,3 +78,13 @@ def test_z_cs_is_required_without_a_known_friction(synthetic_run):
         calibrate(path, law="loss_gain_plastic_2nd", window=1.5e-3, fit=False)
     with pytest.raises(InputError, match="plastic"):
         calibrate(path, law="loss_gain_2nd", plastic_options={"plastic_form": "linear"})
+
+
+def test_a_held_parameter_stays_and_the_others_are_still_recovered(synthetic_run):
+    path, _ = synthetic_run
+    cal = calibrate(path, law="loss_gain_plastic_2nd", z_cs=TRUE["Z_cs"], window=1.5e-3,
+                    skip=0.0, hold={"chi_g": TRUE["chi_g"]})
+    assert cal.parameters["chi_g"] == TRUE["chi_g"]
+    assert cal.parameters["beta"] == pytest.approx(TRUE["beta"], rel=3e-2)
+    with pytest.raises(InputError, match="hold.omega_n"):
+        calibrate(path, law="loss_gain_plastic_2nd", z_cs=3.0, hold={"omega_n": 0.5})

@@ -135,6 +135,7 @@ def calibrate(
     integrator: str = "rk4",
     z_cs: float | None = None,
     plastic_options: Mapping[str, str] | None = None,
+    hold: Mapping[str, float] | None = None,
 ) -> Calibration:
     """Calibrate ``law`` (one of :data:`LAWS`) on a DEM run file.
 
@@ -148,6 +149,8 @@ def calibrate(
         z_cs: critical-state Z for the plastic laws (default: :data:`Z_CS_BY_FRICTION` at the
             scene's friction).
         plastic_options: ``plastic_form`` / ``plastic_weight`` options of a plastic law.
+        hold: fitted parameters to hold at given values instead (e.g. ``{"chi_g": 1.9}``
+            measured from how fast near pairs close, THEORY §8).
     """
     from scipy.optimize import least_squares
 
@@ -237,18 +240,28 @@ def calibrate(
         x0 = np.array([1.0, 1.0, beta0])
         lower, upper, x_scale = [*lower, 0.0], [*upper, 1.0e7], [*x_scale, max(beta0, 1.0)]
         diagnostics.update(Z_cs=params["Z_cs"], G0=params["G0"], beta_guess=beta0)
-    if fit:
-        sol = least_squares(residuals, x0, bounds=(lower, upper), x_scale=x_scale,
-                            diff_step=1e-3)
+    if not fit and plastic:
+        x0[2] = 0.0
+    for key, value in (hold or {}).items():
+        if key not in names:
+            raise InputError("only fitted parameters can be held", key=f"hold.{key}",
+                             value=value, allowed=", ".join(names))
+        params[key] = float(value)
+    free = [k for k, n in enumerate(names) if n not in (hold or {})]
+    fitted = names
+    names = tuple(names[k] for k in free)
+    x0 = x0[free]
+    if fit and free:
+        sol = least_squares(residuals, x0, bounds=([lower[k] for k in free],
+                                                   [upper[k] for k in free]),
+                            x_scale=[x_scale[k] for k in free], diff_step=1e-3)
         x0 = sol.x
         diagnostics.update(fit_cost=float(sol.cost), fit_evaluations=int(sol.nfev),
                            fit_status=int(sol.status))
-    elif plastic:
-        x0[2] = 0.0
     params.update({n: float(v) for n, v in zip(names, x0, strict=True)})
     dZ, da = model(x0)
     diagnostics.update(
-        {n: params[n] for n in names},
+        {n: params[n] for n in fitted},
         dZ_dem=float(dZ_dem[-1]), dZ_model=float(dZ[-1]),
         da_c_dem=float(da_dem[-1]), da_c_model=float(da[-1]),
     )
