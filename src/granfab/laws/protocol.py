@@ -38,6 +38,9 @@ Contract (read this before writing a law or an integrator):
   ``y -> y_out`` of size ``ds`` with the law's finite-step form (the loss laws: THEORY §5.5 with
   the finite-step C_P(x)); it returns ``INCREMENT_BEYOND_PDF_VALIDITY`` when the step is too
   large. Integrators that work on the rate kernel never need it.
+* **Compiled outputs** (optional, ``None`` by default). ``outputs(params, y, out) -> int`` writes
+  ``out[k]`` for the names in ``law.output_kernel_names`` (e.g. ``Z``, ``a_c`` of a law whose
+  state holds a histogram), so compiled drivers can evaluate stop events on them.
 * **Derived outputs.** :meth:`EvolutionLaw.derived` maps states (any leading shape, last axis
   ``n_state``) to named arrays (``p``, ``q``, ``Z``, ``a_c``, ``a_n``, ``a_t``...). Asking for
   an output a law does not declare raises :class:`~granfab.errors.OutputNotImplementedError`.
@@ -215,6 +218,12 @@ class EvolutionLaw(ABC):
 
     @property
     def increment_kernel(self) -> Callable[..., int] | None:
+        return None
+
+    output_kernel_names: ClassVar[tuple[str, ...]] = ()
+
+    @property
+    def output_kernel(self) -> Callable[..., int] | None:
         return None
 
     # -- outputs ------------------------------------------------------------------------------
