@@ -340,9 +340,10 @@ def parse_scene(text: str, source: str = "<string>", seed: int | None = None,
                          value=con["kn"], allowed="kn > 0 or kappa > 0, not both", source=source)
     p0 = pre["pressure"]
     kn = con["kn"] if con["kn"] is not None else con["kappa"] * p0
-    if not math.isfinite(kn):
-        raise InputError("kappa * prepare.pressure overflows", key="contact.kappa",
-                         value=con["kappa"], allowed="kappa * pressure < 1.8e308", source=source)
+    if not (math.isfinite(kn) and kn > 0.0):  # kappa * p0 can overflow or underflow
+        raise InputError("kappa * prepare.pressure is not a finite positive stiffness",
+                         key="contact.kappa", value=con["kappa"],
+                         allowed="1e-300 < kappa * pressure < 1e300", source=source)
     if con["damping"] == "critical_fraction" and con["damping_value"] >= 1.0:
         raise InputError("damping fraction must be below critical", key="contact.damping_value",
                          value=con["damping_value"], allowed="[0, 1)", source=source)
