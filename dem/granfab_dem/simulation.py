@@ -115,6 +115,7 @@ class Simulation:
         self.skin = e.skin * float(r.max())
         self.cutoff = 2.0 * float(r.max()) + self.skin
         self.drag = 0.0
+        self.damping_value = c.damping_value
         self.threads = threads_for(n)
         self.acc = np.zeros(N_ACC)
         self.istate = np.zeros(2, dtype=np.int64)
@@ -156,6 +157,13 @@ class Simulation:
     def set_friction(self, mu: float) -> None:
         self.mu = float(mu)
 
+    def set_damping(self, value: float) -> None:
+        """Change the normal damping value (zeta or gamma_n, the scene's mode) of every pair."""
+        self.damping_value = float(value)
+        t = self.table
+        t.c_n[:] = mix_damping(self.damping_mode, self.damping_value, self.kn, self.m[t.pi],
+                               self.m[t.pj])
+
     def set_drag(self, rate: float) -> None:
         """Background drag on the fluctuating velocities [1/s] (preparation only)."""
         self.drag = float(rate)
@@ -189,8 +197,7 @@ class Simulation:
         cellmod.wrap(self.s, self.w)
         pi, pj, kx, ky, key = build_pairs(self.s, self.r, self.H, self.skin, self.w,
                                           self._buffers)
-        c_n = mix_damping(self.damping_mode, self.scene.contact.damping_value, self.kn,
-                          self.m[pi], self.m[pj])
+        c_n = mix_damping(self.damping_mode, self.damping_value, self.kn, self.m[pi], self.m[pj])
         table = new_table(pi, pj, kx, ky, key, c_n, self.n)
         if self.table is not None:
             lost = transfer_history(self.table, table)
@@ -391,6 +398,7 @@ class Simulation:
             arrays["table_" + name] = np.array(getattr(self.table, name))
         attrs = {
             "step": int(self.istate[0]), "mu": self.mu, "drag": self.drag, "dt": self.dt,
+            "damping_value": self.damping_value,
             "n_rebuilds": self.n_rebuilds, "rng_state": json.dumps(self.rng.bit_generator.state),
             "program": json.dumps({"mode": [int(m) for m in self.program.mode],
                                    "value": list(self.program.value),
@@ -422,6 +430,7 @@ class Simulation:
         c = scene.contact
         sim.kn, sim.kt = c.kn, c.kt_ratio * c.kn
         sim.mu, sim.drag, sim.dt = float(attrs["mu"]), float(attrs["drag"]), float(attrs["dt"])
+        sim.damping_value = float(attrs.get("damping_value", c.damping_value))
         sim.damping_mode = (DampingMode.CRITICAL_FRACTION if c.damping == "critical_fraction"
                             else DampingMode.MASS_RATE)
         sim.skin = scene.engine.skin * float(sim.r.max())

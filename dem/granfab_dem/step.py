@@ -26,12 +26,18 @@ with the contact virial as the boundary power.
 
 from __future__ import annotations
 
+import os
 from enum import IntEnum
 
 import numpy as np
 from numba import njit, prange
 
 from granfab_dem.contact import linear_coulomb
+
+# Threads that wait at the end of a parallel region sleep instead of spinning (unless the user
+# chose otherwise): each step has two regions, and on a shared, oversubscribed machine spinning
+# threads made two threads five times slower than one; sleeping costs little when idle.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 N_CHUNKS = 64
 # Contractions (FMA), reciprocal division and signed zeros only: never 'nnan'/'ninf', so the
