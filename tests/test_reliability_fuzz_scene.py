@@ -57,6 +57,9 @@ def valid_scenes(draw) -> dict:
     con = data.setdefault("contact", {})
     stiff = draw(st.sampled_from(["kn", "kappa"]))
     con[stiff] = draw(valid_value(SPEC["contact"][stiff]))
+    p0 = data.get("prepare", {}).get("pressure", SPEC["prepare"]["pressure"].default)
+    if stiff == "kappa" and not 1e-300 < con["kappa"] * p0 < 1e300:
+        con["kappa"] = 1e3  # kn = kappa * p0 must be a normal positive number (tested below)
     part = data.get("particles", {})
     if "r_min" in part or "r_max" in part:
         r_min = part.get("r_min", SPEC["particles"]["r_min"].default)
@@ -199,10 +202,11 @@ def test_cross_key_rules(base, data):
     raises_input_error(lambda: parse_scene(to_toml(scene)))
 
 
-def test_stiffness_overflowing_to_infinity_is_refused():
-    text = to_toml({"contact": {"kappa": 1e200}, "prepare": {"pressure": 1e200}})
+@pytest.mark.parametrize("scale", [1e200, 1e-200])
+def test_stiffness_overflowing_or_underflowing_is_refused(scale):
+    text = to_toml({"contact": {"kappa": scale}, "prepare": {"pressure": scale}})
     exc = raises_input_error(lambda: parse_scene(text))
-    assert "kn" in str(exc) or "kappa" in str(exc)
+    assert exc.key == "contact.kappa"
 
 
 @settings(max_examples=300, deadline=None)
