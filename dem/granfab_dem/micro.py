@@ -206,15 +206,22 @@ def love_weber_stress(cs: ContactSet, area: float):
     return sn + st, sn, st
 
 
+#: Below this stress ratio q/p the normal share of the deviator is not resolvable.
+OMEGA_N_MIN_ETA = 1e-3
+
+
 def normal_share(stress, stress_n) -> float:
     """Normal share of the deviator ``omega_n = (s^n : s) / (s : s)`` (``q_n / q`` when coaxial).
 
-    Returns NaN-free 1.0 when the deviator vanishes (an isotropic state has no tangential share).
+    Ill-conditioned as ``q -> 0`` (a near-isotropic state, where ``s^n`` and ``s^t`` nearly
+    cancel, gives any value): below ``q/p = OMEGA_N_MIN_ETA`` it is reported as 1.0, the value
+    of a state without tangential forces.
     """
     s = np.array([0.5 * (stress[0] - stress[1]), stress[2]])
     sn = np.array([0.5 * (stress_n[0] - stress_n[1]), stress_n[2]])
     ss = float(s @ s)
-    if ss <= 0.0:
+    p = 0.5 * abs(float(stress[0] + stress[1]))
+    if ss <= (OMEGA_N_MIN_ETA * p) ** 2 or ss <= 0.0:
         return 1.0
     return float(s @ sn) / ss
 

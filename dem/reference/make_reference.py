@@ -10,8 +10,9 @@ For each scene ``dem/reference/<name>.toml`` it runs ``granfab dem run <scene> -
 to p0 at the preparation friction, relaxation), prints the axial strains of the snapshots
 (outputs 0 and 121: strain 0 and about 1.1e-3; output 166 lies beyond the last of the 165 output
 points, which is why there are two), and repacks the file into ``dem/reference/<name>.h5`` with gzip
-compression (level 9, shuffle filter) -- datasets and attributes unchanged, so
-``granfab_dem.runreader.open_run`` reads it as the original. Then it draws
+compression (level 9, shuffle filter) -- datasets and attributes unchanged except that the
+final ``/checkpoint`` (restart state, 1.5 MB) is left out -- so ``granfab_dem.runreader.open_run``
+reads it as the original. Then it draws
 ``docs/dem-reference.png`` (:func:`plot`) and ``docs/dem-reference-show.png`` (``granfab dem
 show dem/reference/biaxial_dense.h5 --from 0 --to 1e-3``).
 """
@@ -39,6 +40,8 @@ def _copy_compressed(src: h5py.Group, dst: h5py.Group) -> None:
     for k, v in src.attrs.items():
         dst.attrs[k] = v
     for name, obj in src.items():
+        if src.name == "/" and name == "checkpoint":
+            continue  # 1.5 MB of restart state: not needed for reference data
         if isinstance(obj, h5py.Group):
             _copy_compressed(obj, dst.create_group(name))
             continue
