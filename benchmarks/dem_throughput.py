@@ -67,7 +67,7 @@ def measure(n: int, steps: int, repeat: int, cache: Path) -> dict:
     best = None
     for _ in range(repeat):
         res = run_benchmark(steps=steps, packing=pk)
-        if best is None or res["particle_steps_per_s"] > best["particle_steps_per_s"]:
+        if best is None or res["particle_steps_per_cpu_s"] > best["particle_steps_per_cpu_s"]:
             best = res
     best["setup_s"] = setup + best["setup_s"]
     best["prepare_s"] = prep
@@ -89,9 +89,10 @@ def main(argv=None) -> int:
             "note": "shared machine: best of repeats"}
     if args.sweep:
         rows = [measure(n, args.steps, args.repeat, cache) for n in (1000, 4000, 16000, 64000)]
-        rates = [r["particle_steps_per_s_per_core"] for r in rows]
+        rates = [r["particle_steps_per_cpu_s"] for r in rows]
         out = {"sweep": [{k: r[k] for k in ("n", "threads", "particle_steps_per_s_per_core",
-                                            "bytes_per_particle", "contacts_per_particle")}
+                                            "particle_steps_per_cpu_s", "bytes_per_particle",
+                                            "contacts_per_particle")}
                          for r in rows],
                "cost_ratio_max_over_min": max(rates) / min(rates), **meta}
     else:

@@ -3,7 +3,8 @@
 Standard scene: disks with r uniform in [0.5, 1], 2D density 1, k_n = 1e5, k_t = 0.5 k_n,
 mu = 0.5, mass-scaled normal damping gamma_n = 200 [1/s], p0 = 10 (kappa = 1e4), a dense packing
 prepared frictionless then relaxed at mu = 0.5, dt = 0.2 sqrt(m_min / k_n), skin 0.2 r_max,
-fixed periodic cell; ``steps`` steps are timed after the set-up. Larger systems are built by
+fixed periodic cell; ``steps`` steps are timed after the set-up (wall clock, and the process
+CPU time: on a shared machine the CPU-time rate is the steadier figure). Larger systems are built by
 tiling a prepared periodic packing (same local structure, so the cost per particle-step can be
 compared across sizes). The compile (or cache load) time of the kernels, the set-up time and the
 timed loop are reported separately. The thread count is numba's (``NUMBA_NUM_THREADS``).
@@ -113,8 +114,10 @@ def run_benchmark(n: int = 4000, steps: int = 10000, seed: int = 1, packing=None
     setup_s = time.perf_counter() - t0
     rebuilds0 = sim.n_rebuilds
     t1 = time.perf_counter()
+    c1 = time.process_time()
     sim.advance(steps)
     run_s = time.perf_counter() - t1
+    cpu_s = time.process_time() - c1
     threads = numba.get_num_threads()
     cs = sim.contact_set()
     rate = sim.n * steps / run_s
@@ -124,11 +127,13 @@ def run_benchmark(n: int = 4000, steps: int = 10000, seed: int = 1, packing=None
         "threads": int(threads),
         "particle_steps_per_s": rate,
         "particle_steps_per_s_per_core": rate / threads,
+        "particle_steps_per_cpu_s": sim.n * steps / cpu_s,
         "contacts_per_particle": 2.0 * cs.n / sim.n,
         "pairs_per_particle": sim.table.n_rows / sim.n,
         "bytes_per_particle": sim.memory_bytes() / sim.n,
         "rebuilds": int(sim.n_rebuilds - rebuilds0),
         "run_s": run_s,
+        "cpu_s": cpu_s,
         "setup_s": setup_s,
         "compile_s": compile_s,
         "dt": sim.dt,
