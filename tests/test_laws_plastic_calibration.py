@@ -7,8 +7,8 @@ shear strain: the window contains both regimes, as a dense biaxial test does.
 
 import numpy as np
 import pytest
+from _synthetic_runs import write_synthetic_run
 from granfab_dem.loadpath import from_series
-from granfab_dem.runfile import RunWriter
 
 from granfab.compare.calibrate import calibrate
 from granfab.driver import drive
@@ -41,20 +41,8 @@ def synthetic_run(tmp_path_factory):
     s = res.series()
     rows = np.searchsorted(s["strain"][:, 0], strain[:, 0] - 1e-15)
     path = tmp_path_factory.mktemp("cal_plastic") / "synthetic.h5"
-    radii = np.full(10, 0.75)
-    with RunWriter(path, scene_text="# synthetic, no friction given", seed=0) as w:
-        w.set_hist_edges(theta_edges=np.linspace(0, np.pi, 19))
-        for k in rows:
-            w.append(
-                {"strain": s["strain"][k], "stress": s["stress"][k], "Z": s["Z"][k],
-                 "a_c": s["a_c"][k], "theta_c": s["theta_c"][k],
-                 "omega_n": TRUE["omega_n"], "solid_fraction": TRUE["phi"],
-                 "mean_branch": TRUE["lbar"], "gap_rho0": TRUE["rho_g"]},
-                {"neighbours_dir": np.full(18, 10.0)},
-            )
-            if k == 0:
-                w.write_snapshot(0, positions=np.zeros((10, 2)), radii=radii,
-                                 cell=np.eye(2) * 10)
+    write_synthetic_run(path, s, rows, TRUE, np.full(10, 0.75),
+                        scene_text="# synthetic, no friction given")
     return path, s
 
 

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numba import njit
@@ -135,6 +135,9 @@ class PlasticMixin:
     """
 
     parameters = core.PARAMETERS + PLASTIC_PARAMETERS
+    # njit kernels of the concrete law: rate, tangent, max_step and (if the family's reads the
+    # option tail) outputs
+    plastic_kernels: ClassVar[dict[str, Any]] = {}
     plastic_option_doc = {
         "plastic_form": "square (default: beta (Z - Z_cs)|Z - Z_cs|, THEORY §8.1) | linear",
         "plastic_weight": "force (default: w = (1/f_n)/<1/f_n>_N) | uniform (w = 1)",
@@ -165,3 +168,30 @@ class PlasticMixin:
 
     def unpack_parameters(self, params: np.ndarray) -> dict[str, float]:
         return {p.name: float(v) for p, v in zip(self.parameters, params[:N_HEAD], strict=True)}
+
+    @property
+    def rate_kernel(self):
+        return self.plastic_kernels["rate"]
+
+    @property
+    def tangent_kernel(self):
+        return self.plastic_kernels["tangent"]
+
+    @property
+    def max_step_kernel(self):
+        return self.plastic_kernels["max_step"]
+
+    @property
+    def output_kernel(self):
+        """The family's compiled outputs, or a wrapper where they read the option tail."""
+        return self.plastic_kernels.get("outputs") or super().output_kernel
+
+    @property
+    def jacobian_kernel(self):
+        """None: the driver differences the rate."""
+        return None
+
+    @property
+    def increment_kernel(self):
+        """None: the family's finite step would leave the plastic term out."""
+        return None

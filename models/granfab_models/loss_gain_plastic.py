@@ -143,26 +143,5 @@ class LossGainPlasticLaw(PlasticMixin, LossGainLaw):
                    "paced by the plastic shear strain (THEORY §8.1, a candidate)")
     option_doc = {**LossGainLaw.option_doc, **PlasticMixin.plastic_option_doc}
 
-    @property
-    def rate_kernel(self):
-        return plastic_grid_rate
-
-    @property
-    def output_kernel(self):
-        return plastic_grid_outputs
-
-    @property
-    def tangent_kernel(self):
-        return plastic_grid_tangent
-
-    @property
-    def jacobian_kernel(self):
-        return None
-
-    @property
-    def max_step_kernel(self):
-        return plastic_grid_max_step
-
-    @property
-    def increment_kernel(self):
-        return None
+    plastic_kernels = {"rate": plastic_grid_rate, "tangent": plastic_grid_tangent,
+                       "max_step": plastic_grid_max_step, "outputs": plastic_grid_outputs}

@@ -130,18 +130,5 @@ class LossGainPlastic2ndLaw(PlasticMixin, LossGain2ndLaw):
                    "Z_cs paced by the plastic shear strain (THEORY §8.1, a candidate)")
     option_doc = {**LossGain2ndLaw.option_doc, **PlasticMixin.plastic_option_doc}
 
-    @property
-    def rate_kernel(self):
-        return plastic_2nd_rate
-
-    @property
-    def tangent_kernel(self):
-        return plastic_2nd_tangent
-
-    @property
-    def jacobian_kernel(self):
-        return None
-
-    @property
-    def max_step_kernel(self):
-        return plastic_2nd_max_step
+    plastic_kernels = {"rate": plastic_2nd_rate, "tangent": plastic_2nd_tangent,
+                       "max_step": plastic_2nd_max_step}
