@@ -202,9 +202,11 @@ class LossGainFamily(EvolutionLaw):
         p = 0.5 * (y[3] + y[4])
         eta = math.hypot(0.5 * (y[3] - y[4]), y[5]) / p if p > 0 else math.nan
         if status == LawStatus.NORMAL_FORCE_NOT_POSITIVE:
-            w = pr["omega_n"] if self.closure is Closure.OMEGA_N else math.nan
+            closure = (f"omega_n = {pr['omega_n']:.4g}" if self.closure is Closure.OMEGA_N else
+                       f"closure {self.closure.name.lower()}, omega_n = "
+                       f"{float(self.derived(params, y)['omega_n']):.4g}")
             return (f"{base}: T(theta) ~ p + 2 n.s^n.n <= 0 in a direction that still has "
-                    f"contacts at eta = {eta:.6g} (omega_n = {w:.4g}; the normal forces can no "
+                    f"contacts at eta = {eta:.6g} ({closure}; the normal forces can no "
                     f"longer carry the minor stress: sliding must take over)")
         if status == LawStatus.NEGATIVE_COORDINATION:
             return f"{base}: Z = {float(Z):.6g}"
