@@ -213,3 +213,40 @@ xy = "fix"
     assert sig[-1, 1] == pytest.approx(sig[turn, 1], rel=5e-3)  # "hold": sigma_yy kept
     assert abs(sig[turn, 1] - 1e5) > 1e3  # ... at its value after the isochoric segment
     assert sig[-1, 0] < sig[turn, 0]  # unloading
+
+
+def test_scene_starts_from_an_imported_text_packing(prepared, tmp_path):
+    """[packing] file = a text packing (x y r per line) with prepared = true: no preparation."""
+    from granfab_dem.packings import write_text
+    from granfab_dem.runner import initial_simulation
+    from granfab_dem.scene import parse_scene
+
+    scene, sim, _, _ = prepared
+    txt = tmp_path / "packing.txt"
+    write_text(txt, sim.packing())
+    text = SCENE.replace("[prepare]", '[packing]\nfile = "packing.txt"\nprepared = true\n[prepare]')
+    sc = parse_scene(text, source=str(tmp_path / "s.toml"), base=tmp_path)
+    sim2, info = initial_simulation(sc)
+    assert info["prepared"] == "imported" and sim2.step_count == 0
+    assert np.allclose(sim2.positions(), sim.positions(), rtol=0, atol=1e-15)
+    assert sim2.stress()[0] == pytest.approx(sim.stress()[0], rel=1e-4)  # dashpot part differs
+
+
+def test_cyclic_axial_strain_program(prepared):
+    from granfab_dem.packings import read_packing_h5
+    from granfab_dem.runner import run_programs
+    from granfab_dem.scene import parse_scene
+    from granfab_dem.simulation import Simulation
+
+    scene, _, _, path = prepared
+    sc = parse_scene(SCENE.replace('type = "drained_biaxial"', 'type = "cyclic_axial"\n'
+                                   "amplitude = 5e-5\ncycles = 1"))
+    from granfab_dem.runner import loading_programs
+
+    progs = loading_programs(sc)
+    assert [p.value[0] > 0 for p in progs] == [True, False, True]
+    sim = Simulation.from_packing(sc, read_packing_h5(path)[0])
+    rec = run_programs(sim, sc, progs)
+    assert abs(sim.strain()[0]) < 2e-6  # back to zero axial strain
+    assert rec.index > 10
+    assert sim.stress()[1] == pytest.approx(1e5, rel=5e-3)
