@@ -211,3 +211,16 @@ def test_sigterm_closes_interrupted_and_resumes(runs, tmp_path):
     assert side.exists()
     granfab("dem", "run", scene, "-o", out, "--no-progress", "--resume")
     assert run_digest(out) == run_digest(ref)
+
+
+def test_wall_clock_checkpoints_do_not_change_the_run(runs, tmp_path):
+    """Checkpoints at arbitrary (wall-clock) moments leave every dataset bit-identical."""
+    scene, ref = runs
+    busy = tmp_path / "busy.toml"
+    busy.write_text(TINY_SCENE.replace("checkpoint_every = 1500", "checkpoint_every = 1")
+                    .replace("checkpoint_seconds = 0.0", "checkpoint_seconds = 1e-9"))  # fmt: skip
+    out = tmp_path / "busy.h5"
+    granfab("dem", "run", busy, "-o", out, "--no-progress")
+    assert run_digest(out, ignore_attrs=("created", "scene")) == run_digest(
+        ref, ignore_attrs=("created", "scene")
+    )
