@@ -40,6 +40,7 @@ class LossGainFamily(EvolutionLaw):
         Variable("f0", "N/m", "direction-averaged normal force (needs the geometry)"),
     )
     supports_stress_control = True
+    output_kernel_names = ("Z", "a_c", "theta_c", "p", "q", "eta")  # of every law's output_kernel
     initial_keys: ClassVar[tuple[str, ...]] = INITIAL_KEYS
     option_doc: ClassVar[dict[str, str]] = {
         "pdf": "force PDF: exponential (default) | linear | power_exp | gamma | delta",

@@ -84,6 +84,14 @@ def _fabric(y, K):
 
 
 @njit(cache=True)
+def _checked_fabric(y, K):
+    """(status, Z, ax, ay) of a grid state after checking that it is finite."""
+    if not all_finite(y):
+        return core._NON_FINITE, 0.0, 0.0, 0.0
+    return _fabric(y, K)
+
+
+@njit(cache=True)
 def _loss_pass(params, y, K, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, spread, out, write):
     """One pass over the bins: lost rate per bin; returns (status, L, Lx, Ly, sum m^2).
 
@@ -160,9 +168,7 @@ def grid_rate(params, y, deps, dsig, stress_given, out):
     K = int(params[T_BINS])
     flags = int(params[T_FLAGS])
     n = y.shape[0]
-    if not all_finite(y):
-        return core._NON_FINITE
-    st, Z, ax, ay = _fabric(y, K)
+    st, Z, ax, ay = _checked_fabric(y, K)
     if st != _OK:
         return st
     st, p, d, sxy, dp, dd, dsxy = kinematics(params, y, Z, ax, ay, deps, dsig, stress_given, out)
@@ -355,9 +361,7 @@ def grid_increment(params, y, deps, dsig, stress_given, ds, y_out):
     K = int(params[T_BINS])
     flags = int(params[T_FLAGS])
     n = y.shape[0]
-    if not all_finite(y):
-        return core._NON_FINITE
-    st, Z, ax, ay = _fabric(y, K)
+    st, Z, ax, ay = _checked_fabric(y, K)
     if st != _OK:
         return st
     rate = np.empty(n)
@@ -498,8 +502,6 @@ class LossGainLaw(LossGainFamily):
         return y
 
     # -- kernels ------------------------------------------------------------------------------
-    output_kernel_names = ("Z", "a_c", "theta_c", "p", "q", "eta")
-
     @property
     def rate_kernel(self):
         return grid_rate

@@ -420,8 +420,6 @@ class LossGain2ndLaw(LossGainFamily):
         y[8] = init["a_c"] * math.sin(2.0 * init["theta_c"])
         return y
 
-    output_kernel_names = ("Z", "a_c", "theta_c", "p", "q", "eta")
-
     @property
     def rate_kernel(self):
         return second_order_rate
