@@ -102,8 +102,9 @@ FROZEN = 'law = "frozen"\n[initial]\nstress = [1.0, 1.0, 0.0]\n'
 
 @pytest.mark.parametrize(
     ("extra", "key"),
-    [("strain = [1.0, 2.0]", "initial.strain"), ("Zz = 4.0", "initial.Zz"), ("a_c = 5.0", "initial.a_c"),
-     ("theta_c = 7.0", "initial.theta_c"), ("Z = -1.0", "initial.Z"), ("Z = [1.0, 2.0]", "initial"),
+    [("strain = [1.0, 2.0]", "initial.strain"), ("Zz = 4.0", "initial.Zz"),
+     ("a_c = 5.0", "initial.a_c"), ("theta_c = 7.0", "initial.theta_c"),
+     ("Z = -1.0", "initial.Z"), ("Z = [1.0, 2.0]", "initial"),
      ("G = " + "1" * 400, "initial.G")],
 )
 def test_initial_tables_of_any_law_are_checked(extra, key):
