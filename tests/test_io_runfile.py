@@ -336,3 +336,16 @@ def test_kill_during_checkpoint_keeps_previous_checkpoint(tmp_path):
 def test_output_folder_missing_is_an_input_error(tmp_path):
     with pytest.raises(InputError, match="folder does not exist"):
         RunWriter(tmp_path / "no" / "run.h5", scene_text=SCENE, seed=1)
+
+
+def test_resume_with_changed_engine_warns(tmp_path):
+    out = tmp_path / "run.h5"
+    w = RunWriter(out, scene_text=SCENE, seed=7)
+    write_outputs(w, 0, 1)
+    w.abandon()
+    with open_run(out.with_name("run.h5.ckpt")) as ck:
+        assert ck.attrs["engine_digest"] == runfile.engine_digest()
+    with h5py.File(checkpoint_path(out), "r+") as f:
+        f.attrs["engine_digest"] = "0123456789abcdef"
+    with pytest.warns(RuntimeWarning, match="engine's code changed"):
+        RunWriter.resume(out).abandon()

@@ -55,8 +55,10 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
+import hashlib
 import json
 import shutil
+import warnings
 from collections.abc import Mapping
 from importlib import metadata
 from pathlib import Path
@@ -120,6 +122,7 @@ RESERVED_ATTRS = frozenset(
     {
         "schema", "granfab_version", "created", "scene", "seed", "numpy_version",
         "numba_version", "h5py_version", "hdf5_version", "status", "message", "n_outputs",
+        "engine_digest",
     }
 )  # fmt: skip
 
@@ -127,6 +130,21 @@ RESERVED_ATTRS = frozenset(
 def _now() -> str:
     """The ``created`` value: UTC, ISO 8601, to the second (always 25 characters)."""
     return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+
+
+def engine_digest() -> str:
+    """SHA-256 (16 hex digits) of the engine's source files (``granfab_dem/*.py``).
+
+    Stored in every run file: two runs can only be bitwise identical if it is equal, and a
+    resume with a different engine warns (the continuation would not reproduce the run).
+    """
+    import granfab_dem
+
+    h = hashlib.sha256()
+    for path in sorted(Path(granfab_dem.__file__).parent.glob("*.py")):
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
 
 
 def _versions() -> dict[str, str]:
@@ -140,6 +158,7 @@ def _versions() -> dict[str, str]:
 
     return {
         "granfab_version": granfab_dem.__version__,
+        "engine_digest": engine_digest(),
         "numpy_version": np.__version__,
         "numba_version": dist("numba"),
         "h5py_version": h5py.__version__,
@@ -285,6 +304,15 @@ class RunWriter:
                     source=str(side),
                 )
             resumed = ck.checkpoint()
+            before = ck.attrs.get("engine_digest")
+        if before is not None and before != engine_digest():
+            warnings.warn(
+                f"{side}: the engine's code changed since this checkpoint (engine_digest "
+                f"{before} -> {engine_digest()}); the resumed run will not reproduce an "
+                "uninterrupted one bit for bit",
+                RuntimeWarning,
+                stacklevel=2,
+            )
         self = cls.__new__(cls)
         self.path = path
         self._init_state()
