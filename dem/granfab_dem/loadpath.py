@@ -51,7 +51,6 @@ from __future__ import annotations
 import csv
 import io
 import math
-import tomllib
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
@@ -60,6 +59,7 @@ from typing import Any
 import numpy as np
 
 from granfab_dem.errors import InputError
+from granfab_dem.textfiles import parse_toml, read_text_file
 
 SCHEMA = "granfab.path/1"
 COMPONENTS = ("xx", "yy", "xy")
@@ -532,25 +532,12 @@ def _read_csv(text: str, source: str, controls: dict[str, str] | None) -> LoadPa
 def load_path(file: str | Path, controls: dict[str, str] | None = None) -> LoadPath:
     """Read a path from a TOML file or a CSV table (by suffix). Raises InputError."""
     p = Path(file)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read load path: {exc.strerror}", source=str(p)) from None
-    except UnicodeDecodeError as exc:
-        raise InputError(f"not a UTF-8 text file ({exc.reason})", source=str(p)) from None
+    text = read_text_file(p, "load path")
     if p.suffix.lower() == ".csv":
         return _read_csv(text, str(p), controls)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"not valid TOML: {exc}", source=str(p)) from None
-    return parse_path(data, source=str(p), text=text)
+    return parse_path(parse_toml(text, str(p)), source=str(p), text=text)
 
 
 def loads_path(text: str, source: str = "<string>") -> LoadPath:
     """Parse a path from TOML text."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"not valid TOML: {exc}", source=source) from None
-    return parse_path(data, source=source, text=text)
+    return parse_path(parse_toml(text, source), source=source, text=text)

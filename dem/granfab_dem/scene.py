@@ -14,12 +14,12 @@ number ``contact.kappa = kn / p0`` with ``p0 = prepare.pressure`` (exactly one o
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from granfab_dem.errors import InputError
+from granfab_dem.textfiles import parse_toml, read_text_file
 
 
 @dataclass(frozen=True)
@@ -326,11 +326,7 @@ def _resolve_file(name: str, base: Path | None) -> str:
 def parse_scene(text: str, source: str = "<string>", seed: int | None = None,
                 base: Path | None = None) -> Scene:
     """Parse and validate scene TOML text. ``seed`` overrides the scene's seed."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"not valid TOML: {exc}", source=source) from None
-    t = _read_tables(data, source)
+    t = _read_tables(parse_toml(text, source), source)
     part, con, pre, load = t["particles"], t["contact"], t["prepare"], t["loading"]
     if part["r_min"] > part["r_max"]:
         raise InputError("r_min larger than r_max", key="particles.r_min", value=part["r_min"],
@@ -382,12 +378,7 @@ def parse_scene(text: str, source: str = "<string>", seed: int | None = None,
 def load_scene(path: str | Path, seed: int | None = None) -> Scene:
     """Read and validate a scene file (InputError if missing or invalid)."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read scene file: {exc.strerror}", source=str(path)) from None
-    except UnicodeDecodeError as exc:
-        raise InputError(f"not a UTF-8 text file ({exc.reason})", source=str(path)) from None
+    text = read_text_file(path, "scene file")
     return parse_scene(text, source=str(path), seed=seed, base=path.parent)
 
 

@@ -25,7 +25,6 @@ state vector the driver integrates. :func:`card_text` writes a card (calibration
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,6 +32,7 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
+from granfab_dem.textfiles import parse_toml, read_text_file
 
 from granfab.errors import InputError
 from granfab.laws import EvolutionLaw, get_law
@@ -94,24 +94,12 @@ class ModelCard:
 def load_card(path: str | Path) -> ModelCard:
     """Read and validate a model card file (InputError names the file, key and value)."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read the model card: {exc.strerror}", key="card",
-                         value=str(path), allowed="a readable TOML file") from None
-    except UnicodeDecodeError:
-        raise InputError("not a UTF-8 text file", key="card", value=str(path),
-                         allowed="a TOML file in UTF-8") from None
-    return loads_card(text, source=str(path))
+    return loads_card(read_text_file(path, "model card"), source=str(path))
 
 
 def loads_card(text: str, source: str = "<string>") -> ModelCard:
     """Parse and validate a model card from its TOML text."""
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"not valid TOML: {exc}", source=source) from None
-    return parse_card(raw, source=source, text=text)
+    return parse_card(parse_toml(text, source), source=source, text=text)
 
 
 def parse_card(raw: Mapping[str, Any], source: str = "<dict>", text: str = "") -> ModelCard:
