@@ -134,3 +134,48 @@ def test_closed_form_refuses_a_normal_force_anisotropy_beyond_one():
                              np.empty(9))
     assert status == LawStatus.ANISOTROPY_OUT_OF_RANGE
     assert "a_n = 1.2" in law.explain(status, params, y, np.zeros(3))
+
+
+@pytest.mark.parametrize(("pdf", "closure", "values"),
+                         [("exponential", "omega_n", {"omega_n": 0.8}),
+                          ("linear", "kappa", {"P0": 0.7, "kappa": 0.3}),
+                          ("power_exp", "omega_n", {"pdf_alpha": 0.1, "omega_n": 0.9})])
+def test_second_order_finite_step_is_the_projected_grid_step(pdf, closure, values):
+    """loss_gain_2nd's increment = the grid's increment projected on the second-order form."""
+    vals = {**values, "rho_g": 2.0, "a_g": 0.2, "theta_g": 0.5, "x_max": 1.0}
+    init = {"stress": [1.3, 0.85, 0.1], "Z": 4.0, "a_c": 0.15, "theta_c": 0.2}
+    deps = np.array([1e-3, -6e-4, 2e-4])
+    dsig = np.array([0.25, -0.02, 0.04])
+    out = {}
+    for name in ("loss_gain", "loss_gain_2nd"):
+        law = get_law(name, bins=4000, project_second_order=True, pdf=pdf, closure=closure) \
+            if name == "loss_gain" else get_law(name, pdf=pdf, closure=closure)
+        params = law.pack_parameters(vals)
+        y = law.initial_state(params, init)
+        y1 = np.empty_like(y)
+        assert law.increment_kernel(params, y, deps, dsig, True, 1.0, y1) == 0
+        out[name] = law.derived(params, y1)
+    # power law: lambda ~ x^(1 - alpha) is not smooth at the ends of the loss arc, which costs
+    # the Romberg rule accuracy (1e-5 relative for alpha = 0.1)
+    rel = 3e-5 if pdf == "power_exp" else 2e-6
+    for key in ("Z", "a_c", "theta_c"):
+        assert float(out["loss_gain_2nd"][key]) == pytest.approx(float(out["loss_gain"][key]),
+                                                                 rel=rel)
+
+
+def test_second_order_finite_step_limits_and_first_order_agreement():
+    law = get_law("loss_gain_2nd")
+    params = law.pack_parameters({"omega_n": 0.9, "rho_g": 1.0, "x_max": 0.02})
+    y = law.initial_state(params, {"stress": [1.3, 0.9, 0.05], "Z": 4.0, "a_c": 0.1})
+    deps = np.array([1e-3, -4e-4, 0.0])
+    dsig = np.array([0.5, 0.0, 0.02])
+    ds = law.max_step_kernel(params, y, deps, dsig, True)
+    y1 = np.empty_like(y)
+    assert law.increment_kernel(params, y, deps, dsig, True, 0.9 * ds, y1) == 0
+    assert law.increment_kernel(params, y, deps, dsig, True, 2.0 * ds, y1) == \
+        LawStatus.INCREMENT_BEYOND_PDF_VALIDITY
+    out = np.empty_like(y)
+    assert law.rate_kernel(params, y, deps, dsig, True, out) == 0
+    h = 1e-4 * ds
+    assert law.increment_kernel(params, y, deps, dsig, True, h, y1) == 0
+    np.testing.assert_allclose((y1 - y)[6:] / h, out[6:], rtol=1e-3)

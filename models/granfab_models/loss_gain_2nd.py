@@ -448,6 +448,15 @@ class LossGain2ndLaw(LossGainFamily):
     def max_step_kernel(self):
         return second_order_max_step
 
+    @property
+    def increment_kernel(self):
+        """The finite step of THEORY §5.5 projected on (Z, a_c) (quadrature integration only)."""
+        if self.closed_form:
+            return None
+        from granfab_models._second_order_step import second_order_increment
+
+        return second_order_increment
+
     def fabric(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         y = np.asarray(y)
         return (y[..., 6], np.hypot(y[..., 7], y[..., 8]),
