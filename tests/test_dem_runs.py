@@ -89,6 +89,12 @@ def test_dense_biaxial_Z_falls_and_a_c_rises_below_1e_3(biaxial):
     assert Z[mid] < Z[0] and a_c[mid] > a_c[0]
     assert stress[-1, 0] > 1.5 * stress[-1, 1]  # the deviator has built up
     assert np.max(err[1:]) < 5e-3  # lateral stress held within 0.5 %
+    with open_run(biaxial) as r:
+        made, broken = r.series("n_made_steps"), r.series("n_broken_steps")
+        gained, lost = r.series("n_gained"), r.series("n_lost")
+        nc = r.series("n_contacts")
+    assert np.all(made >= gained) and np.all(broken >= lost)  # gross counts bound net events
+    assert np.array_equal(made - broken, nc - nc[0])  # every make and break is counted
     assert np.allclose(stress[:, 1], 1e5, rtol=5e-3)
 
 

@@ -138,7 +138,9 @@ class RunRecorder:
     def record(self) -> None:
         sim = self.sim
         cs = sim.contact_set()
-        series, hist = self.rec.record(cs, sim.positions(), sim.H)
+        made, broken = sim.event_counts()
+        series, hist = self.rec.record(cs, sim.positions(), sim.H, n_made=made,
+                                       n_broken=broken)
         e = sim.energies()
         resid = (e["energy_elastic"] + e["energy_kinetic"] - self.e0 - e["work_boundary"]
                  + e["dissipated_friction"] + e["dissipated_damping"])

@@ -27,9 +27,11 @@ from granfab_dem.control import ControlProgram, Mode, Until, affine_stiffness, c
 from granfab_dem.errors import InputError, UnstableError
 from granfab_dem.neighbours import PairBuffers, build_pairs
 from granfab_dem.step import (
+    ACC_BROKEN,
     ACC_DAMP,
     ACC_DRAG,
     ACC_FRIC,
+    ACC_MADE,
     ACC_MAX_OVERLAP,
     ACC_OUT_PATH,
     ACC_RATE,
@@ -303,6 +305,8 @@ class Simulation:
         self.acc[ACC_DRAG] = 0.0
         self.acc[ACC_DAMP] = 0.0
         self.acc[ACC_FRIC] = 0.0
+        self.acc[ACC_MADE] = 0.0
+        self.acc[ACC_BROKEN] = 0.0
 
     def energies(self) -> dict[str, float]:
         """Elastic, kinetic (translational + rotational), boundary work and dissipation [J/m]."""
@@ -363,8 +367,16 @@ class Simulation:
         )
 
     def mark_output(self) -> None:
-        """Restart the per-contact slip counters (ContactSet.slip is 'since the last output')."""
+        """Restart the per-contact slip counters (ContactSet.slip is 'since the last output')
+        and the gross make/break counters."""
         self.table.slip[:] = 0.0
+        self.acc[ACC_MADE] = 0.0
+        self.acc[ACC_BROKEN] = 0.0
+
+    def event_counts(self) -> tuple[int, int]:
+        """Contacts made and broken at the steps since the last :meth:`mark_output` (gross
+        counts, each step's change of the table; a chattering contact counts every time)."""
+        return int(self.acc[ACC_MADE]), int(self.acc[ACC_BROKEN])
 
     def packing(self):
         """The current state as a :class:`granfab_dem.packings.Packing` (with history)."""

@@ -76,8 +76,10 @@ ACC_STRESS = 12  # 12, 13, 14: contact stress xx, yy, xy at the last force evalu
 ACC_RATE = 15  # 15, 16, 17: strain rate D used in the last step
 ACC_DAMP = 18  # energy dissipated by the normal dashpots
 ACC_FRIC = 19  # energy dissipated by Coulomb sliding
-N_ACC = 20
-N_PART = 10  # columns of the per-chunk partial sums
+ACC_MADE = 20  # contacts made (overlap became > 0) since the counters were last reset
+ACC_BROKEN = 21  # contacts broken (overlap became <= 0)
+N_ACC = 22
+N_PART = 12  # columns of the per-chunk partial sums
 
 # Control arrays (float64, (3,) each, Voigt): see granfab_dem.control.
 MODE_STRAIN_RATE = 0
@@ -236,6 +238,8 @@ def advance(
             bad = 0.0
             edamp = 0.0
             efric = 0.0
+            made = 0.0
+            broken = 0.0
             for p in range(lo, hi):
                 i = pi[p]
                 j = pj[p]
@@ -249,6 +253,7 @@ def advance(
                 rs = ri + rj
                 if d2 >= rs * rs:
                     if fn_el[p] != 0.0:
+                        broken += 1.0
                         fn_el[p] = 0.0
                         fn[p] = 0.0
                         ft[p] = 0.0
@@ -272,6 +277,8 @@ def advance(
                 f_el, f_n, f_t, xi_new, sl, dslip = linear_coulomb(
                     params, ov, vn, vt, xi[p], dtf, c_n[p]
                 )
+                if fn_el[p] == 0.0:
+                    made += 1.0
                 fn_el[p] = f_el
                 fn[p] = f_n
                 ft[p] = f_t
@@ -301,6 +308,8 @@ def advance(
             part[c, 5] = bad
             part[c, 8] = edamp * dtf
             part[c, 9] = efric
+            part[c, 10] = made
+            part[c, 11] = broken
         # 3. bookkeeping (serial, fixed order) and control
         Sxx = 0.0
         Sxy = 0.0
@@ -318,6 +327,8 @@ def advance(
             bad += part[c, 5]
             acc[ACC_DAMP] += part[c, 8]
             acc[ACC_FRIC] += part[c, 9]
+            acc[ACC_MADE] += part[c, 10]
+            acc[ACC_BROKEN] += part[c, 11]
         acc[ACC_MAX_OVERLAP] = omax
         area = h00 * h11 - h01 * h10
         acc[ACC_STRESS] = Sxx / area
