@@ -1,7 +1,7 @@
 """Accuracy of the plastic loss laws against DEM runs: calibrate on one run, check on others.
 
     python benchmarks/plastic_accuracy.py TRAIN.h5 CHECK.h5 [CHECK2.h5 ...] [--laws a,b]
-        [--z-cs Z] [--hold chi_g=1.9]
+        [--z-cs Z] [--hold chi_g=1.9] [--plastic plastic_form=linear,plastic_weight=uniform]
 
 For each law: ``granfab.compare.calibrate.calibrate(TRAIN, law)`` with its default window (2e-4
 for the stress-driven laws, 1e-3 for the plastic ones), then the calibrated card, with each
@@ -60,11 +60,13 @@ def main() -> None:
     ap.add_argument("--laws", default=",".join(DEFAULT_LAWS))
     ap.add_argument("--z-cs", type=float, default=None)
     ap.add_argument("--hold", default="", help="fitted parameters held, e.g. chi_g=1.9")
+    ap.add_argument("--plastic", default="", help="plastic options, e.g. plastic_form=linear")
     args = ap.parse_args()
-    hold = {k: float(v) for k, v in (item.split("=") for item in args.hold.split(",") if item)}
+    hold = {k: float(v) for k, v in _pairs(args.hold)}
+    plastic = dict(_pairs(args.plastic))
     out = {}
     for name in args.laws.split(","):
-        kw = {"z_cs": args.z_cs} if name in PLASTIC_LAWS else {}
+        kw = {"z_cs": args.z_cs, "plastic_options": plastic} if name in PLASTIC_LAWS else {}
         kw["hold"] = hold
         cal = calibrate(args.train, law=name, **kw)
         keys = ("P0", "chi_g", "omega_n", "beta", "Z_cs", "G0")
@@ -73,7 +75,13 @@ def main() -> None:
             "parameters": {k: cal.parameters[k] for k in keys if k in cal.parameters},
             "errors": {Path(f).name: check(cal, f) for f in [args.train, *args.checks]},
         }
-    print(json.dumps({"train": Path(args.train).name, "at": AT, "hold": hold, "laws": out}))
+    print(json.dumps({"train": Path(args.train).name, "at": AT, "hold": hold,
+                      "plastic_options": plastic, "laws": out}))
+
+
+def _pairs(text: str) -> list[tuple[str, str]]:
+    """'a=1,b=x' -> [('a', '1'), ('b', 'x')]."""
+    return [tuple(item.split("=", 1)) for item in text.split(",") if item]
 
 
 if __name__ == "__main__":
