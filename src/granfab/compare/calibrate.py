@@ -48,8 +48,9 @@ PLASTIC_LAWS = ("loss_gain_plastic_2nd", "loss_gain_plastic")
 LAWS = ("loss_gain_2nd", "loss_gain", *PLASTIC_LAWS)
 # Critical-state coordination number (Z = 2 N_c / N_p, rattlers included) by interparticle
 # friction, for the default material (k_n/p0 = 1e4, k_t = 0.5 k_n, r ~ U[0.5, 1] r_max, dense
-# frictionless preparation). mu = 0.5: mean Z over eps_a in [1e-2, 4e-2] of a 500-disk drained
-# biaxial run of granfab_dem at I = 1e-3 (docs/plastic.md gives the scene; +-0.06 scatter). The
+# frictionless preparation). mu = 0.5: mean Z over eps_a in [5e-3, 4e-2] of a 500-disk drained
+# biaxial run of granfab_dem at I = 1e-3 (docs/plastic.md gives the scene): 2.656, standard
+# deviation 0.063 over 36 outputs (2.653 over [1e-2, 4e-2]). The
 # peer LAMMPS run of THEORY §8.1 gave 2.79 for the same friction. Z_cs falls with friction
 # (Rothenburg & Kruyt 2004); other frictions need a critical-state run and ``z_cs=``.
 Z_CS_BY_FRICTION = {0.5: 2.66}
