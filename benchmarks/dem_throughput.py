@@ -37,27 +37,12 @@ def _git_rev() -> str:
         return ""
 
 
-def _packing(n: int, cache: Path):
-    from granfab_dem.bench import prepared_bench_packing
-    from granfab_dem.packings import read_packing, write_packing
-
-    path = cache / f"bench_{n}.h5"
-    if path.exists():
-        return read_packing(path), 0.0
-    t0 = time.perf_counter()
-    _, pk = prepared_bench_packing(n)
-    prep = time.perf_counter() - t0
-    cache.mkdir(parents=True, exist_ok=True)
-    write_packing(path, pk)
-    return pk, prep
-
-
 def measure(n: int, steps: int, repeat: int, cache: Path) -> dict:
-    from granfab_dem.bench import run_benchmark, tile
+    from granfab_dem.bench import cached_packing, run_benchmark, tile
 
     base_n = n if n <= 4000 else 4000
     t0 = time.perf_counter()
-    pk, prep = _packing(base_n, cache)
+    pk, prep = cached_packing(base_n, cache)
     k = 1
     while base_n * k * k < n:
         k *= 2

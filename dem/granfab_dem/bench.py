@@ -69,6 +69,27 @@ def prepared_bench_packing(n: int, seed: int = 1):
     return scene, sim.packing()
 
 
+def cached_packing(n: int, cache_dir=None, seed: int = 1):
+    """The prepared bench packing of ``n`` disks, from ``cache_dir`` if there (else made and
+    stored); returns ``(packing, seconds spent preparing)``. Default cache:
+    ``$TMPDIR/granfab_bench``."""
+    import tempfile
+    from pathlib import Path
+
+    from granfab_dem.packings import read_packing, write_packing
+
+    cache = Path(cache_dir) if cache_dir else Path(tempfile.gettempdir()) / "granfab_bench"
+    path = cache / f"bench_{n}_seed{seed}.h5"
+    if path.exists():
+        return read_packing(path), 0.0
+    t0 = time.perf_counter()
+    _, pk = prepared_bench_packing(n, seed)
+    prep = time.perf_counter() - t0
+    cache.mkdir(parents=True, exist_ok=True)
+    write_packing(path, pk)
+    return pk, prep
+
+
 def tile(packing, k: int):
     """A k x k tiling of a periodic packing (history of the copies kept off: fresh springs)."""
     from granfab_dem.packings import Packing
@@ -98,17 +119,27 @@ def _warm_up() -> float:
 
 
 def run_benchmark(n: int = 4000, steps: int = 10000, seed: int = 1, packing=None) -> dict:
-    """Time ``steps`` steps of the bench scene with about ``n`` disks (module docstring)."""
+    """Time ``steps`` steps of the bench scene with about ``n`` disks (module docstring).
+
+    Without ``packing``, the prepared packing comes from :func:`cached_packing` (sizes above
+    4000 tile the 4000-disk one); ``setup_s`` then includes its preparation (``prepare_s``)
+    the first time.
+    """
     import numba
 
     from granfab_dem.simulation import Simulation
 
     compile_s = _warm_up()
     t0 = time.perf_counter()
+    prepare_s = 0.0
     if packing is None:
-        scene, packing = prepared_bench_packing(n, seed)
-    else:
-        scene = bench_scene(packing.n, seed)
+        base = min(n, 4000)
+        packing, prepare_s = cached_packing(base, seed=seed)
+        k = 1
+        while base * k * k < n:
+            k *= 2
+        if k > 1:
+            packing = tile(packing, k)
     scene = bench_scene(packing.n, seed)
     sim = Simulation.from_packing(scene, packing, mu=scene.contact.mu)
     setup_s = time.perf_counter() - t0
@@ -136,6 +167,7 @@ def run_benchmark(n: int = 4000, steps: int = 10000, seed: int = 1, packing=None
         "cpu_s": cpu_s,
         "setup_s": setup_s,
         "compile_s": compile_s,
+        "prepare_s": prepare_s,
         "dt": sim.dt,
         "pressure": float(0.5 * (sim.stress()[0] + sim.stress()[1])),
         "finite": bool(math.isfinite(float(np.sum(sim.v)))),
