@@ -86,3 +86,25 @@ def test_hs_stiffness_equals_theory_moduli():
     Kb, G = tk.hs_moduli(3.8, 0.82, 0.6, 1.5, 1e9, 4e8, 0.6, 0.3)
     assert 0.5 * (out[3] + out[4]) == pytest.approx(Kb * (deps[0] + deps[1]), rel=1e-12)
     assert 0.5 * (out[3] - out[4]) == pytest.approx(2 * G * 0.5 * (deps[0] - deps[1]), rel=1e-12)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.floats(0.0, 0.4), st.floats(0.0, math.pi), st.floats(0.05, 0.6),
+       st.floats(0.0, math.pi), st.floats(0.0, 3.0), st.tuples(*[st.floats(-1.0, 1.0)] * 5))
+def test_kappa_closure_rate_equals_theory_jacobian(eta, th_s, a_c, th_c, kappa, v):
+    """The laws' Cartesian rate of s^n equals theory's d s^n/d(p, sd, sxy, a_c, theta_c)."""
+    from granfab_models._lossgain_core import normal_deviator, normal_deviator_rate
+
+    law = get_law("loss_gain", bins=K, closure="kappa")
+    params = law.pack_parameters({"kappa": kappa})
+    d, sxy = eta * math.cos(2 * th_s), eta * math.sin(2 * th_s)
+    ax, ay = a_c * math.cos(2 * th_c), a_c * math.sin(2 * th_c)
+    dp, dd, dsxy, dax, day = (0.1 * v[0], 0.1 * v[1], 0.1 * v[2], 0.01 * v[3], 0.01 * v[4])
+    _, _, c0 = normal_deviator(params, 1.0, d, sxy, ax, ay)
+    mine = normal_deviator_rate(params, 1.0, d, sxy, ax, ay, c0, dp, dd, dsxy, dax, day)
+    jac = np.empty((2, 5))
+    tk.normal_deviator_kappa_jac(1.0, d, sxy, 4.0, 0.84, 1.0, 2.0, a_c, th_c, kappa, jac)
+    da_c = (ax * dax + ay * day) / a_c
+    dth_c = (ax * day - ay * dax) / (2.0 * a_c * a_c)
+    theirs = jac @ np.array([dp, dd, dsxy, da_c, dth_c])
+    assert mine == pytest.approx(tuple(theirs), rel=1e-9, abs=1e-12)
