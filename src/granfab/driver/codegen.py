@@ -6,8 +6,9 @@ numba 0.68 — ``cache_hits`` stays empty across processes). Calling the law thr
 global instead compiles and caches normally. So :func:`kernels_for` writes a copy of
 :mod:`granfab.driver._kernels` whose one ``LAW-BINDING`` import line names the law's kernels,
 imports it, and hands back the module. The file name carries a hash of the template and of the
-law kernels' source files, so a change to either gives a new file (and a fresh numba cache,
-whose own invalidation looks only at the file it caches).
+law kernels' packages (the whole package defining each kernel, and granfab itself), so a change to
+any of them gives a new file and a fresh numba cache (numba's own invalidation looks only at the
+file it caches).
 
 Kernels that cannot be imported by module and name (defined inside a function, say) are bound
 as module attributes after import, and that copy is compiled without numba's cache.
@@ -20,7 +21,6 @@ from __future__ import annotations
 import hashlib
 import importlib
 import importlib.util
-import inspect
 import os
 import sys
 import tempfile
@@ -67,11 +67,34 @@ def _address(fn) -> tuple[str, str] | None:
     return (mod, name) if getattr(module, name, None) is fn else None
 
 
+def _package_sources(module_name: str) -> list[Path]:
+    """Every source file of the top-level package that defines ``module_name``."""
+    top = module_name.split(".")[0]
+    module = sys.modules.get(top) or importlib.import_module(top)
+    files = getattr(module, "__file__", None)
+    if not files:
+        return []
+    root = Path(files).resolve().parent
+    return sorted(root.rglob("*.py")) if Path(files).name == "__init__.py" else [Path(files)]
+
+
 def _source_digest(fn) -> str:
+    """Digest of the sources a law kernel can depend on.
+
+    numba's disk cache does not notice a change in a function that a cached function calls, so
+    the generated module's name must change whenever any of them can have changed: the whole
+    package that defines the kernel, plus granfab's own (theory kernels, law protocol).
+    """
     try:
-        return hashlib.sha256(Path(inspect.getsourcefile(fn.py_func)).read_bytes()).hexdigest()
-    except (TypeError, OSError):
+        module_name = fn.py_func.__module__
+    except AttributeError:
         return "nosource"
+    digest = hashlib.sha256()
+    for top in dict.fromkeys((module_name, "granfab")):
+        for path in _package_sources(top):
+            digest.update(str(path.name).encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()
 
 
 def _binding(rate, tangent, jacobian, outputs=None) -> tuple[str, bool]:
