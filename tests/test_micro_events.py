@@ -178,3 +178,22 @@ def test_recorder_state_round_trip_continues_bitwise():
         for k in ha:
             assert np.array_equal(ha[k], hb[k]), k
     assert a["n_lost"] > 0
+
+
+def test_net_split_ignores_slip_before_output_0():
+    # slip recorded at output 0 belongs to the preparation: a contact that merely rotates
+    # elastically afterwards stays in class e
+    rng = np.random.Generator(np.random.PCG64(21))
+    a = make_contact_set(rng, 200, 100)
+    a = a._replace(slip=np.full(a.n, 1e-6))
+    th = np.arctan2(a.normal[:, 1], a.normal[:, 0]) + 1e-4
+    nb = np.stack([np.cos(th), np.sin(th)], axis=1)
+    b = a._replace(normal=nb, branch=1.5 * nb, slip=np.zeros(a.n))
+    tr = events.NetTracker(a, 200)
+    assert np.allclose(tr.update(a, mu=0.5, k_t=None, c_r=5.0).dphi_p, 0.0)
+    ns = tr.update(b, mu=0.5, k_t=None, c_r=5.0)
+    assert np.allclose(ns.dphi_p, 0.0) and np.abs(ns.dphi_e).max() > 0
+    c = b._replace(slip=np.r_[np.full(10, 1e-7), np.zeros(a.n - 10)])
+    ns = tr.update(c, mu=0.5, k_t=None, c_r=5.0)
+    change = events.nn_voigt(nb) - events.nn_voigt(a.normal)
+    assert np.allclose(ns.dphi_p, change[:10].sum(axis=0) / 200)

@@ -313,10 +313,15 @@ class NetTracker:
         self.nn0 = nn_voigt(first.normal)
 
     def update(self, cur: ContactSet, *, mu: float, k_t: float | None, c_r: float) -> NetSplit:
-        """Mark slips seen in ``cur`` and return the net split of ``cur`` against output 0."""
+        """Mark slips seen in ``cur`` and return the net split of ``cur`` against output 0.
+
+        ``cur.slip`` is the slip since the previous output; at output 0 itself (``cur`` is the
+        first set) it is the slip of whatever came before (the preparation) and is not counted.
+        """
         d = diff_keys(self.first.key, cur.key)
         po, pc = d.persist_prev, d.persist_cur
-        self.slid[po] |= cur.slip[pc] > 0.0
+        if cur is not self.first:
+            self.slid[po] |= cur.slip[pc] > 0.0
         f = self.first
         blen = np.hypot(cur.branch[pc, 0], cur.branch[pc, 1])
         rolled = rolling_mask(f.normal[po], cur.normal[pc], f.fn_elastic[po],
