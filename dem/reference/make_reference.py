@@ -144,7 +144,7 @@ def plot(out: Path = FIGURE) -> None:
     if dense.exists():
         from granfab_dem.show import show_run
 
-        show_run(dense, 0.0, 1e-3, SHOW_FIGURE, dpi=110)
+        show_run(dense, 0.0, 1e-3, SHOW_FIGURE, dpi=85)
         print(f"wrote {SHOW_FIGURE}")
 
 
