@@ -256,3 +256,21 @@ def test_cyclic_axial_strain_program(prepared):
     assert abs(sim.strain()[0]) < 2e-6  # back to zero axial strain
     assert rec.index > 10
     assert sim.stress()[1] == pytest.approx(1e5, rel=5e-3)
+
+
+def test_cli_prepare_writes_a_prepared_packing_that_run_reuses(tmp_path, capsys):
+    from granfab_dem.packings import read_packing_h5
+
+    scene = tmp_path / "small.toml"
+    scene.write_text(SCENE.replace("n = 300", "n = 120").replace("kappa = 1.0e4", "kappa = 1.0e3")
+                     .replace("axial_strain = 1.0e-3", "axial_strain = 2.0e-4"))
+    pk_path = tmp_path / "p.h5"
+    assert _cli("dem", "prepare", str(scene), "-o", str(pk_path), "--no-progress") == 0
+    pk, attrs = read_packing_h5(pk_path)
+    assert pk.n == 120 and attrs["prepared"] == 1 and pk.contact_keys is not None
+    out = tmp_path / "r.h5"
+    assert _cli("dem", "run", str(scene), "--packing", str(pk_path), "-o", str(out),
+                "--no-progress") == 0
+    with open_run(out) as r:
+        assert r.attrs["prepared"] == "imported"
+        assert r.series("stress")[0, 1] == pytest.approx(1e5, rel=1e-2)
