@@ -157,6 +157,11 @@ class Simulation:
                                        self.scene.contact.limit_damping))
 
     def set_friction(self, mu: float) -> None:
+        """Change the friction coefficient; sliding flags of the old limit are cleared (they
+        are re-evaluated at the next step, e.g. every contact of a frictionless packing with
+        tangential motion was 'sliding' at mu = 0)."""
+        if float(mu) != self.mu and self.table is not None:
+            self.table.sliding[:] = 0
         self.mu = float(mu)
 
     def set_damping(self, value: float) -> None:
