@@ -237,3 +237,19 @@ def test_compiled_outputs_read_the_plastic_layout(name, base_name, options):
     got = dict(zip(law.output_kernel_names, out, strict=True))
     assert got["Z"] == pytest.approx(Z0, rel=1e-12)
     assert got["a_c"] == pytest.approx(A_C, rel=1e-9)
+
+
+def test_step_hint_caps_the_plastic_relative_loss_at_x_max():
+    """Stress held, so the family's own hint is loose (only the area term): the plastic
+    relative loss of the most affected bin over the hinted step is exactly x_max."""
+    law, pp, base, pb = _pair("loss_gain_plastic", "loss_gain", {"bins": 90})
+    y = _state(law, pp)
+    hold = np.zeros(3)
+    ds = law.max_step_kernel(pp, y, DEPS, hold, True)
+    assert ds < base.max_step_kernel(pb, y, DEPS, hold, True)
+    plastic = (_rate(law, pp, y, DEPS, hold) - _rate(base, pb, y, DEPS, hold))[6:]
+    x_max = law.unpack_parameters(pp)["x_max"]
+    assert ds * np.max(-plastic / y[6:]) == pytest.approx(x_max, rel=1e-12)
+    sec, ps, _, _ = _pair("loss_gain_plastic_2nd", "loss_gain_2nd")
+    assert sec.max_step_kernel(ps, _state(sec, ps), DEPS, hold, True) == pytest.approx(ds,
+                                                                                     rel=1e-2)

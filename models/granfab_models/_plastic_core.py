@@ -122,6 +122,17 @@ def plastic_dZ(params, y, deps, out, Z):
 
 
 @njit(cache=True)
+def capped_step(status, ds, rel, x_max):
+    """The family's step hint ``ds`` also keeping the plastic relative loss ``rel * ds`` <=
+    ``x_max``; 0 when the plastic part failed (``status``)."""
+    if status != _OK:
+        return 0.0
+    if rel > 0.0:
+        return min(ds, x_max / rel)
+    return ds
+
+
+@njit(cache=True)
 def uses_force_weight(params):
     """True for w(theta) = (1/f_n)/<1/f_n>_N, false for w = 1."""
     return int(params[T_WEIGHT]) == 0

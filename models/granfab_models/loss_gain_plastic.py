@@ -35,6 +35,7 @@ from granfab_models._lossgain_core import (
 )
 from granfab_models._plastic_core import (
     PlasticMixin,
+    capped_step,
     family_params,
     plastic_dZ,
     uses_force_weight,
@@ -128,11 +129,7 @@ def plastic_grid_max_step(params, y, deps, dsig, stress_given):
     if grid_rate(fp, y, deps, dsig, stress_given, out) != _OK:
         return 0.0
     st, rel = _plastic_bins(params, fp, y, deps, out, False)
-    if st != _OK:
-        return 0.0
-    if rel > 0.0:
-        ds = min(ds, fp[I_XMAX] / rel)
-    return ds
+    return capped_step(st, ds, rel, fp[I_XMAX])
 
 
 class LossGainPlasticLaw(PlasticMixin, LossGainLaw):

@@ -22,6 +22,7 @@ from granfab_models._grid_jacobian import second_order_tangent
 from granfab_models._lossgain_core import I_XMAX, all_finite, normal_deviator
 from granfab_models._plastic_core import (
     PlasticMixin,
+    capped_step,
     family_params,
     plastic_dZ,
     uses_force_weight,
@@ -115,11 +116,7 @@ def plastic_2nd_max_step(params, y, deps, dsig, stress_given):
     if second_order_rate(fp, y, deps, dsig, stress_given, out) != _OK:
         return 0.0
     st, _, _, _, rel = _plastic_moments(params, fp, y, deps, out)
-    if st != _OK:
-        return 0.0
-    if rel > 0.0:
-        ds = min(ds, fp[I_XMAX] / rel)
-    return ds
+    return capped_step(st, ds, rel, fp[I_XMAX])
 
 
 class LossGainPlastic2ndLaw(PlasticMixin, LossGain2ndLaw):
