@@ -34,10 +34,11 @@ from numba import njit, prange
 
 from granfab_dem.contact import linear_coulomb
 
-# Threads that wait at the end of a parallel region sleep instead of spinning (unless the user
-# chose otherwise): each step has two regions, and on a shared, oversubscribed machine spinning
-# threads made two threads five times slower than one; sleeping costs little when idle.
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+# Threads that wait at the end of a parallel region spin only briefly, then sleep (unless the
+# user chose otherwise): each step has two regions; on a shared, oversubscribed machine threads
+# spinning for libgomp's default 300000 rounds made two threads five times slower than one,
+# while sleeping at once (OMP_WAIT_POLICY=PASSIVE) costs the wake-up latency at every region.
+os.environ.setdefault("GOMP_SPINCOUNT", "30000")
 
 N_CHUNKS = 64
 # Contractions (FMA), reciprocal division and signed zeros only: never 'nnan'/'ninf', so the
