@@ -91,7 +91,7 @@ def _rose(ax, edges, counts, colour, title):
     ax.set_xticklabels(["x", "", "y", "", "", "", "", ""], fontsize=8)
     from matplotlib.ticker import MaxNLocator
 
-    ax.yaxis.set_major_locator(MaxNLocator(3, integer=True))
+    ax.yaxis.set_major_locator(MaxNLocator(3))
     ax.set_rlabel_position(112.5)
     ax.tick_params(axis="y", labelsize=6, colors="0.35")
 
@@ -125,12 +125,14 @@ def draw_packing(ax, snap, lost_pairs, gained_pairs, *, max_width: float = 3.0):
         ax.add_collection(LineCollection(seg, linewidths=xi * (max_width / 4.0) + 0.15,
                                          colors=np.stack([grey] * 3, axis=1),
                                          capstyle="round", zorder=2))
+    # event lines thinner in large systems so that the packing stays readable
+    lw_event = float(np.clip(2.2 * np.sqrt(1000.0 / max(len(r), 1)), 0.7, 2.2))
     for p, colour in ((lost_pairs, LOST_COLOUR), (gained_pairs, GAINED_COLOUR)):
         if len(p):
             s, _ = _segments(snap, np.asarray(p, dtype=np.int64).reshape(-1, 2))
-            ax.add_collection(LineCollection(s, linewidths=2.2, colors=colour, zorder=3))
+            ax.add_collection(LineCollection(s, linewidths=lw_event, colors=colour, zorder=3))
             ends = s.reshape(-1, 2)
-            ax.plot(ends[:, 0], ends[:, 1], "o", ms=2.0, color=colour, zorder=3)
+            ax.plot(ends[:, 0], ends[:, 1], "o", ms=lw_event, color=colour, zorder=3)
     pad = 0.03 * float(np.max(np.abs(corners)))
     ax.set_xlim(corners[:, 0].min() - pad, corners[:, 0].max() + pad)
     ax.set_ylim(corners[:, 1].min() - pad, corners[:, 1].max() + pad)
@@ -197,15 +199,18 @@ def show_run(run_path, a: float, b: float, out, *, dpi: int = 150) -> dict:
         Line2D([], [], color=GAINED_COLOUR, lw=2, label=f"gained A->B ({len(gained)})"),
     ], loc="upper left", bbox_to_anchor=(0.0, -0.005), ncol=3, fontsize=8, frameon=False)
     _rose(fig.add_subplot(grid[0, 1], projection="polar"), edges, contacts_dir, "0.45",
-          f"contacts at B ({int(contacts_dir.sum())})")
+          f"contacts at B ({int(contacts_dir.sum())}), per bin")
+    def _share(h):
+        return h / h.sum() if h.sum() > 0 else h
+
     for row, net, path, colour, what in ((1, lost_dir, lost_path, LOST_COLOUR, "losses"),
                                          (2, gained_dir, gained_path, GAINED_COLOUR, "gains")):
         rax = fig.add_subplot(grid[row, 1], projection="polar")
-        title = f"{what} A->B: net {int(net.sum())}"
+        title = f"{what} A->B, share per bin: net {int(net.sum())}"
         if path is not None:
-            title += f", path {int(path.sum())} (outline)"
-            _outline(rax, edges, path, colour)
-        _rose(rax, edges, net, colour, title)
+            title += f",\npath {int(path.sum())} (outline)"
+            _outline(rax, edges, _share(path), colour)
+        _rose(rax, edges, _share(net), colour, title)
     try:
         save_figure(fig, out, dpi=dpi, bbox_inches="tight")  # InputError for a bad suffix
     finally:
