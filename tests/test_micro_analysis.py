@@ -64,3 +64,27 @@ def test_plots_return_axes(run):
     assert ax.name == "polar"
     ax2 = analysis.ForceDistribution().compute(snap).plot()
     assert ax2.get_yscale() == "log"
+
+
+def test_threshold_coordination_finds_the_crossing():
+    # delta changes Z a_c by 1e-3 per interval along x, p by 1e-4 * k: p out-paces delta from
+    # k = 10 on; theta_c = 0 so the parallel change is 4 (dPhi_xx - dPhi_yy)
+    K = 30
+    k = np.arange(K, dtype=float)
+    strain = np.stack([1e-4 * k, -0.5e-4 * k, 0 * k], axis=1)
+    d_inc = np.full(K, 1e-3)
+    p_inc = 1e-4 * k
+    d_inc[0] = p_inc[0] = 0.0
+    to_phi = np.array([0.125, -0.125, 0.0])  # 4 (xx - yy) = 1 per unit
+    series = {
+        "strain": strain, "Z": 4.0 - 0.01 * k, "theta_c": np.zeros(K),
+        "fabric_p_path": np.cumsum(p_inc)[:, None] * to_phi,
+        "fabric_d_gain_path": np.cumsum(d_inc)[:, None] * to_phi,
+        "fabric_d_loss_path": np.zeros((K, 3)),
+    }
+    Z, e, idx = analysis.threshold_coordination(series, window=1, min_strain=0.0)
+    assert idx == 11 and Z == pytest.approx(4.0 - 0.11) and e == pytest.approx(1.1e-3)
+    # the projection follows theta_c: along y the same changes count with the opposite sign
+    assert analysis.parallel_change(to_phi, np.pi / 2) == pytest.approx(-1.0)
+    series["fabric_p_path"] = np.zeros((K, 3))
+    assert analysis.threshold_coordination(series, window=1, min_strain=0.0) is None

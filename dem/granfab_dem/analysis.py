@@ -263,3 +263,43 @@ class ContactChanges(_Compute):
     split = _computed("split", "events.MechanismSplit of the two systems")
     lost_normals = _computed("lost", "(L, 2) normals of lost contacts (before)")
     gained_normals = _computed("gained", "(G, 2) normals of gained contacts (after)")
+
+
+def parallel_change(dphi, theta_c) -> np.ndarray:
+    """Component of ``Delta(Z a_c e^{2 i theta_c})`` along the current fabric direction.
+
+    ``dphi`` (K, 3) Voigt changes of ``Phi``; ``theta_c`` (K,). Returns
+    ``4 [(dPhi_xx - dPhi_yy) cos 2 theta_c + 2 dPhi_xy sin 2 theta_c]`` (THEORY.md §2.2), the
+    additive per-mechanism change of ``Z a_c`` to first order.
+    """
+    dphi = np.asarray(dphi, dtype=float)
+    c, s = np.cos(2.0 * np.asarray(theta_c)), np.sin(2.0 * np.asarray(theta_c))
+    return 4.0 * ((dphi[..., 0] - dphi[..., 1]) * c + 2.0 * dphi[..., 2] * s)
+
+
+def threshold_coordination(series: dict, *, window: int = 5, min_strain: float = 1e-5):
+    """Operational threshold of THEORY.md §6.4: the Z at which p first out-paces delta.
+
+    Over windows of ``window`` consecutive output intervals (path series), the changes of
+    ``Z a_c`` along ``theta_c`` by sliding/rolling (``fabric_p_path``) and by loss and gain
+    (``fabric_d_gain_path + fabric_d_loss_path``) are compared; the threshold is the first
+    window beyond ``min_strain`` (axial) where ``|p| > |delta|``.
+
+    Args:
+        series: run-file series by name (needs strain, Z, theta_c and the three path parts).
+
+    Returns:
+        ``(Z, axial_strain, output_index)`` at the end of that window, or None if p never
+        out-paces delta.
+    """
+    e = np.asarray(series["strain"])[:, 0]
+    th = np.asarray(series["theta_c"])
+    p = parallel_change(series["fabric_p_path"], th)
+    d = parallel_change(np.asarray(series["fabric_d_gain_path"])
+                        + np.asarray(series["fabric_d_loss_path"]), th)
+    for k in range(window, len(e)):
+        if e[k - window] < min_strain:
+            continue
+        if abs(p[k] - p[k - window]) > abs(d[k] - d[k - window]):
+            return float(series["Z"][k]), float(e[k]), int(k)
+    return None
