@@ -80,7 +80,7 @@ SPEC: dict[str, dict[str, Key]] = {
         "mu": Key(float, 0.0, "-", "friction during preparation (0: dense, mu: loose)", 0.0),
         "inertial_number": Key(float, 1e-2, "-", "cap on the compression rate, as an inertial "
                                "number", 0.0, 1.0, lo_open=True),
-        "background_damping": Key(float, 0.02, "-", "drag on particle velocities during "
+        "background_damping": Key(float, 0.005, "-", "drag on particle velocities during "
                                   "preparation, in units of sqrt(kn/m_min)", 0.0, 1.0),
         "pressure_tolerance": Key(float, 1e-3, "-", "relaxed when |p - p0| < tol * p0",
                                   0.0, 0.1, lo_open=True),
