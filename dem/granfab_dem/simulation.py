@@ -364,7 +364,7 @@ class Simulation:
         branch = ds @ self.H.T
         d = np.hypot(branch[:, 0], branch[:, 1])
         normal = branch / d[:, None]
-        image = unwrapped_image(t, self.w)[on]
+        image = unwrapped_image(t)[on]
         return ContactSet(
             key=t.key[on].copy(), i=i, j=j, image=image, branch=branch, normal=normal,
             overlap=self.r[i] + self.r[j] - d, fn=t.fn[on].copy(), fn_elastic=t.fn_el[on].copy(),

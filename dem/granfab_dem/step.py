@@ -10,14 +10,17 @@ a stop condition is reached, or the run became unstable. Each step is
    for the cell deformation ``|H H_ref^-1 - I| * cutoff``);
 2. pair forces (contact rows, parallel): geometry, the contact law
    (:func:`granfab_dem.contact.linear_coulomb`) with the relative velocity including the affine
-   part ``L branch``, ``L = Hdot H_mid^-1``; per-row forces and dissipation accumulators;
-3. gather + kick (particles, parallel, race free through the particle -> row CSR);
-4. bookkeeping and control (serial): the contact virial gives the stress, the boundary work
+   part ``L branch``, ``L = Hdot H_mid^-1``; per-row forces, per-chunk dissipation, virial and
+   make/break counts;
+3. bookkeeping and control (serial): the contact virial gives the stress, the boundary work
    ``W += -dt/2 L:(S_n^T + S_n+1^T)`` (trapezoid), the strain ``eps += D dt`` with
-   ``D = -sym(L)``, then the servo sets the next cell rate (:mod:`granfab_dem.control`).
+   ``D = -sym(L)``, then the servo sets the next cell rate (:mod:`granfab_dem.control`);
+4. gather + second half kick (particles, parallel, race free: each particle sums its own rows,
+   :mod:`granfab_dem.table`), fused with step 1 of the next step when the call goes on.
 
-Parallel loops run over a fixed number of chunks (``N_CHUNKS``), each summing its own partials,
-so every result is bitwise independent of the thread count.
+Parallel loops run over a fixed number of chunks (``N_CHUNKS``), each summing its own partials
+and reduced serially in a fixed order, so every result is bitwise independent of the thread
+count.
 
 Particles carry only the fluctuating velocity; the fictitious forces of the moving frame are
 neglected (quasi-static loading, ``|L| dt << 1``), which is what makes the energy balance close

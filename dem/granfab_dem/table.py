@@ -117,7 +117,7 @@ def transfer_history(old: ContactTable, new: ContactTable) -> int:
     return int(np.count_nonzero((old.fn_el > 0) & ~kept))
 
 
-def unwrapped_image(table: ContactTable, w: np.ndarray) -> np.ndarray:
+def unwrapped_image(table: ContactTable) -> np.ndarray:
     """(M, 2) int64 image of j relative to the unwrapped positions, decoded from the key."""
     half = IMAGE_RANGE // 2
     iy = table.key % IMAGE_RANGE - half
