@@ -161,10 +161,17 @@ def relax(sim, target: float, *, tol: float, kinetic_ratio: float, unbalanced: f
 
 
 def compress_and_relax(sim, scene, progress=None) -> RelaxReport:
-    """Isotropic compression to p0 at the preparation friction, then relaxation (see module)."""
+    """Isotropic compression to p0 at the preparation friction, then relaxation (see module).
+
+    Afterwards the strain, boundary work and dissipation counters start from zero, so a
+    loading program's end strain is measured from the prepared state.
+    """
     pr = scene.prepare
     sim.set_friction(pr.mu)
     drag = pr.background_damping * math.sqrt(sim.kn / float(sim.m.min()))
-    return relax(sim, pr.pressure, tol=pr.pressure_tolerance, kinetic_ratio=pr.kinetic_ratio,
-                 unbalanced=pr.unbalanced_force, rate_max=prepare_rate(scene, pr.inertial_number),
-                 max_steps=pr.max_steps, drag=drag, progress=progress, what="preparation")
+    report = relax(sim, pr.pressure, tol=pr.pressure_tolerance, kinetic_ratio=pr.kinetic_ratio,
+                   unbalanced=pr.unbalanced_force,
+                   rate_max=prepare_rate(scene, pr.inertial_number), max_steps=pr.max_steps,
+                   drag=drag, progress=progress, what="preparation")
+    sim.reset_loading_counters()  # strain, work and dissipation count from the prepared state
+    return report
