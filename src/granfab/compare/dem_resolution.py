@@ -47,7 +47,7 @@ def _knob(row: dict[str, Any]) -> str:
 def plot_dem_resolution(rows: Sequence[dict[str, Any]], out: str | Path,
                         title: str | None = None) -> Path:
     """Error against wall time of the loading, one curve per swept key, values annotated."""
-    from granfab.compare.plots import _pyplot, save_figure
+    from granfab.compare.plots import _pyplot, finish_figure
 
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
@@ -68,9 +68,4 @@ def plot_dem_resolution(rows: Sequence[dict[str, Any]], out: str | Path,
     ax.set_ylabel(f"error of ΔZ, Δa_c, η at ε_a = {ref['check_strain']:g}")
     ax.grid(alpha=0.3, which="both")
     ax.legend(frameon=False, fontsize=7)
-    if title:
-        ax.set_title(title)
-    fig.tight_layout()
-    path = save_figure(fig, out)
-    plt.close(fig)
-    return path
+    return finish_figure(fig, out, title, ax=ax)

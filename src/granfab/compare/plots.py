@@ -31,6 +31,16 @@ def save_figure(fig, path: str | Path, dpi: int = 130) -> Path:
     return atomic.save_figure(fig, path, dpi=dpi, bbox_inches="tight")
 
 
+def finish_figure(fig, out: str | Path, title: str | None = None, ax=None) -> Path:
+    """Title (on ``ax`` if given, else the figure), tight layout, atomic save, close."""
+    if title:
+        (ax.set_title if ax is not None else fig.suptitle)(title)
+    fig.tight_layout()
+    path = save_figure(fig, out)
+    _pyplot().close(fig)
+    return path
+
+
 def plot_model_vs_dem(
     dem: Mapping[str, np.ndarray] | None,
     models: Mapping[str, Mapping[str, np.ndarray]],
@@ -59,9 +69,4 @@ def plot_model_vs_dem(
         ax.grid(alpha=0.3)
         ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 3))
     axes[0].legend(frameon=False, fontsize=8)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    path = save_figure(fig, out)
-    plt.close(fig)
-    return path
+    return finish_figure(fig, out, title)

@@ -141,7 +141,7 @@ def cheapest(wp: WorkPrecision, tolerance: float) -> dict[str, Any] | None:
 def plot_work_precision(wp: WorkPrecision, out: str | Path, title: str | None = None) -> Path:
     """Error against wall time and against law evaluations, one curve per method; the
     omissions are listed under the axes."""
-    from granfab.compare.plots import _pyplot, save_figure
+    from granfab.compare.plots import _pyplot, finish_figure
 
     plt = _pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
@@ -167,9 +167,4 @@ def plot_work_precision(wp: WorkPrecision, out: str | Path, title: str | None = 
         if len(wp.omissions) > 6:
             lines.append(f"... and {len(wp.omissions) - 6} more")
         fig.text(0.01, -0.02, "\n".join(lines), fontsize=7, va="top", family="monospace")
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    path = save_figure(fig, out)
-    plt.close(fig)
-    return path
+    return finish_figure(fig, out, title)
