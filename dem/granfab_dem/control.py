@@ -51,12 +51,37 @@ class Until:
         strain: the strain value (compression positive, measured from the start of loading).
         direction: +1 ends when strain >= value, -1 when strain <= value.
         steps: maximum number of steps of the segment (None: unlimited).
+        events: load-path stop events ``(quantity, direction, value)``, checked at every output
+            point (so a DEM segment ends at the first output point past the event, not exactly
+            at it): ``direction`` +1 ends when the quantity is >= value, -1 when <= value.
+        end_path: a stop event ends the whole path, not only the segment (``on_stop = "end"``).
     """
 
     component: int = -1
     strain: float = 0.0
     direction: int = 1
     steps: int | None = None
+    events: tuple[tuple[str, int, float], ...] = ()
+    end_path: bool = False
+
+
+STOP_QUANTITIES = ("eta", "p", "q", "Z", "Z_m", "a_c", "strain_xx", "strain_yy", "strain_xy",
+                   "stress_xx", "stress_yy", "stress_xy")
+
+
+def stop_value(quantity: str, row) -> float:
+    """The value of a stop quantity in an output row (series names of the run file)."""
+    if quantity == "eta":
+        return float(row["q"]) / float(row["p"]) if row["p"] else 0.0
+    if quantity.startswith(("strain_", "stress_")):
+        name, _, comp = quantity.partition("_")
+        return float(row[name][("xx", "yy", "xy").index(comp)])
+    return float(row[quantity])
+
+
+def stop_reached(until: Until, row) -> bool:
+    """Whether any stop event of ``until`` is reached in the output row ``row``."""
+    return any((stop_value(q, row) - v) * d >= 0.0 for q, d, v in until.events)
 
 
 @dataclass(frozen=True)
@@ -208,11 +233,20 @@ def programs_from_loadpath(path, *, default_rate: float, strain0=None, stress0=N
                 values.append(stress[c] + changes[c])
         lead = int(np.argmax([abs(changes[c]) if modes[c] == Mode.STRAIN_RATE else -1.0
                               for c in range(3)]))
+        events = []
+        for ev in seg.stop:
+            if ev.quantity not in STOP_QUANTITIES:
+                raise InputError("this stop quantity is not measured by the DEM",
+                                 key=f"segment {seg.name!r}: stop.{ev.key}", value=ev.value,
+                                 allowed=", ".join(f"{q}_above/_below" for q in STOP_QUANTITIES),
+                                 source=source)
+            events.append((ev.quantity, int(ev.direction), float(ev.value)))
+        stops = {"events": tuple(events), "end_path": seg.on_stop == "end"}
         if big > 0.0:
             end = strain[lead] + changes[lead]
-            until = Until(lead, end, 1 if changes[lead] > 0 else -1)
+            until = Until(lead, end, 1 if changes[lead] > 0 else -1, **stops)
         else:
-            until = Until(steps=None)
+            until = Until(steps=None, **stops)
         programs.append(ControlProgram(tuple(modes), tuple(values), until, seg.name,
                                        tuple(relative)))
         for c in range(3):

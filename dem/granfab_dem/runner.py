@@ -244,6 +244,7 @@ def _run_loop(sim, scene, programs, rec, rate_max, progress, chunk, loop, resume
             raise InputError("a loading segment without a strain-controlled component "
                              "needs a step count", key=f"segment {prog.name!r}",
                              value=None, allowed="steps > 0", source=scene.source)
+        event = False
         while True:
             rec.maybe_checkpoint(loop=(index, k, steps_left))
             if comp >= 0:
@@ -265,12 +266,17 @@ def _run_loop(sim, scene, programs, rec, rate_max, progress, chunk, loop, resume
             sim.update_servo_stiffness()
             if progress is not None:
                 progress(float(sim.acc[ACC_OUT_PATH]), total, prog.name)
+            event = False
             if status in (StepStatus.OUTPUT, StepStatus.STOP):
                 rec.record()
                 while k < len(points) and points[k] <= sim.acc[ACC_OUT_PATH]:
                     k += 1
-            if status == StepStatus.STOP or (steps_left is not None and steps_left <= 0):
+                event = ctl.stop_reached(prog.until, rec.last)
+            if event or status == StepStatus.STOP or (steps_left is not None
+                                                      and steps_left <= 0):
                 break
+        if event and prog.until.end_path:
+            break
     if rec.last["step"] != sim.step_count:
         rec.record()
     rec.maybe_checkpoint(force=True)
