@@ -66,6 +66,16 @@ def _is_near(s, r, H, skin, i, j, kx, ky):
     return lx * lx + ly * ly < c * c
 
 
+@njit(cache=True, inline="always")
+def _wrap_bin(c, nb):
+    """A neighbouring bin index brought back into [0, nb), and the periodic image it came from."""
+    if c < 0:
+        return c + nb, -1
+    if c >= nb:
+        return c - nb, 1
+    return c, 0
+
+
 @njit(cache=True, parallel=True)
 def count_pairs(s, r, H, skin, nbx, nby, bin_of, start, order, counts):
     """Number of near pairs (i < j) per particle i, written into ``counts`` (stencil search)."""
@@ -76,23 +86,9 @@ def count_pairs(s, r, H, skin, nbx, nby, bin_of, start, order, counts):
         by = b // nbx
         c = 0
         for ddy in range(-1, 2):
-            cy = by + ddy
-            ky = 0
-            if cy < 0:
-                cy += nby
-                ky = -1
-            elif cy >= nby:
-                cy -= nby
-                ky = 1
+            cy, ky = _wrap_bin(by + ddy, nby)
             for ddx in range(-1, 2):
-                cx = bx + ddx
-                kx = 0
-                if cx < 0:
-                    cx += nbx
-                    kx = -1
-                elif cx >= nbx:
-                    cx -= nbx
-                    kx = 1
+                cx, kx = _wrap_bin(bx + ddx, nbx)
                 nb = cy * nbx + cx
                 for q in range(start[nb], start[nb + 1]):
                     j = order[q]
@@ -117,23 +113,9 @@ def fill_pairs(s, r, H, skin, nbx, nby, bin_of, start, order, offsets, w, n_tota
         by = b // nbx
         p = offsets[i]
         for ddy in range(-1, 2):
-            cy = by + ddy
-            ky = 0
-            if cy < 0:
-                cy += nby
-                ky = -1
-            elif cy >= nby:
-                cy -= nby
-                ky = 1
+            cy, ky = _wrap_bin(by + ddy, nby)
             for ddx in range(-1, 2):
-                cx = bx + ddx
-                kx = 0
-                if cx < 0:
-                    cx += nbx
-                    kx = -1
-                elif cx >= nbx:
-                    cx -= nbx
-                    kx = 1
+                cx, kx = _wrap_bin(bx + ddx, nbx)
                 nb = cy * nbx + cx
                 for q in range(start[nb], start[nb + 1]):
                     j = order[q]
