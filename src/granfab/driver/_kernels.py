@@ -571,6 +571,28 @@ def advance(method, params, y0, tau, E, S, Rr, mode, Einv, gs, y, W, aux, cnt, o
 
 
 @njit(cache=True)
+def illinois_point(a, ga, b, gb):
+    """Next trial fraction of a bracketed event (false position; bisection if it falls out)."""
+    c = (a * gb - b * ga) / (gb - ga)
+    if not (a < c < b):
+        c = 0.5 * (a + b)
+    return c
+
+
+@njit(cache=True)
+def illinois_update(a, ga, b, gb, side, c, gc):
+    """Shrink the bracket [a, b] of an event to the side of c where the gap gc lies; the end
+    kept twice in a row has its gap halved (the Illinois modification of false position)."""
+    if gc >= 0.0:
+        if side == 1:
+            ga *= 0.5
+        return a, ga, c, gc, 1
+    if side == -1:
+        gb *= 0.5
+    return c, gc, b, gb, -1
+
+
+@njit(cache=True)
 def stiff_bookkeeping(aux, cnt, opt):
     """Count accepted steps whose h|λ| exceeds the method's stability bound (NUMERICS §1.4)."""
     if aux[A_HLAM] > opt[O_STIFF_BOUND]:
@@ -695,25 +717,14 @@ def adaptive_segment(params, y, nst, s, E, S, Rr, mode, Einv, gs, W, aux, cnt, o
             for _it in range(200):
                 if b - a <= 1e-15 or gb <= tol:
                     break
-                c = (a * gb - b * ga) / (gb - ga)
-                if not (a < c < b):
-                    c = 0.5 * (a + b)
+                c = illinois_point(a, ga, b, gb)
                 cnt[C_EVENT_ITER] += 1
                 st = substep(ADAPTIVE, params, ya, c * h, E, S, Rr, mode, Einv, gs, ye, W, aux,
                              cnt, opt, info, finfo, M3, floor, Jm)
                 if st != OK:
                     return st, row, stopped, gstep
                 gc = d * (quantity(stop_code[s, e], ye, params, qbuf) - stop_val[s, e])
-                if gc >= 0.0:
-                    b, gb = c, gc
-                    if side == 1:
-                        ga *= 0.5
-                    side = 1
-                else:
-                    a, ga = c, gc
-                    if side == -1:
-                        gb *= 0.5
-                    side = -1
+                a, ga, b, gb, side = illinois_update(a, ga, b, gb, side, c, gc)
             tau_best = min(tau_best, b)
         if tau_best < 2.0:
             stopped = True
@@ -907,9 +918,7 @@ def drive_point(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_g
                 for _it in range(200):
                     if b - a <= 1e-15 or gb <= tol:
                         break
-                    c = (a * gb - b * ga) / (gb - ga)
-                    if not (a < c < b):
-                        c = 0.5 * (a + b)
+                    c = illinois_point(a, ga, b, gb)
                     cnt[C_EVENT_ITER] += 1
                     st = advance(method, params, ysave, c, E, S, Rr, mode, Einv, gs, W[W_YBEST],
                                  W, aux, cnt, opt, info, finfo, M3, floor, lo, hi, Jm, errmax)
@@ -919,16 +928,7 @@ def drive_point(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_g
                         cnt[C_ROWS] = row
                         return st, row
                     gc = d * (quantity(stop_code[s, e], W[W_YBEST], params, qbuf) - stop_val[s, e])
-                    if gc >= 0.0:
-                        b, gb = c, gc
-                        if side == 1:
-                            ga *= 0.5  # Illinois: halve the stale end
-                        side = 1
-                    else:
-                        a, ga = c, gc
-                        if side == -1:
-                            gb *= 0.5
-                        side = -1
+                    a, ga, b, gb, side = illinois_update(a, ga, b, gb, side, c, gc)
                 if b < tau_best:
                     tau_best = b
             if tau_best < 2.0:
