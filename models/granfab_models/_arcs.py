@@ -44,7 +44,7 @@ _N_ARC = _ROMBERG.shape[0] - 1
 _HALVINGS = _LEVELS - 1  # step = 2 hw / 2**_LEVELS = hw / 2**_HALVINGS
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _arc(H0, H1, H2):
     """Where H0 + H1 cos phi + H2 sin phi < 0, without transcendental functions.
 

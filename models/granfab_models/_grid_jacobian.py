@@ -39,7 +39,7 @@ from granfab_models._lossgain_core import (
 )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _bin_sum(y, K):
     Z = 0.0
     for k in range(K):
@@ -47,7 +47,7 @@ def _bin_sum(y, K):
     return Z
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def grid_tangent(params, y, deps, D):
     """Tangent of the grid law's stiffness at its current Z and fabric."""
     Z, Wx, Wy = bin_moments(y, int(params[T_BINS]))
@@ -56,13 +56,13 @@ def grid_tangent(params, y, deps, D):
     return tangent(params, Z, 2.0 * Wx / Z, 2.0 * Wy / Z, D)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def second_order_tangent(params, y, deps, D):
     """Tangent of the second-order law's stiffness at its current (Z, a_c_x, a_c_y)."""
     return tangent(params, y[6], y[7], y[8], D)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def grid_jacobian(params, y, deps, dsig, stress_given, J):
     """J = d(rate)/dy of the grid law with the omega_n closure; returns a LawStatus code."""
     K = int(params[T_BINS])

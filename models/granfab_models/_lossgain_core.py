@@ -29,7 +29,6 @@ from __future__ import annotations
 import math
 from enum import IntEnum
 
-import numpy as np
 from numba import njit
 
 from granfab.errors import InputError
@@ -38,6 +37,7 @@ from granfab.theory.kernels import (
     force_cdf,
     force_p0,
     hs_moduli,
+    hs_stress_rate_xy,
     hs_tangent_xy,
     loss_fraction_exact,
 )
@@ -84,6 +84,7 @@ I_PHI, I_LBAR, I_RMEAN, I_R2MEAN, I_K, I_G, I_KN, I_KT, I_BETAK, I_BETAG = range
 # option tail
 T_BINS, T_PDF, T_CLOSURE, T_STIFF, T_FLAGS = range(N_PARAMETERS, N_PARAMETERS + 5)
 TAIL = ("bins", "pdf", "closure", "stiffness", "flags")
+assert N_PARAMETERS + len(TAIL) == 30, "param_tuple spells out 30 slots"
 
 
 class Pdf(IntEnum):
@@ -153,7 +154,7 @@ _INV_SQRT2 = 1.0 / math.sqrt(2.0)
 _INV_SQRT2PI = 1.0 / math.sqrt(2.0 * math.pi)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def newton2(a0, a1, f0, f1, g0x, g1x, g0y, g1y, h):
     """One Newton step on r(a) = F(a) - a for a 2-vector a (the fabric rate or end fabric).
 
@@ -183,8 +184,21 @@ def parse_choice(enum: type[IntEnum], key: str, value, source: str | None) -> In
                      source=source)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def param_tuple(p):
+    """The packed parameter vector (length N_PARAMETERS + len(TAIL)) as a tuple of floats.
+
+    Kernels index it exactly like the array; a tuple is a value, so a kernel that holds it
+    across branches and calls carries no reference count (numba's atomic increments and
+    decrements otherwise cost about 5 ns each on every call).
+    """
+    return (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11],
+            p[12], p[13], p[14], p[15], p[16], p[17], p[18], p[19], p[20], p[21], p[22],
+            p[23], p[24], p[25], p[26], p[27], p[28], p[29])
+
+
 # -- force PDF (granfab.theory.kernels: family 0 exponential, 1 Radjai, 2 gamma, 3 delta) ------
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _family(params):
     """(theory family code, its parameter) of the selected PDF; -1 for the 'linear' family."""
     fam = int(params[T_PDF])
@@ -199,7 +213,7 @@ def _family(params):
     return -1, params[I_P0]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pdf_cdf(params, x):
     """C_P(x) of the selected family [-] (the first-order loss fraction, THEORY §3.2)."""
     f, par = _family(params)
@@ -208,7 +222,7 @@ def pdf_cdf(params, x):
     return force_cdf(f, x, par)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def rate_p0(params):
     """Coefficient of the rate-form loss law dN/N = -P0 <-d ln T>_+ [-].
 
@@ -224,7 +238,7 @@ def rate_p0(params):
     return p0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def finite_step_loss(params, ratio):
     """(relative drop x, lost fraction lambda, ok) for a finite step with T'/T = ratio.
 
@@ -240,7 +254,7 @@ def finite_step_loss(params, ratio):
 
 
 # -- loss and gain brackets ---------------------------------------------------------------------
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def loss_bracket(m, spread):
     """Lost fraction per unit rate for a mean relative force change m with scatter (§3.4) [-].
 
@@ -257,7 +271,7 @@ def loss_bracket(m, spread):
     return spread * pdf - m * cdf_m, -cdf_m, pdf
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def gain_bracket(v, spread):
     """Mean positive approach E<v>_+ for mean v and scatter (§4.2); (value, d/dv, d/ds)."""
     if spread <= 0.0:
@@ -271,7 +285,7 @@ def gain_bracket(v, spread):
 
 
 # -- stiffness ----------------------------------------------------------------------------------
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def moduli(params, Z):
     """(K, G) [Pa] and their derivatives with respect to Z: direct, or HS with beta factors.
 
@@ -284,7 +298,7 @@ def moduli(params, Z):
     return K, G, K / Z, G / Z
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tangent(params, Z, ax, ay, D):
     """The 3x3 tangent (Voigt, tensor shear) of the law's stiffness at (Z, fabric)."""
     if int(params[T_STIFF]) == 2:
@@ -303,29 +317,30 @@ def tangent(params, Z, ax, ay, D):
     return _OK
 
 
-@njit(cache=True)
-def _fabric_stress_rate(params, Z, ax, ay, deps):
-    """D(Z, fabric) deps with the reduced HS tangent (its own function: it allocates D)."""
-    D = np.empty((3, 3))
-    tangent(params, Z, ax, ay, D)
-    return (D[0, 0] * deps[0] + D[0, 1] * deps[1] + D[0, 2] * deps[2],
-            D[1, 0] * deps[0] + D[1, 1] * deps[1] + D[1, 2] * deps[2],
-            D[2, 0] * deps[0] + D[2, 1] * deps[1] + D[2, 2] * deps[2])
-
-
-@njit(cache=True, inline="always")
-def stress_rate_values(params, Z, ax, ay, deps, dsig, stress_given):
-    """The stress rate (xx, yy, xy): given, or from the law's tangent at (Z, fabric)."""
+@njit(cache=True, error_model="numpy", inline="always")
+def stress_rate_scalars(params, Z, ax, ay, de0, de1, de2, ds0, ds1, ds2, stress_given):
+    """The stress rate (xx, yy, xy) [Pa]: given (ds), or the law's tangent at (Z, fabric) times
+    the strain rate (de; Voigt, tensor shear). Scalars in and out, so a kernel that calls it
+    holds no array references across its branches."""
     if stress_given:
-        return dsig[0], dsig[1], dsig[2]
-    if int(params[T_STIFF]) == 2:
-        return _fabric_stress_rate(params, Z, ax, ay, deps)
+        return ds0, ds1, ds2
+    stiff = int(params[T_STIFF])
+    if stiff == 2:
+        return hs_stress_rate_xy(Z, params[I_PHI], params[I_R2MEAN], params[I_LBAR],
+                                 params[I_KN], params[I_KT], ax, ay, params[I_BETAK],
+                                 params[I_BETAG], de0, de1, de2)
     K, G, _, _ = moduli(params, Z)
-    return ((K + G) * deps[0] + (K - G) * deps[1], (K - G) * deps[0] + (K + G) * deps[1],
-            2.0 * G * deps[2])
+    return (K + G) * de0 + (K - G) * de1, (K - G) * de0 + (K + G) * de1, 2.0 * G * de2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
+def stress_rate_values(params, Z, ax, ay, deps, dsig, stress_given):
+    """:func:`stress_rate_scalars` with the strain and stress rates as arrays."""
+    return stress_rate_scalars(params, Z, ax, ay, deps[0], deps[1], deps[2], dsig[0], dsig[1],
+                               dsig[2], stress_given)
+
+
+@njit(cache=True, error_model="numpy")
 def stress_rate_dZ(params, Z, deps, stress_given):
     """d(stress rate)/dZ of the isotropic stiffness (zero if given or direct moduli)."""
     if stress_given or int(params[T_STIFF]) != 1:
@@ -335,7 +350,7 @@ def stress_rate_dZ(params, Z, deps, stress_given):
             2.0 * dG * deps[2])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def kinematics(params, y, Z, ax, ay, deps, dsig, stress_given, out):
     """Write out[0:6] (strain and stress rates); return (status, p, d, sxy, dp, dd, dsxy).
 
@@ -354,7 +369,7 @@ def kinematics(params, y, Z, ax, ay, deps, dsig, stress_given, out):
     return _OK, p, 0.5 * (y[3] - y[4]), y[5], 0.5 * (s0 + s1), 0.5 * (s0 - s1), s2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def all_finite(v):
     """True if every entry of the 1-d array v is finite."""
     for k in range(v.shape[0]):
@@ -363,7 +378,7 @@ def all_finite(v):
     return True
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def first_finite(v, n):
     """True if the first n entries of v are finite (no slice: cheaper in a hot kernel)."""
     for k in range(n):
@@ -372,7 +387,7 @@ def first_finite(v, n):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def fabric_stress_outputs(y, Z, ax, ay, out):
     """out = (Z, a_c, theta_c in [0, pi), p, q, eta) for the driver's compiled stop events."""
     out[0] = Z
@@ -386,14 +401,14 @@ def fabric_stress_outputs(y, Z, ax, ay, out):
 
 
 # -- the angular grid (bins of width pi/K on [0, pi), centres (k + 1/2) pi/K) -------------------
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def bin_rotation(K):
     """(cos, sin) of phi = 2 theta at the first bin centre and the rotation between bins."""
     h = math.pi / K
     return math.cos(h), math.sin(h), math.cos(2.0 * h), math.sin(2.0 * h)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def bin_moments(v, K):
     """(sum, sum v cos phi, sum v sin phi) over the bins v[6:6+K]."""
     c, s, cr, sr = bin_rotation(K)
@@ -408,7 +423,7 @@ def bin_moments(v, K):
     return M0, Mc, Ms
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def project_bins(v, K):
     """Replace v[6:6+K] by its projection onto 1, cos 2theta, sin 2theta (bin centres)."""
     M0, Mc, Ms = bin_moments(v, K)
@@ -419,7 +434,7 @@ def project_bins(v, K):
 
 
 # -- closure: normal part of the deviator -------------------------------------------------------
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def closure_kappa(params):
     """kappa = a_t/a_n of the closure, or -1 for the omega_n closure."""
     code = int(params[T_CLOSURE])
@@ -430,7 +445,7 @@ def closure_kappa(params):
     return 1.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def normal_deviator(params, p, d, sxy, ax, ay):
     """Normal part (dn, sxyn) of the deviator (d, sxy) = ((sxx - syy)/2, sxy) [Pa] and c0.
 
@@ -445,7 +460,7 @@ def normal_deviator(params, p, d, sxy, ax, ay):
     return (d + kap * c0 * ax) / (1.0 + kap), (sxy + kap * c0 * ay) / (1.0 + kap), c0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy, dax, day):
     """Rate of (dn, sxyn) for stress rate (dp, dd, dsxy) and fabric rate (dax, day)."""
     kap = closure_kappa(params)
@@ -460,7 +475,7 @@ def normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy, dax, day):
             (dsxy + kap * (dc0 * ay + c0 * day)) / (1.0 + kap))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def p0_direction(params, p0, p, d, sxy, c, s):
     """P(0|theta) = P0 max(0, 1 - P0_slope n.s.n / p), n.s.n = d cos phi + sxy sin phi."""
     slope = params[I_P0SLOPE]
@@ -469,12 +484,15 @@ def p0_direction(params, p0, p, d, sxy, c, s):
     return p0 * max(0.0, 1.0 - slope * (d * c + sxy * s) / p)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def gain_weights(params):
     """Gap-fabric weight coefficients: dZ_gain(theta) ~ amp (1 + wc cos phi + ws sin phi) E<v>_+.
 
     amp = rho_g lbar / dbar with dbar = 2 <R> (THEORY §4.2); (wc, ws) = a_g (cos, sin) 2 theta_g.
     """
-    tg = 2.0 * params[I_THETAG]
     amp = params[I_RHOG] * params[I_LBAR] / (2.0 * params[I_RMEAN])
-    return amp, params[I_AG] * math.cos(tg), params[I_AG] * math.sin(tg)
+    ag = params[I_AG]
+    if ag == 0.0:  # an isotropic gap fabric (the default): no trigonometry per call
+        return amp, 0.0, 0.0
+    tg = 2.0 * params[I_THETAG]
+    return amp, ag * math.cos(tg), ag * math.sin(tg)

@@ -63,7 +63,7 @@ _OK = int(LawStatus.OK)
 _NEG_T = int(LawStatus.NORMAL_FORCE_NOT_POSITIVE)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def family_params(params):
     """The loss/gain family's parameter vector (its kernels' fixed layout) from ours."""
     out = np.empty(N_FAMILY + N_TAIL)
@@ -74,7 +74,7 @@ def family_params(params):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def plastic_shear_rate(G0, y, deps, dstress):
     """d eps_q^p / ds = < n.de - n.ds/(2 G0) >_+ [-] (see the module docstring).
 
@@ -101,7 +101,7 @@ def plastic_shear_rate(G0, y, deps, dstress):
     return max(rate, 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def relaxation(params, Z):
     """beta F(Z - Z_cs): dZ^p = -relaxation * d eps_q^p (F from the option plastic_form)."""
     x = Z - params[I_ZCS]
@@ -110,7 +110,7 @@ def relaxation(params, Z):
     return params[I_BETA] * x
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def plastic_dZ(params, y, deps, out, Z):
     """dZ^p/ds for the state y, strain rate deps and the stress rate already in out[3:6]."""
     if params[I_BETA] == 0.0:
@@ -121,7 +121,7 @@ def plastic_dZ(params, y, deps, out, Z):
     return -relaxation(params, Z) * rate
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def capped_step(status, ds, rel, x_max):
     """The family's step hint ``ds`` also keeping the plastic relative loss ``rel * ds`` <=
     ``x_max``; 0 when the plastic part failed (``status``)."""
@@ -132,7 +132,7 @@ def capped_step(status, ds, rel, x_max):
     return ds
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def uses_force_weight(params):
     """True for w(theta) = (1/f_n)/<1/f_n>_N, false for w = 1."""
     return int(params[T_WEIGHT]) == 0

@@ -35,7 +35,7 @@ from granfab_models.loss_gain_2nd import _gain_moments, check_state
 _OK = core._OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _node(c, s, p, d, sxy, w, dp, dd, dsxy, depsv, Z, hs):
     """m at a node and dm/d(sxx, syy, sxy, Z) (omega_n closure)."""
     g = p + 2.0 * w * (d * c + sxy * s)
@@ -46,7 +46,7 @@ def _node(c, s, p, d, sxy, w, dp, dd, dsxy, depsv, Z, hs):
     return dg / g - depsv, 0.5 * (a + dmd), 0.5 * (a - dmd), a * 2.0 * w * s, mz
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _accumulate(params, p0, c, s, p, d, sxy, w, dp, dd, dsxy, depsv, Z, hs, ax, ay, spread,
                 dspread, weight, L, dL):
     """Add one node: L[0:3] += weight f {1, c, s}; dL[k, 0:4] (stress, Z), dL[k, 4:6] (ax, ay)."""
@@ -83,7 +83,7 @@ def _accumulate(params, p0, c, s, p, d, sxy, w, dp, dd, dsxy, depsv, Z, hs, ax, 
         dL[k, 5] += P * s * br * e
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def second_order_jacobian(params, y, deps, dsig, stress_given, J):
     """J = d(rate)/dy (9 x 9) of loss_gain_2nd; returns a LawStatus code."""
     flags = int(params[T_FLAGS])
@@ -112,7 +112,7 @@ def second_order_jacobian(params, y, deps, dsig, stress_given, J):
     Gc = 0.0
     Gs = 0.0
     if (flags & 2) != 0:
-        G0, Gc, Gs = _gain_moments(params, deps)
+        G0, Gc, Gs = _gain_moments(params, deps[0], deps[1], deps[2])
     L = np.zeros(3)
     dL = np.zeros((3, 6))
     if (flags & 1) != 0:

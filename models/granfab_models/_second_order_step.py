@@ -38,7 +38,7 @@ from granfab_models.loss_gain_2nd import _gain_moments, check_state
 _OK = core._OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _lost_moments(params, y, p1, d1, sxy1, ax1, ay1, ratio_area):
     """(status, L0, Lc, Ls, xmax): integrals of lambda (1 + a.e) {1, cos, sin} over phi."""
     p = 0.5 * (y[3] + y[4])
@@ -81,7 +81,7 @@ def _lost_moments(params, y, p1, d1, sxy1, ax1, ay1, ratio_area):
     return _OK, L0, Lc, Ls, xmax
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _end_fabric(params, y, p1, d1, sxy1, ax1, ay1, ratio_area, G0, Gc, Gs, do_loss):
     """(status, Z', ax', ay', xmax) of the step for an end-fabric guess (ax1, ay1)."""
     Z = y[6]
@@ -101,7 +101,7 @@ def _end_fabric(params, y, p1, d1, sxy1, ax1, ay1, ratio_area, G0, Gc, Gs, do_lo
     return _OK, Z1, Wx / Z1, Wy / Z1, xmax
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def second_order_increment(params, y, deps, dsig, stress_given, ds, y_out):
     """One finite step of size ds of loss_gain_2nd; returns a LawStatus code."""
     flags = int(params[T_FLAGS])
@@ -127,7 +127,7 @@ def second_order_increment(params, y, deps, dsig, stress_given, ds, y_out):
     Gc = 0.0
     Gs = 0.0
     if (flags & 2) != 0:
-        G0, Gc, Gs = _gain_moments(params, de)
+        G0, Gc, Gs = _gain_moments(params, de[0], de[1], de[2])
     ratio_area = math.exp(-(de[0] + de[1]))
     do_loss = (flags & 1) != 0
     ax1 = y[7]

@@ -21,7 +21,7 @@ _OK = int(LawStatus.OK)
 _NON_FINITE = int(LawStatus.NON_FINITE)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def frozen_tangent(params, y, deps, D):
     """Isotropic 2D tangent ``D`` (3x3, Voigt, tensor shear) from K = params[0], G = params[1]."""
     K = params[0]
@@ -38,7 +38,7 @@ def frozen_tangent(params, y, deps, D):
     return _OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def frozen_rate(params, y, deps, dsig, stress_given, out):
     """dy/ds: strain rate copied, stress rate from the isotropic tangent, structure fixed."""
     K = params[0]
@@ -62,7 +62,7 @@ def frozen_rate(params, y, deps, dsig, stress_given, out):
     return _OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def frozen_jacobian(params, y, deps, dsig, stress_given, J):
     """The rate does not depend on the state: J = 0."""
     for i in range(J.shape[0]):

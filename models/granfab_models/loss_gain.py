@@ -71,7 +71,7 @@ from granfab_models._lossgain_core import (
 _OK = core._OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _fabric(y, K):
     """(status, Z, ax, ay) of the bin counts y[6:6+K]."""
     for k in range(K):
@@ -83,7 +83,7 @@ def _fabric(y, K):
     return _OK, Z, 2.0 * Wx / Z, 2.0 * Wy / Z
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _checked_fabric(y, K):
     """(status, Z, ax, ay) of a grid state after checking that it is finite."""
     if not all_finite(y):
@@ -91,7 +91,7 @@ def _checked_fabric(y, K):
     return _fabric(y, K)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _loss_pass(params, y, K, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, spread, out, write):
     """One pass over the bins: lost rate per bin; returns (status, L, Lx, Ly, sum m^2).
 
@@ -127,7 +127,7 @@ def _loss_pass(params, y, K, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, spr
     return _OK, L, Lx, Ly, m2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _static_gains(params, K, deps, v):
     """v[6 + k] = gains of bin k from the static gap population for the strain rate (or step)
     deps (§4.2: rho_g (lbar/dbar) E<chi_g d eps_nn>_+ times the gap fabric, per bin 1/K)."""
@@ -143,7 +143,7 @@ def _static_gains(params, K, deps, v):
         c, s = c * cr - s * sr, s * cr + c * sr
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _fabric_map(params, y, K, p0, p, d, sxy, ax, ay, c0, dn, sxyn, dp, dd, dsxy, depsv, Z, Gs,
                 Gx, Gy, dax, day, out):
     """Fabric rate implied by a guess (dax, day) of it (the closure feeds it back into the
@@ -162,7 +162,7 @@ def _fabric_map(params, y, K, p0, p, d, sxy, ax, ay, c0, dn, sxyn, dp, dd, dsxy,
     return st, (2.0 * (Gx - Lx) - ax * dZ) / Z, (2.0 * (Gy - Ly) - ay * dZ) / Z, spread
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def grid_rate(params, y, deps, dsig, stress_given, out):
     """dy/ds of the grid law (see the module docstring). Returns a LawStatus code."""
     K = int(params[T_BINS])
@@ -246,7 +246,7 @@ def grid_rate(params, y, deps, dsig, stress_given, out):
     return _OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def grid_outputs(params, y, out):
     """Compiled outputs for the driver's stop events: out = (Z, a_c, theta_c, p, q, eta)."""
     st, Z, ax, ay = _fabric(y, int(params[T_BINS]))
@@ -258,7 +258,7 @@ def grid_outputs(params, y, out):
 _project = project_bins  # the name the plastic variant imports
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def grid_max_step(params, y, deps, dsig, stress_given):
     """Largest ds with max_theta x(theta) ds <= x_max (x = <-d ln T>_+ rate); inf if none."""
     K = int(params[T_BINS])
@@ -292,7 +292,7 @@ def grid_max_step(params, y, deps, dsig, stress_given):
     return params[I_XMAX] / xmax
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _step_bins(params, y, K, dn1, sxyn1, p0, p1, de, y_out, ratio_area, reservoir, chi, resgap,
                gains, fab0):
     """Apply the finite-step loss to the bins given the end-of-step normal deviator.
@@ -339,7 +339,7 @@ def _step_bins(params, y, K, dn1, sxyn1, p0, p1, de, y_out, ratio_area, reservoi
     return _OK, umax
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _end_fabric_map(params, y, K, flags, p1, d1, sxy1, ax1, ay1, p0, de, y_out, ratio_area,
                     reservoir, gains, fab0):
     """Apply the step with an end-of-step fabric guess (ax1, ay1); return the fabric it gives:
@@ -355,7 +355,7 @@ def _end_fabric_map(params, y, K, flags, p1, d1, sxy1, ax1, ay1, p0, de, y_out, 
     return st, nax, nay, umax
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def grid_increment(params, y, deps, dsig, stress_given, ds, y_out):
     """One finite step of size ds (THEORY §5.5 with lambda = C_P(R^-1(T'/T)))."""
     K = int(params[T_BINS])
@@ -425,7 +425,7 @@ def grid_increment(params, y, deps, dsig, stress_given, ds, y_out):
     return _OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _project_increment(y, y_out, K):
     """Project the bin increment y_out - y onto the second-order form."""
     for k in range(K):

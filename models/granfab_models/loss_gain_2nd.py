@@ -8,10 +8,11 @@ The contact density is always the second-order form ``N(theta) ~ Z (1 + a_c cos 
 theta_c))``; the same rate-form loss and gain laws as ``loss_gain`` (see its docstring and
 :mod:`granfab_models._lossgain_core`) are integrated over direction, and the harmonics 0 and 2 of
 the result give ``dZ`` and ``d(Z a_c e^{2i theta_c})`` (THEORY §5.1). The loss sector is the arc
-where ``dg - d eps_v g < 0`` (a single harmonic, so its ends are exact); the smooth integrand on
-it is integrated by Romberg's rule on 32 equal steps (nodes by rotation, no transcendental
-function per node), while the gains (a first-harmonic driver with a first-harmonic weight) use
-the closed forms I, J, K of THEORY §5.2 (``granfab.theory.second_order``).
+where ``dg - d eps_v g < 0`` (a single harmonic, so its ends are exact). There the integrand is a
+ratio of first harmonics times the fabric weight, integrated in closed form
+(:mod:`granfab_models._arc_moments`); only a direction-dependent P(0|theta) falls back to
+Romberg's rule on 32 equal steps. The gains (a first-harmonic driver with a first-harmonic
+weight) use the closed forms I, J, K of THEORY §5.2 (``granfab.theory.second_order``).
 With scatter (``s_f > 0`` or ``s_g > 0``) the integrand is smooth on the whole circle and the
 periodic trapezoidal rule (48 nodes) is used. Option ``integration = "closed_form"`` uses instead
 the theory engineer's closed forms (:func:`granfab.theory.second_order.second_order_rates_xy`,
@@ -35,11 +36,12 @@ from granfab.errors import InputError
 from granfab.laws import Variable
 from granfab.theory.kernels import sff_invert_kappa, sff_invert_omega
 from granfab.theory.second_order import (
-    pos_part_integrals_core,
+    pos_part_integrals_cs,
     positive_half_width,
     second_order_rates_xy,
 )
 from granfab_models import _lossgain_core as core
+from granfab_models._arc_moments import loss_arc_moments
 from granfab_models._arcs import _N_ARC, _ROMBERG, _TRAP, _TRAP_C, _TRAP_S, _TWO_PI, _arc
 from granfab_models._grid_jacobian import second_order_tangent
 from granfab_models._lossgain_base import LossGainFamily
@@ -65,17 +67,20 @@ from granfab_models._lossgain_core import (
     first_finite,
     gain_bracket,
     gain_weights,
-    kinematics,
     loss_bracket,
     newton2,
     normal_deviator,
     normal_deviator_rate,
     p0_direction,
+    param_tuple,
     rate_p0,
+    stress_rate_scalars,
 )
 
 _OK = core._OK
-@njit(cache=True, inline="always")
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay, spread, c, s):
     """(lost-rate density at phi, m) with weight 1 + ax cos phi + ay sin phi."""
     g = p + 2.0 * (dn * c + sxyn * s)
@@ -84,13 +89,17 @@ def _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay, 
     return p0_direction(params, p0, p, d, sxy, c, s) * br * (1.0 + ax * c + ay * s), m
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def _loss_moments(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay):
     """Integrals over phi in [0, 2 pi) of the lost-rate density times 1, cos phi, sin phi."""
     I0 = 0.0
     Ic = 0.0
     Is = 0.0
     sf = params[I_SF]
+    if sf == 0.0 and params[I_P0SLOPE] == 0.0:  # the common case, in closed form
+        M1, Mc, Ms = loss_arc_moments(p, 2.0 * dn, 2.0 * sxyn, dp, 2.0 * ddn, 2.0 * dsxyn,
+                                      depsv, ax, ay)
+        return p0 * M1, p0 * Mc, p0 * Ms
     if sf > 0.0:
         m2 = 0.0
         c = 1.0
@@ -120,51 +129,49 @@ def _loss_moments(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay
             c, s = c * _TRAP_C - s * _TRAP_S, s * _TRAP_C + c * _TRAP_S
         w = _TWO_PI / _TRAP
         return I0 * w, Ic * w, Is * w
-    # an arc: Romberg on equal steps (the integrand is smooth on the closed arc)
+    # an arc with a direction-dependent P(0): Romberg on equal steps (smooth on the closed arc)
     c = ca
     s = sa
-    if params[I_P0SLOPE] == 0.0:  # the common case, written out: P(0) is the same everywhere
-        for j in range(_N_ARC + 1):
-            m = (dp + 2.0 * (ddn * c + dsxyn * s)) / (p + 2.0 * (dn * c + sxyn * s)) - depsv
-            v = _ROMBERG[j] * p0 * max(-m, 0.0) * (1.0 + ax * c + ay * s)
-            I0 += v
-            Ic += v * c
-            Is += v * s
-            c, s = c * cs - s * ss, s * cs + c * ss
-    else:
-        for j in range(_N_ARC + 1):
-            v, _ = _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay,
-                               0.0, c, s)
-            v *= _ROMBERG[j]
-            I0 += v
-            Ic += v * c
-            Is += v * s
-            c, s = c * cs - s * ss, s * cs + c * ss
+    for j in range(_N_ARC + 1):
+        v, _ = _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay, 0.0,
+                           c, s)
+        v *= _ROMBERG[j]
+        I0 += v
+        Ic += v * c
+        Is += v * s
+        c, s = c * cs - s * ss, s * cs + c * ss
     hw = _N_ARC / 2 * math.atan2(ss, cs)  # the step is 2 hw / _N_ARC
     return I0 * hw, Ic * hw, Is * hw
 
 
-@njit(cache=True)
-def _gain_moments(params, deps):
-    """Integrals over phi of the gain-rate density times 1, cos phi, sin phi."""
+@njit(cache=True, error_model="numpy", inline="always")
+def _gain_moments(params, de0, de1, de2):
+    """Integrals over phi of the gain-rate density times 1, cos phi, sin phi, for the strain
+    rate (de0, de1, de2) = (xx, yy, xy)."""
     amp, wc, ws = gain_weights(params)
     chi = params[I_CHIG]
-    depsv = deps[0] + deps[1]
-    ded = 0.5 * (deps[0] - deps[1])
-    dexy = deps[2]
+    depsv = de0 + de1
+    ded = 0.5 * (de0 - de1)
+    dexy = de2
     I0 = 0.0
     Ic = 0.0
     Is = 0.0
-    spread = params[I_SG] * chi * math.sqrt(deps[0] ** 2 + deps[1] ** 2 + 2.0 * deps[2] ** 2)
+    spread = params[I_SG] * chi * math.sqrt(de0 * de0 + de1 * de1 + 2.0 * de2 * de2)
     if spread <= 0.0:
         # d eps_nn = A + B cos(phi - phi_e) and the weight is a first harmonic: the closed forms
-        # I, J, K of THEORY §5.2 (theory's pos_part_integrals_core), rotated to the strain frame
+        # I, J, K of THEORY §5.2 (theory's pos_part_integrals_cs), rotated to the strain frame
         A = 0.5 * depsv
-        B = math.hypot(ded, dexy)
+        B = math.sqrt(ded * ded + dexy * dexy)
         ce, se = (ded / B, dexy / B) if B > 0.0 else (1.0, 0.0)
         a1 = wc * ce + ws * se  # the gap-fabric weight in the strain frame
         a2 = ws * ce - wc * se
-        I, J, K = pos_part_integrals_core(A, B, a1, positive_half_width(A, B))
+        ps = positive_half_width(A, B)
+        if ps <= 0.0 or ps >= math.pi:
+            cps, sps = (1.0 if ps <= 0.0 else -1.0), 0.0
+        else:
+            cps = -A / B
+            sps = math.sqrt((1.0 - cps) * (1.0 + cps))
+        I, J, K = pos_part_integrals_cs(A, B, a1, ps, cps, sps)
         Ms = a2 * K
         f = amp * chi
         return f * I, f * (ce * J - se * Ms), f * (se * J + ce * Ms)
@@ -182,7 +189,7 @@ def _gain_moments(params, deps):
     return I0 * w, Ic * w, Is * w
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def check_state(y):
     """Status of a second-order state: finite, Z > 0, |a_c| < 1."""
     if not first_finite(y, 9):
@@ -194,7 +201,7 @@ def check_state(y):
     return _OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _cf_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd, dsxy, depsv, ded, dexy, p0, anx,
             any_, rho, agx, agy, chi, lod, dax, day):
     """Closed-form (dZ, dax', day') for a guess (dax, day) of the fabric rate."""
@@ -205,7 +212,7 @@ def _cf_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd, dsxy, depsv, ded
     return dZ, nax, nay
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def _quad_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd, dsxy, depsv, p0, dZg, dWxg,
               dWyg, dax, day):
     """Quadrature (L0, Lc, Ls, dax', day') for a guess (dax, day) of the fabric rate."""
@@ -216,9 +223,10 @@ def _quad_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd, dsxy, depsv, p
             (dWyg - 2.0 * Z * Ls / _TWO_PI - ay * tZ) / Z)
 
 
-@njit(cache=True)
-def _closed_form(params, flags, Z, ax, ay, p, d, sxy, dp, dd, dsxy, deps, out):
-    """Rates from theory's closed-form second-order kernel (losses first order in a_n)."""
+@njit(cache=True, error_model="numpy")
+def _closed_form(params, flags, Z, ax, ay, p, d, sxy, dp, dd, dsxy, de0, de1, de2):
+    """(status, dZ, dax, day) from theory's closed-form second-order kernel (losses first order
+    in a_n)."""
     a_c = math.hypot(ax, ay)
     th_c = 0.5 * math.atan2(ay, ax)
     kap = closure_kappa(params)
@@ -230,10 +238,10 @@ def _closed_form(params, flags, Z, ax, ay, p, d, sxy, dp, dd, dsxy, deps, out):
     anx = r[1]
     any_ = r[2]
     if anx * anx + any_ * any_ >= 1.0:  # the second-order normal-force form turns negative
-        return core._ANISO
+        return core._ANISO, 0.0, 0.0, 0.0
     dn, sxyn, c0 = normal_deviator(params, p, d, sxy, ax, ay)
-    if p - 2.0 * math.hypot(dn, sxyn) <= 0.0:
-        return core._NEG_T
+    if p - 2.0 * math.sqrt(dn * dn + sxyn * sxyn) <= 0.0:
+        return core._NEG_T, 0.0, 0.0, 0.0
     p0 = rate_p0(params) if (flags & 1) != 0 else 0.0
     rho = params[I_RHOG] if (flags & 2) != 0 else 0.0
     tg = 2.0 * params[I_THETAG]
@@ -242,18 +250,15 @@ def _closed_form(params, flags, Z, ax, ay, p, d, sxy, dp, dd, dsxy, deps, out):
     lod = params[I_LBAR] / (2.0 * params[I_RMEAN])
     # the rates are positively homogeneous of degree one: evaluate them for a unit-size
     # increment and scale back (keeps the closed forms away from under- and overflow)
-    scale = (abs(dp) + abs(dd) + abs(dsxy)) / p + abs(deps[0]) + abs(deps[1]) + abs(deps[2])
+    scale = (abs(dp) + abs(dd) + abs(dsxy)) / p + abs(de0) + abs(de1) + abs(de2)
     if scale == 0.0:
-        out[6] = 0.0
-        out[7] = 0.0
-        out[8] = 0.0
-        return _OK
+        return _OK, 0.0, 0.0, 0.0
     dp /= scale
     dd /= scale
     dsxy /= scale
-    depsv = (deps[0] + deps[1]) / scale
-    ded = 0.5 * (deps[0] - deps[1]) / scale
-    dexy = deps[2] / scale
+    depsv = (de0 + de1) / scale
+    ded = 0.5 * (de0 - de1) / scale
+    dexy = de2 / scale
     dax = 0.0
     day = 0.0
     chi = params[I_CHIG]
@@ -262,55 +267,64 @@ def _closed_form(params, flags, Z, ax, ay, p, d, sxy, dp, dd, dsxy, deps, out):
                                ded, dexy, p0, anx, any_, rho, agx, agy, chi, lod, dax, day)
         if kap < 0.0 or abs(nax - dax) + abs(nay - day) <= FIXED_POINT_TOL * (
                 1.0 + abs(nax) + abs(nay)):
-            out[6] = dZ * scale
-            out[7] = nax * scale
-            out[8] = nay * scale
-            return _OK
+            return _OK, dZ * scale, nax * scale, nay * scale
         hh = 1e-7 * (1.0 + abs(dax) + abs(day))
         _, gxx, gyx = _cf_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd, dsxy, depsv,
                               ded, dexy, p0, anx, any_, rho, agx, agy, chi, lod, dax + hh, day)
         _, gxy, gyy = _cf_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd, dsxy, depsv,
                               ded, dexy, p0, anx, any_, rho, agx, agy, chi, lod, dax, day + hh)
         dax, day = newton2(dax, day, nax, nay, gxx, gyx, gxy, gyy, hh)
-    return core._NOT_CONVERGED
+    return core._NOT_CONVERGED, 0.0, 0.0, 0.0
 
 
-@njit(cache=True)
-def second_order_rate(params, y, deps, dsig, stress_given, out):
-    """dy/ds of the second-order law (see the module docstring). Returns a LawStatus code."""
+@njit(cache=True, error_model="numpy")
+def _rate_values(params, sxx, syy, sxy, Z, ax, ay, de0, de1, de2, ds0, ds1, ds2, stress_given):
+    """(status, stress rate xx, yy, xy, dZ, dax, day) of the second-order law, from scalars.
+
+    Scalars in and out: an array argument whose last use sits in one of this function's
+    early-return branches keeps numba's reference-count operations (atomic, ~5 ns each) in the
+    hot path; :func:`second_order_rate` unpacks and packs the arrays without branching.
+    """
+    if not (math.isfinite(sxx) and math.isfinite(syy) and math.isfinite(sxy)
+            and math.isfinite(Z) and math.isfinite(ax) and math.isfinite(ay)):
+        return core._NON_FINITE, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    if Z <= 0.0:
+        return core._NEG_Z, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    if ax * ax + ay * ay >= 1.0:
+        return core._ANISO, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    p = 0.5 * (sxx + syy)
+    if p <= 0.0:
+        return core._INVALID, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    d = 0.5 * (sxx - syy)
+    s0, s1, s2 = stress_rate_scalars(params, Z, ax, ay, de0, de1, de2, ds0, ds1, ds2,
+                                     stress_given)
+    dp = 0.5 * (s0 + s1)
+    dd = 0.5 * (s0 - s1)
+    dsxy = s2
     flags = int(params[T_FLAGS])
-    st = check_state(y)
-    if st != _OK:
-        return st
-    Z = y[6]
-    ax = y[7]
-    ay = y[8]
-    st, p, d, sxy, dp, dd, dsxy = kinematics(params, y, Z, ax, ay, deps, dsig, stress_given, out)
-    if st != _OK:
-        return st
-    depsv = deps[0] + deps[1]
+    depsv = de0 + de1
     if (flags & 16) != 0:
-        st = _closed_form(params, flags, Z, ax, ay, p, d, sxy, dp, dd, dsxy, deps, out)
+        st, dZ, dax, day = _closed_form(params, flags, Z, ax, ay, p, d, sxy, dp, dd, dsxy, de0,
+                                        de1, de2)
         if st != _OK:
-            return st
-        return _OK if first_finite(out, 9) else core._NON_FINITE
+            return st, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        return _finite_rates(s0, s1, s2, dZ, dax, day)
     G0 = 0.0
     Gc = 0.0
     Gs = 0.0
     if (flags & 2) != 0:
-        G0, Gc, Gs = _gain_moments(params, deps)
+        G0, Gc, Gs = _gain_moments(params, de0, de1, de2)
     # per 2 pi: dZ_G = G0 / 2pi, d(Z a)_G = 2 G / 2pi
     dZ = G0 / _TWO_PI
     dWx = 2.0 * Gc / _TWO_PI
     dWy = 2.0 * Gs / _TWO_PI
     if (flags & 1) != 0:
         dn, sxyn, c0 = normal_deviator(params, p, d, sxy, ax, ay)
-        if p - 2.0 * math.hypot(dn, sxyn) <= 0.0:
-            return core._NEG_T
+        if p - 2.0 * math.sqrt(dn * dn + sxyn * sxyn) <= 0.0:
+            return core._NEG_T, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         p0 = rate_p0(params)
         kap = closure_kappa(params)
-        scale = (abs(dp) + abs(dd) + abs(dsxy)) / p + abs(depsv) + abs(deps[0] - deps[1]) \
-            + abs(deps[2])
+        scale = (abs(dp) + abs(dd) + abs(dsxy)) / p + abs(depsv) + abs(de0 - de1) + abs(de2)
         dax = 0.0
         day = 0.0
         converged = False
@@ -331,17 +345,47 @@ def second_order_rate(params, y, deps, dsig, stress_given, out):
                                           dsxy, depsv, p0, dZ, dWx, dWy, dax, day + hh)
             dax, day = newton2(dax, day, nax, nay, gxx, gyx, gxy, gyy, hh)
         if not converged:
-            return core._NOT_CONVERGED
+            return core._NOT_CONVERGED, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         dZ -= Z * L0 / _TWO_PI
         dWx -= 2.0 * Z * Lc / _TWO_PI
         dWy -= 2.0 * Z * Ls / _TWO_PI
+    return _finite_rates(s0, s1, s2, dZ, (dWx - ax * dZ) / Z, (dWy - ay * dZ) / Z)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _finite_rates(s0, s1, s2, dZ, dax, day):
+    """(status, the rates): NON_FINITE unless every rate is finite."""
+    ok = (math.isfinite(s0) and math.isfinite(s1) and math.isfinite(s2) and math.isfinite(dZ)
+          and math.isfinite(dax) and math.isfinite(day))
+    return (_OK if ok else core._NON_FINITE), s0, s1, s2, dZ, dax, day
+
+
+@njit(cache=True, error_model="numpy")
+def second_order_rate(params, y, deps, dsig, stress_given, out):
+    """dy/ds of the second-order law (see the module docstring). Returns a LawStatus code.
+
+    Unpacks and packs the arrays without branching (see :func:`_rate_values`); on a status
+    other than OK the entries of ``out`` are not meaningful.
+    """
+    de0 = deps[0]
+    de1 = deps[1]
+    de2 = deps[2]
+    st, s0, s1, s2, dZ, dax, day = _rate_values(
+        param_tuple(params), y[3], y[4], y[5], y[6], y[7], y[8], de0, de1, de2, dsig[0],
+        dsig[1], dsig[2], stress_given)
+    out[0] = de0
+    out[1] = de1
+    out[2] = de2
+    out[3] = s0
+    out[4] = s1
+    out[5] = s2
     out[6] = dZ
-    out[7] = (dWx - ax * dZ) / Z
-    out[8] = (dWy - ay * dZ) / Z
-    return _OK if first_finite(out, 9) else core._NON_FINITE
+    out[7] = dax
+    out[8] = day
+    return st
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def second_order_max_step(params, y, deps, dsig, stress_given):
     """Largest ds with max_theta x(theta) ds <= x_max; inf if no direction loses force."""
     out = np.empty(9)
@@ -370,7 +414,7 @@ def second_order_max_step(params, y, deps, dsig, stress_given):
     return params[I_XMAX] / xmax
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def second_order_outputs(params, y, out):
     """Compiled outputs for the driver's stop events: out = (Z, a_c, theta_c, p, q, eta)."""
     return fabric_stress_outputs(y, y[6], y[7], y[8], out)

@@ -51,7 +51,7 @@ from granfab_models.loss_gain import (
 _OK = core._OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _plastic_bins(params, fp, y, deps, out, write):
     """Add the plastic bin rates to out[6:6+K] (if ``write``); return (status, largest
     relative rate |dz_k/ds| / z_k of the plastic term)."""
@@ -91,7 +91,7 @@ def _plastic_bins(params, fp, y, deps, out, write):
     return _OK, abs(dZp) * wmax / total
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def plastic_grid_rate(params, y, deps, dsig, stress_given, out):
     """dy/ds of ``loss_gain_plastic``: the ``loss_gain`` rate plus the plastic term."""
     fp = family_params(params)
@@ -108,19 +108,19 @@ def plastic_grid_rate(params, y, deps, dsig, stress_given, out):
     return _OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def plastic_grid_outputs(params, y, out):
     """The family's compiled outputs (Z, a_c, theta_c, p, q, eta) for stop events."""
     return grid_outputs(family_params(params), y, out)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def plastic_grid_tangent(params, y, deps, D):
     """The family's stiffness tangent (the plastic term does not change the stress)."""
     return grid_tangent(family_params(params), y, deps, D)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def plastic_grid_max_step(params, y, deps, dsig, stress_given):
     """The family's step hint, also keeping the plastic relative loss per step <= x_max."""
     fp = family_params(params)

@@ -36,7 +36,7 @@ from granfab_models.loss_gain_2nd import (
 _OK = core._OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _weight_moments(fp, y):
     """(status, <u cos phi>/<u>, <u sin phi>/<u>, max_phi w) for u = N^2/g (see docstring)."""
     ax = y[7]
@@ -64,7 +64,7 @@ def _weight_moments(fp, y):
     return _OK, mc / m0, ms / m0, wmax * _TRAP / m0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _plastic_moments(params, fp, y, deps, out):
     """(status, dZ^p, d a_c_x^p, d a_c_y^p, largest relative directional rate) per unit s."""
     Z = y[6]
@@ -83,7 +83,7 @@ def _plastic_moments(params, fp, y, deps, out):
     return _OK, dZp, (dWx - ax * dZp) / Z, (dWy - ay * dZp) / Z, abs(dZp) * wmax / Z
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def plastic_2nd_rate(params, y, deps, dsig, stress_given, out):
     """dy/ds of ``loss_gain_plastic_2nd``: the ``loss_gain_2nd`` rate plus the plastic term."""
     fp = family_params(params)
@@ -101,13 +101,13 @@ def plastic_2nd_rate(params, y, deps, dsig, stress_given, out):
     return _OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def plastic_2nd_tangent(params, y, deps, D):
     """The family's stiffness tangent (the plastic term does not change the stress)."""
     return second_order_tangent(family_params(params), y, deps, D)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def plastic_2nd_max_step(params, y, deps, dsig, stress_given):
     """The family's step hint, also keeping the plastic relative loss per step <= x_max."""
     fp = family_params(params)

@@ -41,6 +41,16 @@ def core_integrals(A_=A, B_=B, a_=a, ps=phistar):
     return [e.subs({A: A_, B: B_, a: a_, phistar: ps}, simultaneous=True) for e in exprs]
 
 
+cphi, sphi = sp.symbols("cphi sphi", real=True)
+
+
+def _trig_as_symbols(expr):
+    """expr with sin and cos of φ* (and of its multiples) written with the symbols cphi, sphi."""
+    e = sp.expand_trig(expr).subs({sp.sin(phistar): sphi, sp.cos(phistar): cphi})
+    assert not any(f.has(phistar) for f in e.atoms(sp.sin, sp.cos)), e
+    return sp.expand(e)
+
+
 def _check_against_theory():
     s, s2 = sp.sin(phistar), sp.sin(2 * phistar)
     i_th = 2 * (A * phistar + (B + a * A) * s + a * B * (phistar / 2 + s2 / 4))
@@ -63,6 +73,15 @@ def kernel_specs():
                     ("J", J_, "∫⟨A+B cos φ⟩₊(1+a cos φ) cos φ dφ [unit of A·rad]"),
                     ("K", K_, "∫⟨A+B cos φ⟩₊ sin²φ dφ [unit of A·rad]")),
                    "I, J, K of THEORY §5.2 for B ≥ 0 at the given φ*."),
+        KernelSpec("pos_part_integrals_cs", args + (
+                       (cphi, "cos φ* (= -A/B where the driver changes sign) [-]"),
+                       (sphi, "sin φ* ≥ 0 [-]")),
+                   tuple((n, _trig_as_symbols(e), d) for n, e, d in (
+                       ("I", I_, "∫⟨A+B cos φ⟩₊(1+a cos φ) dφ [unit of A·rad]"),
+                       ("J", J_, "∫⟨A+B cos φ⟩₊(1+a cos φ) cos φ dφ [unit of A·rad]"),
+                       ("K", K_, "∫⟨A+B cos φ⟩₊ sin²φ dφ [unit of A·rad]"))),
+                   "pos_part_integrals_core with cos φ* and sin φ* given, so a rate kernel that "
+                   "already has them pays no sine."),
         KernelSpec("pos_part_integrals_core_jac", args,
                    (("dIJK", sp.Matrix([I_, J_, K_]).jacobian(sp.Matrix([A, B, a])),
                      "rows (I, J, K), columns d/d(A, B, a)"),),

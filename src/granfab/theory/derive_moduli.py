@@ -114,6 +114,11 @@ def kernel_specs():
                    (("D", D_xy, "Voigt tangent, dσ = D dε [N/m]"),),
                    "hs_tangent with the Cartesian fabric (a_c cos 2θ_c, a_c sin 2θ_c).",
                    matrix=True),
+        KernelSpec("hs_stress_rate_xy", base + fab_xy + red + rates,
+                   tuple((n, rate[k], f"stress rate σ̇_{n[-2:]} = (D ε̇)_{n[-2:]} [N/m]")
+                         for k, n in enumerate(("dsig_xx", "dsig_yy", "dsig_xy"))),
+                   "The HS stress rate D(Z, fabric) ε̇ as values: the rate kernels' form (no "
+                   "array, so nothing is allocated per call)."),
         KernelSpec("hs_stress_rate_jac_xy", base + fab_xy + red + rates,
                    (("dsig", rate.jacobian(sp.Matrix([Z, acx, acy])),
                      "rows σ̇ (xx, yy, xy), columns d/d(Z, acx, acy)"),),

@@ -71,6 +71,7 @@ from granfab.theory._generated.loss import (
 from granfab.theory._generated.moduli import (
     hs_moduli,
     hs_stress_rate_jac_xy,
+    hs_stress_rate_xy,
     hs_tangent,
     hs_tangent_xy,
 )
@@ -101,7 +102,7 @@ __all__ = [
     "T_density", "dlnT_rate", "dT_over_T", "loss_fraction_fluct", "loss_rate_bin",
     "loss_rate_bin_fluct", "loss_rate_bin_fluct_jac", "loss_rate_bin_jac", "p0_directional",
     "smoothed_positive_part",
-    "hs_moduli", "hs_tangent", "hs_tangent_xy", "hs_stress_rate_jac_xy",
+    "hs_moduli", "hs_tangent", "hs_tangent_xy", "hs_stress_rate_xy", "hs_stress_rate_jac_xy",
     "normal_deviator_best_fit_jac", "normal_deviator_kappa_jac", "normal_deviator_omega_jac",
     "sff_coaxial_best_fit", "sff_coaxial_kappa", "sff_coaxial_omega", "sff_invert_best_fit",
     "sff_invert_kappa", "sff_invert_omega", "omega_from_kappa",
@@ -117,7 +118,7 @@ class ForceFamily(IntEnum):
     DELTA = 3
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def force_pdf(family, x, par):
     """P(x) of ``family`` (int code of :class:`ForceFamily`) [-]; NaN for an unknown code."""
     if family == 0:
@@ -131,7 +132,7 @@ def force_pdf(family, x, par):
     return math.nan
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def force_cdf(family, x, par):
     """C_P(x) = ∫_0^x P of ``family`` [-]; NaN for an unknown code."""
     if family == 0:
@@ -145,7 +146,7 @@ def force_cdf(family, x, par):
     return math.nan
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def force_residual(family, u, par):
     """Mean residual R(u) = ∫_u^∞ (ξ−u) P dξ of ``family`` [-]; NaN for an unknown code."""
     if family == 0:
@@ -159,7 +160,7 @@ def force_residual(family, u, par):
     return math.nan
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def force_p0(family, par):
     """P(0) of ``family`` [-] (inf for Radjai α > 0 and gamma k < 1, 0 for gamma k > 1)."""
     if family == 0:
@@ -173,7 +174,7 @@ def force_p0(family, par):
     return math.nan
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def force_x_limit(family, par):
     """Largest relative force drop x = −ΔT/T the loss law accepts [-].
 
@@ -188,13 +189,13 @@ def force_x_limit(family, par):
     return 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def loss_fraction_first_order(family, x, par):
     """First-order loss fraction λ = C_P(⟨x⟩₊), x = −ΔT/T (THEORY §3.2) [-]."""
     return force_cdf(family, max(x, 0.0), par)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def loss_fraction_exact(family, dToT, par):
     """Finite-step loss fraction under H2–H3 for a relative change ΔT/T of a direction [-].
 
@@ -226,7 +227,7 @@ def loss_fraction_exact(family, dToT, par):
     return math.nan
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _segment(x, xs):
     """Index i with xs[i] ≤ x < xs[i+1] (clamped to the table)."""
     lo, hi = 0, xs.size - 1
@@ -239,7 +240,7 @@ def _segment(x, xs):
     return lo
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def empirical_cdf(x, xs, cs):
     """Piecewise-linear CDF through the table (xs increasing from 0, cs from 0 to ≤ 1) [-].
 
@@ -255,7 +256,7 @@ def empirical_cdf(x, xs, cs):
     return cs[i] + w * (cs[i + 1] - cs[i])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def empirical_pdf(x, xs, cs):
     """Slope of :func:`empirical_cdf` at x (the PDF of the table) [-]."""
     if x < 0.0 or x >= xs[-1]:
@@ -266,7 +267,7 @@ def empirical_pdf(x, xs, cs):
     return (cs[i + 1] - cs[i]) / (xs[i + 1] - xs[i])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def empirical_table_from_histogram(edges, counts):
     """CDF table (xs, cs) from a histogram of normalised forces (e.g. a run file's ``force_pdf``
     row with ``force_edges``): xs = the bin edges, cs = cumulative share at each edge [-].
@@ -290,7 +291,7 @@ def empirical_table_from_histogram(edges, counts):
     return xs, cs
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def empirical_p0(xs, cs, x_fit):
     """P(0) as the least-squares slope through the origin of C(x) on (0, x_fit] (THEORY §3.3).
 

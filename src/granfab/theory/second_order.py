@@ -32,6 +32,7 @@ from numba import njit
 from granfab.theory._generated.integrals import (
     pos_part_integrals_core,
     pos_part_integrals_core_jac,
+    pos_part_integrals_cs,
 )
 from granfab.theory._generated.second_order import (
     benchmark_drained_biaxial,
@@ -43,7 +44,8 @@ from granfab.theory._generated.second_order import (
 
 __all__ = [
     "positive_half_width", "pos_part_integrals", "pos_part_integrals_core",
-    "pos_part_integrals_core_jac", "second_order_rates", "second_order_rates_jac",
+    "pos_part_integrals_core_jac", "pos_part_integrals_cs", "second_order_rates",
+    "second_order_rates_jac",
     "initial_loss_rates", "benchmark_drained_biaxial", "N_SECOND_ORDER_INPUTS",
     "second_order_rates_xy", "second_order_rates_xy_jac",
 ]
@@ -51,7 +53,7 @@ __all__ = [
 N_SECOND_ORDER_INPUTS = 20
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def positive_half_width(A, B):
     """Half-width φ* ∈ [0, π] of the set where A + B cos φ > 0, for B ≥ 0 [rad]."""
     if B <= 0.0:
@@ -64,7 +66,7 @@ def positive_half_width(A, B):
     return math.acos(c)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pos_part_integrals(A, B, a):
     """(I, J) of THEORY §5.2 for any real A, B, a.
 
@@ -78,7 +80,7 @@ def pos_part_integrals(A, B, a):
     return I, sign * J
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _regularised(p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy):
     """Half-widths, and a tiny deviatoric amplitude where a driver has none (see module).
 
@@ -97,7 +99,7 @@ def _regularised(p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy):
     return dsnd, de_d, phis_L, phis_G
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def second_order_rates(Z, a_c, theta_c, p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy,
                        P0, a_n, theta_n, rho_hat, a_g, theta_g, chi_g, ell_over_d):
     """Rates of the second-order state: (dZ, da_c, dθ_c, dWx, dWy, dZ_loss, dZ_gain).
@@ -117,7 +119,7 @@ def second_order_rates(Z, a_c, theta_c, p, snd, snxy, dp, dsnd, dsnxy, depsv, de
     return dZ, da_c, dth, dWx, dWy, dZL, dZG
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def second_order_rates_jac(Z, a_c, theta_c, p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy,
                            P0, a_n, theta_n, rho_hat, a_g, theta_g, chi_g, ell_over_d, out):
     """Jacobian of (dZ, da_c, dθ_c, dWx, dWy) w.r.t. the 20 inputs, written into out (5, 20).
@@ -135,7 +137,7 @@ def second_order_rates_jac(Z, a_c, theta_c, p, snd, snxy, dp, dsnd, dsnxy, depsv
             out[2, j] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def second_order_rates_xy(Z, acx, acy, p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy,
                           P0, anx, any_, rho_hat, agx, agy, chi_g, ell_over_d):
     """Rates of the Cartesian second-order state: (dZ, dacx, dacy, dWx, dWy, dZ_loss, dZ_gain).
@@ -150,7 +152,7 @@ def second_order_rates_xy(Z, acx, acy, p, snd, snxy, dp, dsnd, dsnxy, depsv, de_
         rho_hat, agx, agy, chi_g, ell_over_d, phis_L, phis_G)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def second_order_rates_xy_jac(Z, acx, acy, p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy,
                               P0, anx, any_, rho_hat, agx, agy, chi_g, ell_over_d, out):
     """Jacobian of (dZ, dacx, dacy, dWx, dWy) w.r.t. the 20 inputs of
@@ -161,7 +163,7 @@ def second_order_rates_xy_jac(Z, acx, acy, p, snd, snxy, dp, dsnd, dsnxy, depsv,
         rho_hat, agx, agy, chi_g, ell_over_d, phis_L, phis_G, out)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def initial_loss_rates(omega_n):
     """THEORY §3.2 table: isotropic start, drained biaxial (σ_yy fixed), rigid limit.
 

@@ -18,7 +18,7 @@ _TINY = 1e-300
 _MAX_ITER = 500
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def gammainc_p(a, y):
     """Regularised lower incomplete gamma P(a, y) = γ(a, y)/Γ(a), a > 0, y ≥ 0 [-].
 
