@@ -23,6 +23,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from granfab.driver._borrow import borrowed
 from granfab.driver._stub import law_jacobian, law_outputs, law_rate, law_tangent  # LAW-BINDING
 
 # methods
@@ -788,10 +789,73 @@ def drive_point(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_g
     rows, else row 0 = start and row 1 = the latest state.
     """
     n = y0.shape[0]
+    W = np.zeros((N_WORK, n))
+    aux = np.zeros(N_AUX)
+    aux[A_DT] = 1.0
+    Jm = np.zeros((2, n, n)) if method == BACKWARD_EULER else np.zeros((2, 1, 1))
+    return _follow_path(
+        method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_gsig, seg_mode,
+        seg_steps, seg_inc, stop_code, stop_dir, stop_val, seg_end, opt, floor, lo, hi, out_y,
+        out_seg, out_sub, out_rhs, out_err, cnt, info, finfo, fail_y, fail_ctl, np.empty(n), W,
+        aux, np.zeros((N_SCRATCH, 3)), Jm, np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((3, 3)),
+        np.zeros(3), np.zeros(3), np.zeros(3), np.empty(n), np.empty(n), np.empty(n),
+        np.zeros(1), np.zeros(N_OUTPUTS_MAX))
+
+
+@njit(cache=True)
+def _follow_path(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_gsig, seg_mode,
+                 seg_steps, seg_inc, stop_code, stop_dir, stop_val, seg_end, opt, floor, lo, hi,
+                 out_y, out_seg, out_sub, out_rhs, out_err, cnt, info, finfo, fail_y, fail_ctl,
+                 y, W, aux, M3, Jm, E, S, Einv, R, Rr, gs, ysave, ytry, ybest, errmax, qbuf):
+    """:func:`drive_point`'s body, with its workspace given (so that it can be borrowed)."""
+    params = borrowed(params)
+    y0 = borrowed(y0)
+    seg_row = borrowed(seg_row)
+    seg_kind = borrowed(seg_kind)
+    seg_value = borrowed(seg_value)
+    seg_abs = borrowed(seg_abs)
+    seg_gsig = borrowed(seg_gsig)
+    seg_mode = borrowed(seg_mode)
+    seg_steps = borrowed(seg_steps)
+    seg_inc = borrowed(seg_inc)
+    stop_code = borrowed(stop_code)
+    stop_dir = borrowed(stop_dir)
+    stop_val = borrowed(stop_val)
+    seg_end = borrowed(seg_end)
+    opt = borrowed(opt)
+    floor = borrowed(floor)
+    lo = borrowed(lo)
+    hi = borrowed(hi)
+    out_y = borrowed(out_y)
+    out_seg = borrowed(out_seg)
+    out_sub = borrowed(out_sub)
+    out_rhs = borrowed(out_rhs)
+    out_err = borrowed(out_err)
+    cnt = borrowed(cnt)
+    info = borrowed(info)
+    finfo = borrowed(finfo)
+    fail_y = borrowed(fail_y)
+    fail_ctl = borrowed(fail_ctl)
+    y = borrowed(y)
+    W = borrowed(W)
+    aux = borrowed(aux)
+    M3 = borrowed(M3)
+    Jm = borrowed(Jm)
+    E = borrowed(E)
+    S = borrowed(S)
+    Einv = borrowed(Einv)
+    R = borrowed(R)
+    Rr = borrowed(Rr)
+    gs = borrowed(gs)
+    ysave = borrowed(ysave)
+    ytry = borrowed(ytry)
+    ybest = borrowed(ybest)
+    errmax = borrowed(errmax)
+    qbuf = borrowed(qbuf)
+    n = y0.shape[0]
     n_seg = seg_row.shape[0]
     K = out_y.shape[0]
     record_all = K > 2
-    y = np.empty(n)
     for i in range(n):
         y[i] = y0[i]
         out_y[0, i] = y0[i]
@@ -800,22 +864,6 @@ def drive_point(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_g
     out_rhs[0] = 0
     out_err[0] = 0.0
     row = 1
-    W = np.zeros((N_WORK, n))
-    aux = np.zeros(N_AUX)
-    aux[A_DT] = 1.0
-    M3 = np.zeros((N_SCRATCH, 3))
-    Jm = np.zeros((2, n, n)) if method == BACKWARD_EULER else np.zeros((2, 1, 1))
-    E = np.zeros((3, 3))
-    S = np.zeros((3, 3))
-    Einv = np.zeros((3, 3))
-    R = np.zeros(3)
-    Rr = np.zeros(3)
-    gs = np.zeros(3)
-    ysave = np.empty(n)
-    ytry = np.empty(n)
-    ybest = np.empty(n)
-    errmax = np.zeros(1)
-    qbuf = np.zeros(N_OUTPUTS_MAX)
     gstep = 0
     for s in range(n_seg):
         for i in range(3):
