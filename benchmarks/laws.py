@@ -4,9 +4,10 @@ One "increment" is one evaluation of a law's rate kernel for one material point 
 explicit integrator pays per stage). Measured for ``loss_gain`` (K = 72 and 360 bins) and
 ``loss_gain_2nd``, on a single point (a loop of calls) and vectorised over 10^5 points (a numba
 loop over points calling the kernel), single-threaded (per core). Compilation / cache loading
-is timed separately (first call). Prints ONE JSON line. Rates are per CPU second of this
-process (time.process_time), so other processes sharing the core do not count against them; the
-wall-clock rates and the load average are reported too.
+is timed separately (first call). The loop over points passes rows of borrowed arrays
+(:mod:`granfab.laws.borrow`), as the driver does. Prints ONE JSON line. Rates are per CPU second
+of this process (time.process_time), so other processes sharing the core do not count against
+them; the wall-clock rates and the load average are reported too.
 
     NUMBA_NUM_THREADS=1 python benchmarks/laws.py [--points 100000] [--repeat 3]
 """
@@ -25,6 +26,7 @@ import numpy as np
 from numba import njit, prange
 
 from granfab.laws import get_law
+from granfab.laws.borrow import borrowed
 
 
 def make_loops(kernel):
@@ -43,6 +45,8 @@ def make_loops(kernel):
 
     @njit(parallel=True)
     def many(params, Y, deps, dsig, OUT):
+        Y = borrowed(Y)  # rows as the driver passes them: views without reference counts
+        OUT = borrowed(OUT)
         bad = 0
         for i in prange(Y.shape[0]):
             if kernel(params, Y[i], deps, dsig, False, OUT[i]) != 0:

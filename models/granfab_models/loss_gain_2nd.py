@@ -34,6 +34,7 @@ from numba import njit
 
 from granfab.errors import InputError
 from granfab.laws import Variable
+from granfab.laws.borrow import borrowed
 from granfab.theory.kernels import sff_invert_kappa, sff_invert_omega
 from granfab.theory.second_order import (
     pos_part_integrals_cs,
@@ -364,9 +365,11 @@ def _finite_rates(s0, s1, s2, dZ, dax, day):
 def second_order_rate(params, y, deps, dsig, stress_given, out):
     """dy/ds of the second-order law (see the module docstring). Returns a LawStatus code.
 
-    Unpacks and packs the arrays without branching (see :func:`_rate_values`); on a status
-    other than OK the entries of ``out`` are not meaningful.
+    Unpacks and packs the arrays without branching (see :func:`_rate_values`; ``out`` is
+    written through a borrowed view, so no reference count spans the call); on a status other
+    than OK the entries of ``out`` are not meaningful.
     """
+    out = borrowed(out)
     de0 = deps[0]
     de1 = deps[1]
     de2 = deps[2]

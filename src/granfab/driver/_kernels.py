@@ -23,8 +23,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from granfab.driver._borrow import borrowed
 from granfab.driver._stub import law_jacobian, law_outputs, law_rate, law_tangent  # LAW-BINDING
+from granfab.laws.borrow import borrowed
 
 # methods
 FORWARD_EULER = 0

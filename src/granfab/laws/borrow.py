@@ -1,11 +1,12 @@
-"""Borrowed array views: the same memory, no reference count.
+"""Borrowed array views for numba kernels: the same memory, no reference count.
 
 numba counts references to every array with atomic increments and decrements (about 5 ns each).
 Its pruning pass removes the pairs within straight-line code, but not those of an array whose
-last use sits in one branch of a function with several exits, which describes every stage of the
-driver (mixed-control rows, cut-backs, failure reports). Over a path of 10^4 RK4 steps that was
-most of the driver's own cost. :func:`borrowed` returns a view of an array whose meminfo is NULL,
-so numba's reference counting skips it (and every view taken from it).
+last use follows a call or sits in one branch of a function with several exits. That describes a
+law kernel that writes its ``out`` array after calling its scalar core, and every stage of the
+driver (mixed-control rows, cut-backs, failure reports): over a path of 10^4 RK4 steps the counts
+were most of the driver's own cost. :func:`borrowed` returns a view of an array whose meminfo is
+NULL, so numba's reference counting skips it (and every view taken from it).
 
 Rule of use: borrow only arrays that something else keeps alive for longer (a function's own
 arguments, which its caller holds), and never return or store a borrowed view.

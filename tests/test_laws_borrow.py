@@ -1,11 +1,11 @@
-"""granfab.driver._borrow: a borrowed view is the same memory, without a reference count."""
+"""granfab.laws.borrow: a borrowed view is the same memory, without a reference count."""
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
 
-from granfab.driver._borrow import borrowed
+from granfab.laws.borrow import borrowed
 
 
 @njit
