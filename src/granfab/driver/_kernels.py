@@ -125,7 +125,7 @@ N_OUTPUTS_MAX = 32  # outputs a law's output kernel may write
 N_CTL = 25  # packed control of a failed step: E (9), S (9), Rr (3), gs (3), mode
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def inv3(A, Ainv):
     """Inverse of a 3x3 matrix by cofactors; returns the determinant (0: singular)."""
     c00 = A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]
@@ -147,7 +147,7 @@ def inv3(A, Ainv):
     return det
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def check_finite(v):
     for i in range(v.shape[0]):
         if not math.isfinite(v[i]):
@@ -155,7 +155,7 @@ def check_finite(v):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def tangent(params, y, deps, D, tmp, tmp2, zero, d, cnt, first):
     """The law's tangent at (y, deps), or one built from its stress rate.
 
@@ -300,7 +300,7 @@ def mixed_rate(params, y, E, S, Rr, mode, Einv, gs, out, aux, cnt, opt, finfo, M
     return MIXED_NOT_CONVERGED
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def wnorm(v, y0, floor):
     """Largest component of ``v`` relative to ``max(|y0|, floor)`` (a scale-free size)."""
     m = 0.0
