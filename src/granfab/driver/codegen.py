@@ -133,7 +133,7 @@ def _generate(rate, tangent, jacobian, outputs=None) -> ModuleType:
     lines[marked[0]] = binding + "\n"
     text = "".join(lines)
     if not importable:
-        text = text.replace("@njit(cache=True)", "@njit(cache=False)")
+        text = text.replace("@njit(cache=True", "@njit(cache=False")
     digest = hashlib.sha256()
     digest.update(text.encode())
     for fn in (rate, tangent, jacobian, outputs):
