@@ -463,9 +463,39 @@ class LossGain2ndLaw(LossGainFamily):
         y[0:3] = init["strain"]
         y[3:6] = init["stress"]
         y[6] = init["Z"]
-        y[7] = init["a_c"] * math.cos(2.0 * init["theta_c"])
-        y[8] = init["a_c"] * math.sin(2.0 * init["theta_c"])
+        y[7] = init["a_c"] * np.cos(2.0 * init["theta_c"])  # numpy, as initial_states
+        y[8] = init["a_c"] * np.sin(2.0 * init["theta_c"])
         return y
+
+    def initial_states(self, params: np.ndarray, initial: Mapping[str, Any],
+                       sweep: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Sweeps of Z, a_c and theta_c as array arithmetic (others: point by point)."""
+        if not set(sweep) <= {"Z", "a_c", "theta_c"}:
+            return super().initial_states(params, initial, sweep)
+        init = self.check_initial(initial)
+        P = params.shape[0]
+        values = {}
+        for name, lo, hi in (("Z", 0.0, math.inf), ("a_c", 0.0, 1.0),
+                             ("theta_c", -math.inf, math.inf)):
+            v = np.broadcast_to(np.asarray(sweep.get(name, init[name]), float), (P,))
+            ok = np.isfinite(v) & (v >= lo) & (v <= hi)
+            if name == "Z":
+                ok &= v > lo
+            elif name == "a_c":
+                ok &= v < hi
+            if not np.all(ok):
+                k = int(np.argmin(ok))
+                allowed = {"Z": "Z > 0", "a_c": "0 <= a_c < 1", "theta_c": "finite"}[name]
+                raise InputError("out of range", key=f"points.{name}", value=float(v[k]),
+                                 allowed=f"{allowed} (point {k})")
+            values[name] = v
+        Y = np.empty((P, self.n_state))
+        Y[:, 0:3] = init["strain"]
+        Y[:, 3:6] = init["stress"]
+        Y[:, 6] = values["Z"]
+        Y[:, 7] = values["a_c"] * np.cos(2.0 * values["theta_c"])
+        Y[:, 8] = values["a_c"] * np.sin(2.0 * values["theta_c"])
+        return Y
 
     @property
     def rate_kernel(self):

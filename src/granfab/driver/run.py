@@ -162,10 +162,8 @@ def _points_arrays(card: DriveCard, points: Any) -> tuple[np.ndarray, np.ndarray
     elif pts:
         unknown = [k for k in pts if k not in law.state_names and k not in card.initial
                    and k not in ("stress", "strain")]
-        Y = np.empty((P, law.n_state))
-        for k in range(P):
-            initial = dict(card.initial) | {name: np.asarray(v)[k] for name, v in pts.items()}
-            Y[k] = law.initial_state(Pm[k], initial)
+        Y = law.initial_states(Pm, dict(card.initial),
+                               {name: np.atleast_1d(v) for name, v in pts.items()})
         if unknown and np.all(Y == Y[0]):
             raise InputError("not a parameter or initial-state name of the law",
                              key=f"points.{unknown[0]}", value="...",

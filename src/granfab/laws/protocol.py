@@ -198,6 +198,19 @@ class EvolutionLaw(ABC):
     def initial_state(self, params: np.ndarray, initial: Mapping[str, Any]) -> np.ndarray:
         """State vector from a card's ``[initial]`` table (stress, Z, a_c...). Raise InputError."""
 
+    def initial_states(self, params: np.ndarray, initial: Mapping[str, Any],
+                       sweep: Mapping[str, np.ndarray]) -> np.ndarray:
+        """(P, n_state) states for P points: ``params`` is (P, n_params), ``initial`` the table
+        every point shares and ``sweep`` the initial-state values that differ, one array of
+        length P (leading axis) per name. This default calls :meth:`initial_state` point by
+        point; a law overrides it with array arithmetic for sweeps of many points."""
+        P = params.shape[0]
+        Y = np.empty((P, self.n_state))
+        for k in range(P):
+            Y[k] = self.initial_state(params[k], {**initial,
+                                                  **{n: v[k] for n, v in sweep.items()}})
+        return Y
+
     # -- kernels ------------------------------------------------------------------------------
     @property
     @abstractmethod
