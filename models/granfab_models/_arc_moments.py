@@ -14,7 +14,9 @@ over the sector. ``F_0`` is the arctangent form of the tangent half-angle substi
 recurrence loses a factor of about 2p/r per step, so for ``r/p < K_SERIES`` the F_n are summed
 instead from the Fourier series ``1/(p + r cos psi) = (1/sqrt(p^2 - r^2)) sum_m (-beta)^|m|
 e^{i m psi}``, ``beta = k/(1 + sqrt(1 - k^2))``, whose tail beyond the harmonics the numerator
-reaches collapses into one running sum. Both are exact to rounding (about 1e-14 relative).
+reaches collapses into one running sum. The recurrence is 2-3x cheaper than the series (23 ns
+against 47-68 ns), so the switch sits as low as accuracy allows: at r/p = 0.1 the recurrence's
+error is about 2e-12 relative; elsewhere both are within a few 1e-13 of adaptive quadrature.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ import math
 
 from numba import njit
 
-K_SERIES = 0.25  # r/p below which the Fourier series replaces the recurrence
+K_SERIES = 0.1  # r/p below which the Fourier series replaces the (cheaper) recurrence
 _TAIL_TOL = 1e-17  # series terms are summed until beta^j falls below this
 _TWO_PI = 2.0 * math.pi
 
@@ -145,7 +147,8 @@ def loss_arc_moments(p, g1, g2, h0, h1, h2, depsv, ax, ay):
         sa = sc * hc - cc * hs
         cb = cc * hc - sc * hs
         sb = sc * hc + cc * hs
-        E0r = 2.0 * math.atan2(hs, hc)
+        # the arc's length 2 hw: acos is the cheaper, atan2 the better conditioned near the ends
+        E0r = 2.0 * (math.acos(hc) if abs(hc) < 0.9 else math.atan2(hs, hc))
     # E_n = (e^{i n psi_b} - e^{i n psi_a}) / (i n): C_n = Re, S_n = Im
     c2a, s2a = ca * ca - sa * sa, 2.0 * ca * sa
     c2b, s2b = cb * cb - sb * sb, 2.0 * cb * sb
