@@ -65,7 +65,6 @@ from granfab_models._lossgain_core import (
     T_FLAGS,
     closure_kappa,
     fabric_stress_outputs,
-    first_finite,
     gain_bracket,
     gain_weights,
     loss_bracket,
@@ -193,11 +192,19 @@ def _gain_moments(params, de0, de1, de2):
 @njit(cache=True, error_model="numpy")
 def check_state(y):
     """Status of a second-order state: finite, Z > 0, |a_c| < 1."""
-    if not first_finite(y, 9):
+    return state_status(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], y[8])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def state_status(exx, eyy, exy, sxx, syy, sxy, Z, ax, ay):
+    """:func:`check_state` on the nine state values as scalars (for the scalar rate core)."""
+    if not (math.isfinite(exx) and math.isfinite(eyy) and math.isfinite(exy)
+            and math.isfinite(sxx) and math.isfinite(syy) and math.isfinite(sxy)
+            and math.isfinite(Z) and math.isfinite(ax) and math.isfinite(ay)):
         return core._NON_FINITE
-    if y[6] <= 0.0:
+    if Z <= 0.0:
         return core._NEG_Z
-    if y[7] * y[7] + y[8] * y[8] >= 1.0:
+    if ax * ax + ay * ay >= 1.0:
         return core._ANISO
     return _OK
 
@@ -279,20 +286,17 @@ def _closed_form(params, flags, Z, ax, ay, p, d, sxy, dp, dd, dsxy, de0, de1, de
 
 
 @njit(cache=True, error_model="numpy")
-def _rate_values(params, sxx, syy, sxy, Z, ax, ay, de0, de1, de2, ds0, ds1, ds2, stress_given):
+def _rate_values(params, exx, eyy, exy, sxx, syy, sxy, Z, ax, ay, de0, de1, de2, ds0, ds1, ds2,
+                 stress_given):
     """(status, stress rate xx, yy, xy, dZ, dax, day) of the second-order law, from scalars.
 
     Scalars in and out: an array argument whose last use sits in one of this function's
     early-return branches keeps numba's reference-count operations (atomic, ~5 ns each) in the
     hot path; :func:`second_order_rate` unpacks and packs the arrays without branching.
     """
-    if not (math.isfinite(sxx) and math.isfinite(syy) and math.isfinite(sxy)
-            and math.isfinite(Z) and math.isfinite(ax) and math.isfinite(ay)):
-        return core._NON_FINITE, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    if Z <= 0.0:
-        return core._NEG_Z, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    if ax * ax + ay * ay >= 1.0:
-        return core._ANISO, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    st = state_status(exx, eyy, exy, sxx, syy, sxy, Z, ax, ay)
+    if st != _OK:
+        return st, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     p = 0.5 * (sxx + syy)
     if p <= 0.0:
         return core._INVALID, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
@@ -374,8 +378,8 @@ def second_order_rate(params, y, deps, dsig, stress_given, out):
     de1 = deps[1]
     de2 = deps[2]
     st, s0, s1, s2, dZ, dax, day = _rate_values(
-        param_tuple(params), y[3], y[4], y[5], y[6], y[7], y[8], de0, de1, de2, dsig[0],
-        dsig[1], dsig[2], stress_given)
+        param_tuple(params), y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], y[8], de0, de1,
+        de2, dsig[0], dsig[1], dsig[2], stress_given)
     out[0] = de0
     out[1] = de1
     out[2] = de2
