@@ -774,6 +774,24 @@ def adaptive_segment(params, y, nst, s, E, S, Rr, mode, Einv, gs, W, aux, cnt, o
 
 
 @njit(cache=True)
+def record_failure(info, gstep, s, aux, fail_y, y, fail_ctl, E, S, Rr, gs, mode):
+    """Write a failed step's place (step, segment, law status), its start state and its packed
+    control (E, S, Rr, gs, mode: the layout of N_CTL) for the case file."""
+    info[I_STEP] = gstep
+    info[I_SEGMENT] = s
+    info[I_LAW_STATUS] = int(aux[A_LAW_STATUS])
+    for i in range(y.shape[0]):
+        fail_y[i] = y[i]
+    for i in range(3):
+        for j in range(3):
+            fail_ctl[3 * i + j] = E[i, j]
+            fail_ctl[9 + 3 * i + j] = S[i, j]
+        fail_ctl[18 + i] = Rr[i]
+        fail_ctl[21 + i] = gs[i]
+    fail_ctl[24] = mode
+
+
+@njit(cache=True)
 def drive_point(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_gsig, seg_mode,
                 seg_steps, seg_inc, stop_code, stop_dir, stop_val, seg_end, opt, floor, lo, hi,
                 out_y, out_seg, out_sub, out_rhs, out_err, cnt, info, finfo, fail_y, fail_ctl):
@@ -910,18 +928,7 @@ def _follow_path(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_
                 floor, lo, hi, Jm, stop_code, stop_dir, stop_val, qbuf, out_y, out_seg,
                 out_sub, out_rhs, out_err, row, gstep)
             if st != OK:
-                info[I_STEP] = gstep
-                info[I_SEGMENT] = s
-                info[I_LAW_STATUS] = int(aux[A_LAW_STATUS])
-                for i in range(n):
-                    fail_y[i] = y[i]
-                for i in range(3):
-                    for j in range(3):
-                        fail_ctl[3 * i + j] = E[i, j]
-                        fail_ctl[9 + 3 * i + j] = S[i, j]
-                    fail_ctl[18 + i] = Rr[i]
-                    fail_ctl[21 + i] = gs[i]
-                fail_ctl[24] = mode
+                record_failure(info, gstep, s, aux, fail_y, y, fail_ctl, E, S, Rr, gs, mode)
                 cnt[C_ROWS] = row
                 return st, row
             nst = 0  # the segment is done
@@ -935,19 +942,8 @@ def _follow_path(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_
             st = advance(method, params, ysave, 1.0, E, S, Rr, mode, Einv, gs, ytry, W, aux,
                          cnt, opt, info, finfo, M3, floor, lo, hi, Jm, errmax)
             if st != OK:
-                info[I_STEP] = gstep
-                info[I_SEGMENT] = s
-                info[I_LAW_STATUS] = int(aux[A_LAW_STATUS])
                 finfo[F_HLAM] = aux[A_HLAM]
-                for i in range(n):
-                    fail_y[i] = ysave[i]
-                for i in range(3):
-                    for j in range(3):
-                        fail_ctl[3 * i + j] = E[i, j]
-                        fail_ctl[9 + 3 * i + j] = S[i, j]
-                    fail_ctl[18 + i] = Rr[i]
-                    fail_ctl[21 + i] = gs[i]
-                fail_ctl[24] = mode
+                record_failure(info, gstep, s, aux, fail_y, ysave, fail_ctl, E, S, Rr, gs, mode)
                 cnt[C_ROWS] = row
                 return st, row
             # stop events: the earliest crossing inside the step, located on the fraction tau
