@@ -20,6 +20,10 @@ from granfab_models import _lossgain_core as core
 from granfab_models._lossgain_core import Closure, Flag, Pdf, Stiffness, parse_choice
 
 INITIAL_KEYS = ("strain", "stress", "Z", "a_c", "theta_c")
+# the scalar initial-state entries: (name, default, lower, upper, open lower, open upper)
+INITIAL_SCALARS = (("Z", 4.0, 0.0, math.inf, True, False),
+                   ("a_c", 0.0, 0.0, 1.0, False, True),
+                   ("theta_c", 0.0, -math.inf, math.inf, False, False))
 
 
 class LossGainFamily(EvolutionLaw):
@@ -150,9 +154,8 @@ class LossGainFamily(EvolutionLaw):
             raise InputError("the mean stress must be positive (compression positive)",
                              key="initial.stress", value=list(initial["stress"]),
                              allowed="sxx + syy > 0", source=source)
-        out["Z"] = _number(initial, "Z", 4.0, 0.0, math.inf, source, open_lower=True)
-        out["a_c"] = _number(initial, "a_c", 0.0, 0.0, 1.0, source, open_upper=True)
-        out["theta_c"] = _number(initial, "theta_c", 0.0, -math.inf, math.inf, source)
+        for name, default, lo, hi, open_lower, open_upper in INITIAL_SCALARS:
+            out[name] = _number(initial, name, default, lo, hi, source, open_lower, open_upper)
         return out
 
     def check_fraction(self, key: str, value: Any) -> float:
@@ -233,16 +236,23 @@ def _is_number(v: Any) -> bool:
             and math.isfinite(float(v)))
 
 
+def in_bounds(x, lo: float, hi: float, open_lower: bool, open_upper: bool):
+    """x (a float or an array) finite and in the interval; elementwise for arrays."""
+    above = (x > lo) if open_lower else (x >= lo)
+    below = (x < hi) if open_upper else (x <= hi)
+    return np.isfinite(x) & above & below
+
+
+def bounds_text(lo: float, hi: float, open_lower: bool, open_upper: bool) -> str:
+    """The interval as an error message gives it: 'a finite number in (0, inf]'."""
+    return (f"a finite number in {'(' if open_lower else '['}{lo:g}, "
+            f"{hi:g}{')' if open_upper else ']'}")
+
+
 def _number(initial: Mapping[str, Any], key: str, default: float, lo: float, hi: float,
             source: str | None, open_lower: bool = False, open_upper: bool = False) -> float:
     v = initial.get(key, default)
-    ok = _is_number(v)
-    if ok:
-        x = float(v)
-        ok = (x > lo if open_lower else x >= lo) and (x < hi if open_upper else x <= hi)
-    if not ok:
-        lb = "(" if open_lower else "["
-        ub = ")" if open_upper else "]"
+    if not (_is_number(v) and in_bounds(float(v), lo, hi, open_lower, open_upper)):
         raise InputError("out of range", key=f"initial.{key}", value=v,
-                         allowed=f"a finite number in {lb}{lo:g}, {hi:g}{ub}", source=source)
+                         allowed=bounds_text(lo, hi, open_lower, open_upper), source=source)
     return float(v)

@@ -45,7 +45,7 @@ from granfab_models import _lossgain_core as core
 from granfab_models._arc_moments import loss_arc_moments
 from granfab_models._arcs import _N_ARC, _ROMBERG, _TRAP, _TRAP_C, _TRAP_S, _TWO_PI, _arc
 from granfab_models._grid_jacobian import second_order_tangent
-from granfab_models._lossgain_base import LossGainFamily
+from granfab_models._lossgain_base import INITIAL_SCALARS, LossGainFamily, bounds_text, in_bounds
 from granfab_models._lossgain_core import (
     FIXED_POINT_ITERATIONS,
     FIXED_POINT_TOL,
@@ -462,14 +462,7 @@ class LossGain2ndLaw(LossGainFamily):
         return self._state_variables
 
     def initial_state(self, params: np.ndarray, initial: Mapping[str, Any]) -> np.ndarray:
-        init = self.check_initial(initial)
-        y = np.zeros(self.n_state)
-        y[0:3] = init["strain"]
-        y[3:6] = init["stress"]
-        y[6] = init["Z"]
-        y[7] = init["a_c"] * np.cos(2.0 * init["theta_c"])  # numpy, as initial_states
-        y[8] = init["a_c"] * np.sin(2.0 * init["theta_c"])
-        return y
+        return self.initial_states(np.asarray(params)[None, :], initial, {})[0]
 
     def initial_states(self, params: np.ndarray, initial: Mapping[str, Any],
                        sweep: Mapping[str, np.ndarray]) -> np.ndarray:
@@ -479,19 +472,14 @@ class LossGain2ndLaw(LossGainFamily):
         init = self.check_initial(initial)
         P = params.shape[0]
         values = {}
-        for name, lo, hi in (("Z", 0.0, math.inf), ("a_c", 0.0, 1.0),
-                             ("theta_c", -math.inf, math.inf)):
+        for name, _, lo, hi, open_lower, open_upper in INITIAL_SCALARS:
             v = np.broadcast_to(np.asarray(sweep.get(name, init[name]), float), (P,))
-            ok = np.isfinite(v) & (v >= lo) & (v <= hi)
-            if name == "Z":
-                ok &= v > lo
-            elif name == "a_c":
-                ok &= v < hi
+            ok = in_bounds(v, lo, hi, open_lower, open_upper)
             if not np.all(ok):
                 k = int(np.argmin(ok))
-                allowed = {"Z": "Z > 0", "a_c": "0 <= a_c < 1", "theta_c": "finite"}[name]
                 raise InputError("out of range", key=f"points.{name}", value=float(v[k]),
-                                 allowed=f"{allowed} (point {k})")
+                                 allowed=f"{bounds_text(lo, hi, open_lower, open_upper)} "
+                                         f"(point {k})")
             values[name] = v
         Y = np.empty((P, self.n_state))
         Y[:, 0:3] = init["strain"]
