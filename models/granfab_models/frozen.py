@@ -76,6 +76,7 @@ class FrozenLaw(EvolutionLaw):
 
     name = "frozen"
     description = "linear isotropic elasticity, structure fixed (baseline)"
+    kernels_allocate = False  # the rate and tangent kernels allocate nothing
     parameters = (
         Parameter("K", 1.0e6, "Pa", 0.0, np.inf, "2D bulk modulus: dp = K d(eps_v)"),
         Parameter("G", 5.0e5, "Pa", 0.0, np.inf, "shear modulus: dq = 2 G d(eps_q)"),

@@ -432,6 +432,7 @@ class LossGain2ndLaw(LossGainFamily):
 
     name = "loss_gain_2nd"
     description = "contact loss and gain keeping only the second-order fabric (Z, a_c, theta_c)"
+    kernels_allocate = False  # the rate and tangent kernels work on scalars and given arrays
     _state_variables = (
         Variable("Z", "-", "coordination number", 0.0, np.inf),
         Variable("a_c_x", "-", "a_c cos 2 theta_c", -1.0, 1.0),

@@ -26,6 +26,10 @@ from numba import njit, prange
 from granfab.driver._stub import law_jacobian, law_outputs, law_rate, law_tangent  # LAW-BINDING
 from granfab.laws.borrow import borrowed
 
+# numba's reference counting in the per-stage functions; codegen turns it off for a law whose
+# rate and tangent kernels allocate nothing (EvolutionLaw.kernels_allocate)
+STAGE_NRT = True  # LAW-NRT
+
 # methods
 FORWARD_EULER = 0
 HEUN = 1
@@ -117,42 +121,74 @@ W_YBEST = 9
 W_TMP = 10
 W_TMP2 = 11
 W_YSTART = 12
-N_WORK = 13
+W_PIV = 13  # backward Euler: the row swaps of the LU factors (as floats)
+W_SEG_A = 14  # adaptive_segment: substep start, its slope, end, output row, event trial
+W_SEG_F = 15
+W_SEG_B = 16
+W_SEG_O = 17
+W_SEG_E = 18
+N_WORK = 19
 
 NOT_PROVIDED = -1
-N_SCRATCH = 15  # 3-vectors: D (3), A (3), Ainv (3), deps, r, scale, zero, d, dsig
+
+# rows of the control-and-scratch array X (n, 3) of one point: the segment's rows and their
+# inverse, then 3-vector scratch (one array, so each stage call passes one argument, not ten)
+X_E = 0  # 0..2: strain coefficients E of the control rows
+X_S = 3  # 3..5: stress coefficients S
+X_EINV = 6  # 6..8: E^-1 (segments without mixed rows)
+X_R = 9  # the rows' whole change over the segment
+X_RR = 10  # ... per path step (Rr = R / n)
+X_GS = 11  # stress rate of a GIVEN segment per path step
+X_D = 12  # 12..14: the law's tangent
+X_DEPS = 15  # the strain rate that meets the rows
+X_ZERO = 16  # zeros (the stress rate when the law computes it)
+X_DIR = 17  # a trial strain rate (finite-difference tangent)
+X_DSIG = 18  # the stress rate handed to the law's Jacobian
+N_X = 19
 N_OUTPUTS_MAX = 32  # outputs a law's output kernel may write
 N_CTL = 25  # packed control of a failed step: E (9), S (9), Rr (3), gs (3), mode
 
 
 @njit(cache=True, inline="always")
-def inv3(A, Ainv):
-    """Inverse of a 3x3 matrix by cofactors; returns the determinant (0: singular)."""
-    c00 = A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]
-    c01 = A[1, 2] * A[2, 0] - A[1, 0] * A[2, 2]
-    c02 = A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]
-    det = A[0, 0] * c00 + A[0, 1] * c01 + A[0, 2] * c02
+def inv3_values(a00, a01, a02, a10, a11, a12, a20, a21, a22):
+    """(det, the inverse's nine entries row by row) of a 3x3 matrix by cofactors; det = 0 and
+    zeros when it is singular or not finite. Scalars in and out: they stay in registers."""
+    c00 = a11 * a22 - a12 * a21
+    c01 = a12 * a20 - a10 * a22
+    c02 = a10 * a21 - a11 * a20
+    det = a00 * c00 + a01 * c01 + a02 * c02
     if det == 0.0 or not math.isfinite(det):
-        return 0.0
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     r = 1.0 / det
-    Ainv[0, 0] = c00 * r
-    Ainv[1, 0] = c01 * r
-    Ainv[2, 0] = c02 * r
-    Ainv[0, 1] = (A[0, 2] * A[2, 1] - A[0, 1] * A[2, 2]) * r
-    Ainv[1, 1] = (A[0, 0] * A[2, 2] - A[0, 2] * A[2, 0]) * r
-    Ainv[2, 1] = (A[0, 1] * A[2, 0] - A[0, 0] * A[2, 1]) * r
-    Ainv[0, 2] = (A[0, 1] * A[1, 2] - A[0, 2] * A[1, 1]) * r
-    Ainv[1, 2] = (A[0, 2] * A[1, 0] - A[0, 0] * A[1, 2]) * r
-    Ainv[2, 2] = (A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]) * r
+    return (det, c00 * r, (a02 * a21 - a01 * a22) * r, (a01 * a12 - a02 * a11) * r,
+            c01 * r, (a00 * a22 - a02 * a20) * r, (a02 * a10 - a00 * a12) * r,
+            c02 * r, (a01 * a20 - a00 * a21) * r, (a00 * a11 - a01 * a10) * r)
+
+
+@njit(cache=True, inline="always")
+def inv3(A, Ainv):
+    """Inverse of a 3x3 matrix into ``Ainv``; returns the determinant (0: singular)."""
+    det, b00, b01, b02, b10, b11, b12, b20, b21, b22 = inv3_values(
+        A[0, 0], A[0, 1], A[0, 2], A[1, 0], A[1, 1], A[1, 2], A[2, 0], A[2, 1], A[2, 2])
+    Ainv[0, 0] = b00
+    Ainv[0, 1] = b01
+    Ainv[0, 2] = b02
+    Ainv[1, 0] = b10
+    Ainv[1, 1] = b11
+    Ainv[1, 2] = b12
+    Ainv[2, 0] = b20
+    Ainv[2, 1] = b21
+    Ainv[2, 2] = b22
     return det
 
 
 @njit(cache=True, inline="always")
 def check_finite(v):
+    """True if every entry of ``v`` is finite; branch-free (``x * 0`` is NaN for inf and NaN)."""
+    acc = 0.0
     for i in range(v.shape[0]):
-        if not math.isfinite(v[i]):
-            return False
-    return True
+        acc += v[i] * 0.0
+    return acc == 0.0
 
 
 @njit(cache=True, inline="always")
@@ -203,17 +239,36 @@ def tangent(params, y, deps, D, tmp, tmp2, zero, d, cnt, first):
     return 0
 
 
-@njit(cache=True)
-def mixed_rate(params, y, E, S, Rr, mode, Einv, gs, out, aux, cnt, opt, finfo, M3, work):
-    """dy/dT at ``y`` under the rows ``E ε' + S σ' = Rr`` (see the module docstring).
+@njit(cache=True, inline="always")
+def row_residual(E, S, Rr, out, i, d0, d1, d2, a0, a1, a2):
+    """(residual of control row ``i`` at strain rate ``d`` and stress rate ``out[3:6]``, the size
+    of its terms before they cancel: ``|Rr_i| + sum_j |A_ij d_j|``)."""
+    a = E[i, 0] * d0 + E[i, 1] * d1 + E[i, 2] * d2
+    b = S[i, 0] * out[3] + S[i, 1] * out[4] + S[i, 2] * out[5]
+    return a + b - Rr[i], abs(Rr[i]) + abs(a0 * d0) + abs(a1 * d1) + abs(a2 * d2)
+
+
+@njit(cache=True, inline="always")
+def control_entry(E, S, D, i, j):
+    """Entry (i, j) of the control rows' tangent ``A = E + S D``."""
+    return E[i, j] + S[i, 0] * D[0, j] + S[i, 1] * D[1, j] + S[i, 2] * D[2, j]
+
+
+@njit(cache=True, _nrt=STAGE_NRT)
+def mixed_rate(params, y, X, mode, out, W, aux, cnt, opt, finfo):
+    """dy/dT at ``y`` under the rows ``E ε' + S σ' = Rr`` held in ``X`` (see the module docstring).
 
     Mixed rows are solved by Newton on the law's tangent ``A = E + S D``; ``A`` with its stress
     rows scaled to unit size must stay well conditioned and keep the sign of its determinant
     along the segment (the sign flips where the controlled second-order work vanishes: a peak
-    under stress control, loss of controllability), else UNCONTROLLABLE.
+    under stress control, loss of controllability), else UNCONTROLLABLE. ``A`` and its inverse
+    live in scalars, not arrays, so the solve stays in registers.
     """
-    deps = M3[9]
+    deps = X[X_DEPS]
+    Rr = X[X_RR]
+    gs = X[X_GS]
     if mode != MIXED:
+        Einv = X[X_EINV:X_EINV + 3]
         for i in range(3):
             deps[i] = Einv[i, 0] * Rr[0] + Einv[i, 1] * Rr[1] + Einv[i, 2] * Rr[2]
         st = law_rate(params, y, deps, gs, mode == GIVEN, out)
@@ -224,41 +279,53 @@ def mixed_rate(params, y, E, S, Rr, mode, Einv, gs, out, aux, cnt, opt, finfo, M
         if not check_finite(out):
             return NON_FINITE
         return OK
-    D = M3[0:3]  # views into the scratch rows (no allocation per stage)
-    A = M3[3:6]
-    Ainv = M3[6:9]
-    r = M3[10]
-    scale = M3[11]
-    for i in range(3):
-        deps[i] = aux[A_DEPS + i]
+    E = X[X_E:X_E + 3]
+    S = X[X_S:X_S + 3]
+    D = X[X_D:X_D + 3]
+    d0 = aux[A_DEPS]
+    d1 = aux[A_DEPS + 1]
+    d2 = aux[A_DEPS + 2]
+    r0 = 0.0
+    r1 = 0.0
+    r2 = 0.0
     tol = opt[O_MIXED_TOL]
     maxit = int(opt[O_MIXED_MAXIT])
     for it in range(maxit):
         cnt[C_MIXED_ITER] += 1
-        st = tangent(params, y, deps, D, work[0], work[1], M3[12], M3[13], cnt, it == 0)
+        deps[0] = d0
+        deps[1] = d1
+        deps[2] = d2
+        st = tangent(params, y, deps, D, W[W_TMP], W[W_TMP2], X[X_ZERO], X[X_DIR], cnt, it == 0)
         if st != 0:
             aux[A_LAW_STATUS] = st
             return LAW_FAILURE
-        for i in range(3):
-            for j in range(3):
-                A[i, j] = E[i, j] + S[i, 0] * D[0, j] + S[i, 1] * D[1, j] + S[i, 2] * D[2, j]
-        det = inv3(A, Ainv)
+        a00 = control_entry(E, S, D, 0, 0)
+        a01 = control_entry(E, S, D, 0, 1)
+        a02 = control_entry(E, S, D, 0, 2)
+        a10 = control_entry(E, S, D, 1, 0)
+        a11 = control_entry(E, S, D, 1, 1)
+        a12 = control_entry(E, S, D, 1, 2)
+        a20 = control_entry(E, S, D, 2, 0)
+        a21 = control_entry(E, S, D, 2, 1)
+        a22 = control_entry(E, S, D, 2, 2)
+        det, b00, b01, b02, b10, b11, b12, b20, b21, b22 = inv3_values(
+            a00, a01, a02, a10, a11, a12, a20, a21, a22)
         # conditioning with every row scaled to unit max-norm (strain rows are O(1) already)
-        for i in range(3):
-            scale[i] = max(abs(A[i, 0]), abs(A[i, 1]), abs(A[i, 2]))
-        if det == 0.0 or scale[0] * scale[1] * scale[2] == 0.0:
+        s0 = max(abs(a00), abs(a01), abs(a02))
+        s1 = max(abs(a10), abs(a11), abs(a12))
+        s2 = max(abs(a20), abs(a21), abs(a22))
+        if det == 0.0 or s0 * s1 * s2 == 0.0:
             finfo[F_COND] = np.inf
             return UNCONTROLLABLE
-        n1 = 0.0
-        ni = 0.0
-        for j in range(3):
-            cs = 0.0
-            ci = 0.0
-            for i in range(3):
-                cs += abs(A[i, j]) / scale[i]
-                ci += abs(Ainv[j, i]) * scale[i]
-            n1 = max(n1, cs)
-            ni = max(ni, ci)
+        ni = max(abs(b00) * s0 + abs(b01) * s1 + abs(b02) * s2,
+                 abs(b10) * s0 + abs(b11) * s1 + abs(b12) * s2,
+                 abs(b20) * s0 + abs(b21) * s1 + abs(b22) * s2)
+        t0 = 1.0 / s0
+        t1 = 1.0 / s1
+        t2 = 1.0 / s2
+        n1 = max(abs(a00) * t0 + abs(a10) * t1 + abs(a20) * t2,
+                 abs(a01) * t0 + abs(a11) * t1 + abs(a21) * t2,
+                 abs(a02) * t0 + abs(a12) * t1 + abs(a22) * t2)
         cond = n1 * ni
         aux[A_COND] = cond
         sign = 1.0 if det > 0.0 else -1.0
@@ -271,11 +338,16 @@ def mixed_rate(params, y, E, S, Rr, mode, Einv, gs, out, aux, cnt, opt, finfo, M
             finfo[F_COND] = cond
             return UNCONTROLLABLE
         if it == 0:
-            for i in range(3):
-                deps[i] = Ainv[i, 0] * Rr[0] + Ainv[i, 1] * Rr[1] + Ainv[i, 2] * Rr[2]
+            d0 = b00 * Rr[0] + b01 * Rr[1] + b02 * Rr[2]
+            d1 = b10 * Rr[0] + b11 * Rr[1] + b12 * Rr[2]
+            d2 = b20 * Rr[0] + b21 * Rr[1] + b22 * Rr[2]
         else:
-            for i in range(3):
-                deps[i] -= Ainv[i, 0] * r[0] + Ainv[i, 1] * r[1] + Ainv[i, 2] * r[2]
+            d0 -= b00 * r0 + b01 * r1 + b02 * r2
+            d1 -= b10 * r0 + b11 * r1 + b12 * r2
+            d2 -= b20 * r0 + b21 * r1 + b22 * r2
+        deps[0] = d0
+        deps[1] = d1
+        deps[2] = d2
         st = law_rate(params, y, deps, gs, False, out)
         cnt[C_RHS] += 1
         if st != 0:
@@ -283,19 +355,13 @@ def mixed_rate(params, y, E, S, Rr, mode, Einv, gs, out, aux, cnt, opt, finfo, M
             return LAW_FAILURE
         if not check_finite(out):
             return NON_FINITE
-        done = True
-        for i in range(3):
-            a = E[i, 0] * deps[0] + E[i, 1] * deps[1] + E[i, 2] * deps[2]
-            b = S[i, 0] * out[3] + S[i, 1] * out[4] + S[i, 2] * out[5]
-            r[i] = a + b - Rr[i]
-            size = abs(Rr[i])  # the size of the row's terms before they cancel
-            for j in range(3):
-                size += abs(A[i, j] * deps[j])
-            if abs(r[i]) > tol * size:
-                done = False
-        if done:
-            for i in range(3):
-                aux[A_DEPS + i] = deps[i]
+        r0, z0 = row_residual(E, S, Rr, out, 0, d0, d1, d2, a00, a01, a02)
+        r1, z1 = row_residual(E, S, Rr, out, 1, d0, d1, d2, a10, a11, a12)
+        r2, z2 = row_residual(E, S, Rr, out, 2, d0, d1, d2, a20, a21, a22)
+        if abs(r0) <= tol * z0 and abs(r1) <= tol * z1 and abs(r2) <= tol * z2:
+            aux[A_DEPS] = d0
+            aux[A_DEPS + 1] = d1
+            aux[A_DEPS + 2] = d2
             return OK
     return MIXED_NOT_CONVERGED
 
@@ -310,7 +376,19 @@ def wnorm(v, y0, floor):
     return m
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def wnorm2(u, v, y0, floor):
+    """(:func:`wnorm` of ``u``, of ``v``) at one division per component."""
+    mu = 0.0
+    mv = 0.0
+    for i in range(u.shape[0]):
+        inv = 1.0 / max(abs(y0[i]), floor[i])
+        mu = max(mu, abs(u[i]) * inv)
+        mv = max(mv, abs(v[i]) * inv)
+    return mu, mv
+
+
+@njit(cache=True, _nrt=STAGE_NRT)
 def sloan_error(k1, k2, h, y1, floor):
     """Sloan's relative local error of the Euler solution: strain, stress (vector norms) and each
     internal variable, ``|Δ2 − Δ1| / (2 |ỹ|)`` with floors."""
@@ -330,8 +408,15 @@ def sloan_error(k1, k2, h, y1, floor):
     return err
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=STAGE_NRT)
 def check_state(y, lo, hi, info, finfo):
+    """OK, or NON_FINITE / OUT_OF_BOUNDS with the first bad slot in ``info`` and ``finfo``."""
+    ok = True
+    for i in range(y.shape[0]):  # branch-free pass first: a NaN fails every comparison
+        v = y[i]
+        ok &= (v - v == 0.0) & (v >= lo[i]) & (v <= hi[i])
+    if ok:
+        return OK
     for i in range(y.shape[0]):
         if not math.isfinite(y[i]):
             info[I_INDEX] = i
@@ -344,9 +429,8 @@ def check_state(y, lo, hi, info, finfo):
     return OK
 
 
-@njit(cache=True)
-def substep(method, params, y0, h, E, S, Rr, mode, Einv, gs, y1, W, aux, cnt, opt, info,
-            finfo, M3, floor, Jm):
+@njit(cache=True, _nrt=STAGE_NRT)
+def substep(method, params, y0, h, X, mode, y1, W, aux, cnt, opt, info, finfo, floor, Jm):
     """One step of size ``h`` (fraction of the nominal step) from ``y0`` into ``y1``."""
     n = y0.shape[0]
     k1 = W[W_K1]
@@ -354,8 +438,7 @@ def substep(method, params, y0, h, E, S, Rr, mode, Einv, gs, y1, W, aux, cnt, op
     k3 = W[W_K3]
     k4 = W[W_K4]
     ya = W[W_YA]
-    work = W[W_TMP:W_YSTART]
-    st = mixed_rate(params, y0, E, S, Rr, mode, Einv, gs, k1, aux, cnt, opt, finfo, M3, work)
+    st = mixed_rate(params, y0, X, mode, k1, W, aux, cnt, opt, finfo)
     if st != OK:
         return st
     hlam = 0.0
@@ -368,9 +451,9 @@ def substep(method, params, y0, h, E, S, Rr, mode, Einv, gs, y1, W, aux, cnt, op
             for i in range(n):
                 ya[i] = y0[i] - prev_y[i]
                 k2[i] = k1[i] - prev_k[i]
-            dy = wnorm(ya, y0, floor)
+            dy, dk = wnorm2(ya, k2, y0, floor)
             if dy > 0.0:
-                hlam = h * wnorm(k2, y0, floor) / dy
+                hlam = h * dk / dy
         for i in range(n):
             prev_k[i] = k1[i]
             prev_y[i] = y0[i]
@@ -378,55 +461,49 @@ def substep(method, params, y0, h, E, S, Rr, mode, Einv, gs, y1, W, aux, cnt, op
     elif method == HEUN or method == ADAPTIVE:
         for i in range(n):
             ya[i] = y0[i] + h * k1[i]
-        st = mixed_rate(params, ya, E, S, Rr, mode, Einv, gs, k2, aux, cnt, opt, finfo, M3,
-                        work)
+        st = mixed_rate(params, ya, X, mode, k2, W, aux, cnt, opt, finfo)
         if st != OK:
             return st
         for i in range(n):
             y1[i] = y0[i] + 0.5 * h * (k1[i] + k2[i])
             ya[i] = k2[i] - k1[i]
-        nk = wnorm(k1, y0, floor)
+        nk, nd = wnorm2(k1, ya, y0, floor)
         if nk > 0.0:
-            hlam = wnorm(ya, y0, floor) / nk
+            hlam = nd / nk
         if method == ADAPTIVE:
             aux[A_ERR] = sloan_error(k1, k2, h, y1, floor)
     elif method == RK4:
         for i in range(n):
             ya[i] = y0[i] + 0.5 * h * k1[i]
-        st = mixed_rate(params, ya, E, S, Rr, mode, Einv, gs, k2, aux, cnt, opt, finfo, M3,
-                        work)
+        st = mixed_rate(params, ya, X, mode, k2, W, aux, cnt, opt, finfo)
         if st != OK:
             return st
         for i in range(n):
             ya[i] = y0[i] + 0.5 * h * k2[i]
-        st = mixed_rate(params, ya, E, S, Rr, mode, Einv, gs, k3, aux, cnt, opt, finfo, M3,
-                        work)
+        st = mixed_rate(params, ya, X, mode, k3, W, aux, cnt, opt, finfo)
         if st != OK:
             return st
         for i in range(n):
             ya[i] = y0[i] + h * k3[i]
-        st = mixed_rate(params, ya, E, S, Rr, mode, Einv, gs, k4, aux, cnt, opt, finfo, M3,
-                        work)
+        st = mixed_rate(params, ya, X, mode, k4, W, aux, cnt, opt, finfo)
         if st != OK:
             return st
         for i in range(n):
             y1[i] = y0[i] + h * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) / 6.0
             ya[i] = k2[i] - k1[i]
-        nk = wnorm(k1, y0, floor)
+        nk, nd = wnorm2(k1, ya, y0, floor)
         if nk > 0.0:
-            hlam = 2.0 * wnorm(ya, y0, floor) / nk
+            hlam = 2.0 * nd / nk
     else:  # BACKWARD_EULER: y1 = y0 + h f(y1), Newton with the law's Jacobian or differences
-        st = backward_euler(params, y0, h, E, S, Rr, mode, Einv, gs, y1, W, aux, cnt, opt,
-                            finfo, M3, floor, Jm)
+        st = backward_euler(params, y0, h, X, mode, y1, W, aux, cnt, opt, finfo, floor, Jm)
         if st != OK:
             return st
     aux[A_HLAM] = hlam
     return OK
 
 
-@njit(cache=True)
-def backward_euler(params, y0, h, E, S, Rr, mode, Einv, gs, y1, W, aux, cnt, opt, finfo, M3,
-                   floor, Jm):
+@njit(cache=True, _nrt=STAGE_NRT)
+def backward_euler(params, y0, h, X, mode, y1, W, aux, cnt, opt, finfo, floor, Jm):
     """Solve ``G(y1) = y1 − y0 − h f(y1) = 0`` by Newton (Euler predictor).
 
     The iteration matrix is ``I − h J`` with ``J`` the law's Jacobian at fixed strain and stress
@@ -439,17 +516,16 @@ def backward_euler(params, y0, h, E, S, Rr, mode, Einv, gs, y1, W, aux, cnt, opt
     fy = W[W_K2]
     tmp = W[W_K3]
     G = W[W_K4]
-    work = W[W_TMP:W_YSTART]
     for i in range(n):
         y1[i] = y0[i] + h * k1[i]
-    st = mixed_rate(params, y1, E, S, Rr, mode, Einv, gs, fy, aux, cnt, opt, finfo, M3, work)
+    st = mixed_rate(params, y1, X, mode, fy, W, aux, cnt, opt, finfo)
     if st != OK:
         return st
-    deps = M3[9]
-    dsig = M3[14]
+    deps = X[X_DEPS]
+    dsig = X[X_DSIG]
     for i in range(3):
-        dsig[i] = fy[3 + i] if mode != GIVEN else gs[i]
-    st = law_jacobian(params, y1, deps, dsig, mode == GIVEN, Jm[0])
+        dsig[i] = fy[3 + i] if mode != GIVEN else X[X_GS, i]
+    st = jacobian_at(params, y1, deps, dsig, mode == GIVEN, Jm[0])
     cnt[C_JAC] += 1
     if st == NOT_PROVIDED:
         ys = W[W_YA]
@@ -458,8 +534,7 @@ def backward_euler(params, y0, h, E, S, Rr, mode, Einv, gs, y1, W, aux, cnt, opt
                 ys[i] = y1[i]
             dj = 1e-7 * max(abs(y1[j]), floor[j] * 1e3)
             ys[j] = y1[j] + dj
-            st = mixed_rate(params, ys, E, S, Rr, mode, Einv, gs, tmp, aux, cnt, opt, finfo,
-                            M3, work)
+            st = mixed_rate(params, ys, X, mode, tmp, W, aux, cnt, opt, finfo)
             if st != OK:
                 return st
             for i in range(n):
@@ -472,26 +547,78 @@ def backward_euler(params, y0, h, E, S, Rr, mode, Einv, gs, y1, W, aux, cnt, opt
         for j in range(n):
             M[i, j] = -h * Jm[0, i, j]
         M[i, i] += 1.0
+    piv = W[W_PIV]
+    if not lu_factor(M, piv):
+        return NEWTON_FAILED
     tol = opt[O_NEWTON_TOL]
     for _it in range(int(opt[O_NEWTON_MAXIT])):
         cnt[C_NEWTON] += 1
         for i in range(n):
             G[i] = y1[i] - y0[i] - h * fy[i]
-        dy = np.linalg.solve(M, G)
+        lu_solve(M, piv, G)  # G becomes the Newton update
         for i in range(n):
-            y1[i] -= dy[i]
-        st = mixed_rate(params, y1, E, S, Rr, mode, Einv, gs, fy, aux, cnt, opt, finfo, M3,
-                        work)
+            y1[i] -= G[i]
+        st = mixed_rate(params, y1, X, mode, fy, W, aux, cnt, opt, finfo)
         if st != OK:
             return st
-        if wnorm(dy, y1, floor) <= tol:
+        if wnorm(G, y1, floor) <= tol:
             return OK
     return NEWTON_FAILED
 
 
-@njit(cache=True)
-def advance(method, params, y0, tau, E, S, Rr, mode, Einv, gs, y, W, aux, cnt, opt, info,
-            finfo, M3, floor, lo, hi, Jm, errmax):
+@njit(cache=True, _nrt=True)  # the law's Jacobian kernel may allocate
+def jacobian_at(params, y, deps, dsig, stress_given, J):
+    """The law's Jacobian kernel, compiled with numba's runtime whatever the stage loop's."""
+    return law_jacobian(params, y, deps, dsig, stress_given, J)
+
+
+@njit(cache=True, _nrt=STAGE_NRT)
+def lu_factor(M, piv):
+    """LU factors of the square ``M`` in place, partial pivoting (row ``k`` swapped with row
+    ``piv[k]``); False if a pivot is zero or not finite (a singular iteration matrix)."""
+    n = M.shape[0]
+    for k in range(n):
+        p = k
+        big = abs(M[k, k])
+        for i in range(k + 1, n):
+            if abs(M[i, k]) > big:
+                big = abs(M[i, k])
+                p = i
+        if big == 0.0 or not math.isfinite(big):
+            return False
+        piv[k] = p
+        if p != k:
+            for j in range(n):
+                M[k, j], M[p, j] = M[p, j], M[k, j]
+        inv = 1.0 / M[k, k]
+        for i in range(k + 1, n):
+            f = M[i, k] * inv
+            M[i, k] = f
+            for j in range(k + 1, n):
+                M[i, j] -= f * M[k, j]
+    return True
+
+
+@njit(cache=True, _nrt=STAGE_NRT)
+def lu_solve(M, piv, b):
+    """Solve with the factors of :func:`lu_factor`; ``b`` is overwritten by the solution."""
+    n = M.shape[0]
+    for k in range(n):
+        p = int(piv[k])
+        if p != k:
+            b[k], b[p] = b[p], b[k]
+    for i in range(n):
+        for j in range(i):
+            b[i] -= M[i, j] * b[j]
+    for i in range(n - 1, -1, -1):
+        for j in range(i + 1, n):
+            b[i] -= M[i, j] * b[j]
+        b[i] /= M[i, i]
+
+
+@njit(cache=True, _nrt=STAGE_NRT)
+def advance(method, params, y0, tau, X, mode, y, W, aux, cnt, opt, info, finfo, floor, lo, hi, Jm,
+            errmax):
     """Integrate the fraction ``tau`` of the nominal step from ``y0`` into ``y``.
 
     Fixed-step methods take the whole fraction at once; a failed attempt is halved (up to
@@ -515,8 +642,8 @@ def advance(method, params, y0, tau, E, S, Rr, mode, Einv, gs, y, W, aux, cnt, o
                 h = tau - T
             for i in range(n):
                 ystart[i] = y[i]
-            st = substep(method, params, ystart, h, E, S, Rr, mode, Einv, gs, y1, W, aux, cnt,
-                         opt, info, finfo, M3, floor, Jm)
+            st = substep(method, params, ystart, h, X, mode, y1, W, aux, cnt, opt, info, finfo,
+                         floor, Jm)
             if st == OK:
                 st = check_state(y1, lo, hi, info, finfo)
             err = aux[A_ERR] if st == OK else np.inf
@@ -549,8 +676,8 @@ def advance(method, params, y0, tau, E, S, Rr, mode, Einv, gs, y, W, aux, cnt, o
             h = tau - T
         for i in range(n):
             ystart[i] = y[i]
-        st = substep(method, params, ystart, h, E, S, Rr, mode, Einv, gs, y1, W, aux, cnt, opt,
-                     info, finfo, M3, floor, Jm)
+        st = substep(method, params, ystart, h, X, mode, y1, W, aux, cnt, opt, info, finfo, floor,
+                     Jm)
         if st == OK:
             st = check_state(y1, lo, hi, info, finfo)
         if st == OK:
@@ -571,7 +698,7 @@ def advance(method, params, y0, tau, E, S, Rr, mode, Einv, gs, y, W, aux, cnt, o
     return OK
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=STAGE_NRT)
 def illinois_point(a, ga, b, gb):
     """Next trial fraction of a bracketed event (false position; bisection if it falls out)."""
     c = (a * gb - b * ga) / (gb - ga)
@@ -580,7 +707,7 @@ def illinois_point(a, ga, b, gb):
     return c
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=STAGE_NRT)
 def illinois_update(a, ga, b, gb, side, c, gc):
     """Shrink the bracket [a, b] of an event to the side of c where the gap gc lies; the end
     kept twice in a row has its gap halved (the Illinois modification of false position)."""
@@ -593,7 +720,7 @@ def illinois_update(a, ga, b, gb, side, c, gc):
     return c, gc, b, gb, -1
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=STAGE_NRT)
 def stiff_bookkeeping(aux, cnt, opt):
     """Count accepted steps whose h|λ| exceeds the method's stability bound (NUMERICS §1.4)."""
     if aux[A_HLAM] > opt[O_STIFF_BOUND]:
@@ -604,7 +731,7 @@ def stiff_bookkeeping(aux, cnt, opt):
         aux[A_STIFF_RUN] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)  # the law's output kernel may allocate
 def quantity(code, y, params, qbuf):
     """A stop-event quantity: a state slot (code >= 0), p (-1), q (-2), eta = q/p (-3), or
     output ``-100 - code`` of the law's output kernel (Z, a_c ... of laws whose state holds them
@@ -623,7 +750,7 @@ def quantity(code, y, params, qbuf):
     return q / p if p != 0.0 else np.inf
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=STAGE_NRT)
 def _record(out_y, out_seg, out_sub, out_rhs, out_err, row, y, s, n_sub, n_rhs, err, cnt):
     """Write one output row (every row, or only row 1 when there are two rows); returns the
     next row, or -1 when the buffer is full."""
@@ -646,10 +773,10 @@ def _record(out_y, out_seg, out_sub, out_rhs, out_err, row, y, s, n_sub, n_rhs, 
     return r_out + 1
 
 
-@njit(cache=True)
-def adaptive_segment(params, y, nst, s, E, S, Rr, mode, Einv, gs, W, aux, cnt, opt, info,
-                     finfo, M3, floor, lo, hi, Jm, stop_code, stop_dir, stop_val, qbuf, out_y,
-                     out_seg, out_sub, out_rhs, out_err, row, gstep):
+@njit(cache=True, _nrt=STAGE_NRT)
+def adaptive_segment(params, y, nst, s, X, mode, W, aux, cnt, opt, info, finfo, floor, lo, hi, Jm,
+                     stop_code, stop_dir, stop_val, qbuf, out_y, out_seg, out_sub, out_rhs, out_err,
+                     row, gstep):
     """The adaptive scheme over a whole segment with dense output (``opt[O_DENSE]``).
 
     The control rates are the same in every path step of a segment, so a substep may span
@@ -661,11 +788,11 @@ def adaptive_segment(params, y, nst, s, E, S, Rr, mode, Einv, gs, W, aux, cnt, o
     """
     n = y.shape[0]
     rtol = opt[O_RTOL]
-    ya = np.empty(n)
-    fa = np.empty(n)
-    yb = np.empty(n)
-    yo = np.empty(n)
-    ye = np.empty(n)
+    ya = W[W_SEG_A]
+    fa = W[W_SEG_F]
+    yb = W[W_SEG_B]
+    yo = W[W_SEG_O]
+    ye = W[W_SEG_E]
     y1 = W[W_Y1]
     T = 0.0
     dT = aux[A_DT]
@@ -681,8 +808,7 @@ def adaptive_segment(params, y, nst, s, E, S, Rr, mode, Einv, gs, W, aux, cnt, o
         last = h >= nst - T
         for i in range(n):
             ya[i] = y[i]
-        st = substep(ADAPTIVE, params, ya, h, E, S, Rr, mode, Einv, gs, y1, W, aux, cnt, opt,
-                     info, finfo, M3, floor, Jm)
+        st = substep(ADAPTIVE, params, ya, h, X, mode, y1, W, aux, cnt, opt, info, finfo, floor, Jm)
         if st == OK:
             st = check_state(y1, lo, hi, info, finfo)
         err = aux[A_ERR] if st == OK else np.inf
@@ -720,8 +846,8 @@ def adaptive_segment(params, y, nst, s, E, S, Rr, mode, Einv, gs, W, aux, cnt, o
                     break
                 c = illinois_point(a, ga, b, gb)
                 cnt[C_EVENT_ITER] += 1
-                st = substep(ADAPTIVE, params, ya, c * h, E, S, Rr, mode, Einv, gs, ye, W, aux,
-                             cnt, opt, info, finfo, M3, floor, Jm)
+                st = substep(ADAPTIVE, params, ya, c * h, X, mode, ye, W, aux, cnt, opt, info,
+                             finfo, floor, Jm)
                 if st != OK:
                     return st, row, stopped, gstep
                 gc = d * (quantity(stop_code[s, e], ye, params, qbuf) - stop_val[s, e])
@@ -730,8 +856,8 @@ def adaptive_segment(params, y, nst, s, E, S, Rr, mode, Einv, gs, W, aux, cnt, o
         if tau_best < 2.0:
             stopped = True
             if tau_best < 1.0:
-                st = substep(ADAPTIVE, params, ya, tau_best * h, E, S, Rr, mode, Einv, gs, yb,
-                             W, aux, cnt, opt, info, finfo, M3, floor, Jm)
+                st = substep(ADAPTIVE, params, ya, tau_best * h, X, mode, yb, W, aux, cnt, opt,
+                             info, finfo, floor, Jm)
                 if st != OK:
                     return st, row, stopped, gstep
                 hb = tau_best * h
@@ -773,8 +899,8 @@ def adaptive_segment(params, y, nst, s, E, S, Rr, mode, Einv, gs, W, aux, cnt, o
     return OK, row, stopped, gstep
 
 
-@njit(cache=True)
-def record_failure(info, gstep, s, aux, fail_y, y, fail_ctl, E, S, Rr, gs, mode):
+@njit(cache=True, _nrt=STAGE_NRT)
+def record_failure(info, gstep, s, aux, fail_y, y, fail_ctl, X, mode):
     """Write a failed step's place (step, segment, law status), its start state and its packed
     control (E, S, Rr, gs, mode: the layout of N_CTL) for the case file."""
     info[I_STEP] = gstep
@@ -784,10 +910,10 @@ def record_failure(info, gstep, s, aux, fail_y, y, fail_ctl, E, S, Rr, gs, mode)
         fail_y[i] = y[i]
     for i in range(3):
         for j in range(3):
-            fail_ctl[3 * i + j] = E[i, j]
-            fail_ctl[9 + 3 * i + j] = S[i, j]
-        fail_ctl[18 + i] = Rr[i]
-        fail_ctl[21 + i] = gs[i]
+            fail_ctl[3 * i + j] = X[X_E + i, j]
+            fail_ctl[9 + 3 * i + j] = X[X_S + i, j]
+        fail_ctl[18 + i] = X[X_RR, i]
+        fail_ctl[21 + i] = X[X_GS, i]
     fail_ctl[24] = mode
 
 
@@ -815,16 +941,15 @@ def drive_point(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_g
         method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_gsig, seg_mode,
         seg_steps, seg_inc, stop_code, stop_dir, stop_val, seg_end, opt, floor, lo, hi, out_y,
         out_seg, out_sub, out_rhs, out_err, cnt, info, finfo, fail_y, fail_ctl, np.empty(n), W,
-        aux, np.zeros((N_SCRATCH, 3)), Jm, np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((3, 3)),
-        np.zeros(3), np.zeros(3), np.zeros(3), np.empty(n), np.empty(n), np.empty(n),
-        np.zeros(1), np.zeros(N_OUTPUTS_MAX))
+        aux, np.zeros((N_X, 3)), Jm, np.empty(n), np.empty(n), np.empty(n), np.zeros(1),
+        np.zeros(N_OUTPUTS_MAX))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=STAGE_NRT)
 def _follow_path(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_gsig, seg_mode,
                  seg_steps, seg_inc, stop_code, stop_dir, stop_val, seg_end, opt, floor, lo, hi,
                  out_y, out_seg, out_sub, out_rhs, out_err, cnt, info, finfo, fail_y, fail_ctl,
-                 y, W, aux, M3, Jm, E, S, Einv, R, Rr, gs, ysave, ytry, ybest, errmax, qbuf):
+                 y, W, aux, X, Jm, ysave, ytry, ybest, errmax, qbuf):
     """:func:`drive_point`'s body, with its workspace given (so that it can be borrowed)."""
     params = borrowed(params)
     y0 = borrowed(y0)
@@ -857,19 +982,19 @@ def _follow_path(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_
     y = borrowed(y)
     W = borrowed(W)
     aux = borrowed(aux)
-    M3 = borrowed(M3)
+    X = borrowed(X)
     Jm = borrowed(Jm)
-    E = borrowed(E)
-    S = borrowed(S)
-    Einv = borrowed(Einv)
-    R = borrowed(R)
-    Rr = borrowed(Rr)
-    gs = borrowed(gs)
     ysave = borrowed(ysave)
     ytry = borrowed(ytry)
     ybest = borrowed(ybest)
     errmax = borrowed(errmax)
     qbuf = borrowed(qbuf)
+    E = X[X_E:X_E + 3]
+    S = X[X_S:X_S + 3]
+    Einv = X[X_EINV:X_EINV + 3]
+    R = X[X_R]
+    Rr = X[X_RR]
+    gs = X[X_GS]
     n = y0.shape[0]
     n_seg = seg_row.shape[0]
     K = out_y.shape[0]
@@ -923,12 +1048,13 @@ def _follow_path(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_
                 if stop_dir[s, e] * g >= 0.0:
                     stopped = True
         if method == ADAPTIVE and opt[O_DENSE] > 0.0 and not stopped:
-            st, row, stopped, gstep = adaptive_segment(
-                params, y, nst, s, E, S, Rr, mode, Einv, gs, W, aux, cnt, opt, info, finfo, M3,
-                floor, lo, hi, Jm, stop_code, stop_dir, stop_val, qbuf, out_y, out_seg,
-                out_sub, out_rhs, out_err, row, gstep)
+            st, row, stopped, gstep = adaptive_segment( params, y, nst, s, X, mode, W, aux, cnt,
+                                                       opt, info, finfo, floor, lo, hi, Jm,
+                                                       stop_code, stop_dir, stop_val, qbuf, out_y,
+                                                       out_seg, out_sub, out_rhs, out_err, row,
+                                                       gstep)
             if st != OK:
-                record_failure(info, gstep, s, aux, fail_y, y, fail_ctl, E, S, Rr, gs, mode)
+                record_failure(info, gstep, s, aux, fail_y, y, fail_ctl, X, mode)
                 cnt[C_ROWS] = row
                 return st, row
             nst = 0  # the segment is done
@@ -939,11 +1065,11 @@ def _follow_path(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_
                 ysave[i] = y[i]
             c_rhs0 = cnt[C_RHS]
             c_steps0 = cnt[C_STEPS]
-            st = advance(method, params, ysave, 1.0, E, S, Rr, mode, Einv, gs, ytry, W, aux,
-                         cnt, opt, info, finfo, M3, floor, lo, hi, Jm, errmax)
+            st = advance(method, params, ysave, 1.0, X, mode, ytry, W, aux, cnt, opt, info, finfo,
+                         floor, lo, hi, Jm, errmax)
             if st != OK:
                 finfo[F_HLAM] = aux[A_HLAM]
-                record_failure(info, gstep, s, aux, fail_y, ysave, fail_ctl, E, S, Rr, gs, mode)
+                record_failure(info, gstep, s, aux, fail_y, ysave, fail_ctl, X, mode)
                 cnt[C_ROWS] = row
                 return st, row
             # stop events: the earliest crossing inside the step, located on the fraction tau
@@ -964,8 +1090,8 @@ def _follow_path(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_
                         break
                     c = illinois_point(a, ga, b, gb)
                     cnt[C_EVENT_ITER] += 1
-                    st = advance(method, params, ysave, c, E, S, Rr, mode, Einv, gs, W[W_YBEST],
-                                 W, aux, cnt, opt, info, finfo, M3, floor, lo, hi, Jm, errmax)
+                    st = advance(method, params, ysave, c, X, mode, W[W_YBEST], W, aux, cnt, opt,
+                                 info, finfo, floor, lo, hi, Jm, errmax)
                     if st != OK:
                         info[I_STEP] = gstep
                         info[I_SEGMENT] = s
@@ -977,9 +1103,8 @@ def _follow_path(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_
                     tau_best = b
             if tau_best < 2.0:
                 if tau_best < 1.0:
-                    st = advance(method, params, ysave, tau_best, E, S, Rr, mode, Einv, gs,
-                                 ybest, W, aux, cnt, opt, info, finfo, M3, floor, lo, hi, Jm,
-                                 errmax)
+                    st = advance(method, params, ysave, tau_best, X, mode, ybest, W, aux, cnt, opt,
+                                 info, finfo, floor, lo, hi, Jm, errmax)
                     if st != OK:
                         info[I_STEP] = gstep
                         info[I_SEGMENT] = s
@@ -1017,9 +1142,14 @@ def _follow_path(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_
 @njit(cache=True)
 def controlled_rate(params, y, E, S, Rr, mode, Einv, gs, out, aux, cnt, opt, finfo):
     """The controlled rate dy/dT alone (for the scipy reference integrator)."""
-    M3 = np.zeros((N_SCRATCH, 3))
-    work = np.zeros((2, y.shape[0]))
-    return mixed_rate(params, y, E, S, Rr, mode, Einv, gs, out, aux, cnt, opt, finfo, M3, work)
+    X = np.zeros((N_X, 3))
+    X[X_E:X_E + 3] = E
+    X[X_S:X_S + 3] = S
+    X[X_EINV:X_EINV + 3] = Einv
+    X[X_RR] = Rr
+    X[X_GS] = gs
+    return mixed_rate(params, y, X, mode, out, np.zeros((N_WORK, y.shape[0])), aux, cnt, opt,
+                      finfo)
 
 
 @njit(cache=True)

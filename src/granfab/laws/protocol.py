@@ -132,6 +132,12 @@ class EvolutionLaw(ABC):
     description: ClassVar[str] = ""
     parameters: ClassVar[tuple[Parameter, ...]] = ()
     outputs: ClassVar[tuple[Variable, ...]] = ()
+    #: True when the rate or tangent kernel may allocate (np.empty and the like). A law whose
+    #: two hot kernels allocate nothing sets False: the driver then compiles its per-stage
+    #: functions without numba's reference counting, which is most of its own cost per step.
+    #: Set False wrongly and numba refuses to compile the driver ("NRT required but not
+    #: enabled"); the Jacobian and output kernels may allocate either way.
+    kernels_allocate: ClassVar[bool] = True
 
     def __init__(self, **options: Any) -> None:
         if options:

@@ -1,0 +1,60 @@
+"""The driver's stage loop compiled without numba's reference counting (a law that declares
+``kernels_allocate = False``) gives the same bits as the counted one, on every method; and the
+in-place LU that backward Euler now uses solves like LAPACK and reports a singular matrix."""
+
+import numpy as np
+import pytest
+from _driver_laws import ToyLaw
+
+from granfab.driver import _kernels as kn
+from granfab.driver import drive, paths
+from granfab.driver.codegen import kernels_for
+
+INITIAL = {"stress": [1.0e5, 1.0e5, 0.0], "Z": 4.0, "a_c": 0.0, "x": 0.5}
+
+
+class _UncountedToy(ToyLaw):
+    """The toy law's kernels (which allocate nothing) with the uncounted stage loop."""
+
+    name = "toy_uncounted"
+    kernels_allocate = False
+
+
+def test_the_flag_reaches_the_generated_module():
+    counted = kernels_for(ToyLaw())
+    uncounted = kernels_for(_UncountedToy())
+    assert counted.STAGE_NRT is True and uncounted.STAGE_NRT is False
+    assert counted.__file__ != uncounted.__file__
+
+
+@pytest.mark.parametrize("method", ["rk4", "adaptive", "adaptive_dense", "backward_euler"])
+def test_uncounted_stage_loop_gives_the_same_bits(method):
+    opts = {"dense_output": True} if method == "adaptive_dense" else {}
+    method = method.replace("_dense", "")
+    path = paths.drained_biaxial(5e-3, 40, stop={"eta_above": 0.08})
+    a = drive(ToyLaw(), path, method, initial=INITIAL, **opts)
+    b = drive(_UncountedToy(), path, method, initial=INITIAL, **opts)
+    assert a.success and b.success
+    assert len(a.y) > 2 and np.array_equal(a.y, b.y)
+    assert a.counters == b.counters
+
+
+def test_lu_solve_matches_lapack_with_pivoting():
+    rng = np.random.default_rng(7)
+    for n in (2, 3, 9):
+        M = rng.normal(size=(n, n))
+        M[0, 0] = 0.0  # the first pivot must come from another row
+        b = rng.normal(size=n)
+        F = M.copy()
+        piv = np.zeros(n)
+        assert kn.lu_factor(F, piv)
+        x = b.copy()
+        kn.lu_solve(F, piv, x)
+        assert np.allclose(x, np.linalg.solve(M, b), rtol=1e-12, atol=1e-12)
+
+
+def test_lu_factor_reports_a_singular_matrix():
+    M = np.array([[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 1.0, 1.0]])
+    assert not kn.lu_factor(M.copy(), np.zeros(3))
+    M[1, 1] = np.nan
+    assert not kn.lu_factor(M.copy(), np.zeros(3))
