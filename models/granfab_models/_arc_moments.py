@@ -28,6 +28,7 @@ from numba import njit
 K_SERIES = 0.1  # r/p below which the Fourier series replaces the (cheaper) recurrence
 _TAIL_TOL = 1e-17  # series terms are summed until beta^j falls below this
 _TWO_PI = 2.0 * math.pi
+_THIRD = 1.0 / 3.0  # divisions on the hot path are taken as products with reciprocals
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -57,9 +58,10 @@ def _basis_recurrence(p, r, ca, sa, cb, sb, hc, hs, E0r, E1r, E1i, E2r, E2i):
     if hc <= -1.0:
         dtheta = math.pi
     A0 = 2.0 * dtheta / math.sqrt((p - r) * (p + r))
-    A1 = (E0r - p * A0) / r
-    B1 = -math.log1p(r * (cb - ca) / (p + r * ca)) / r
-    two_r = 2.0 / r
+    ir = 1.0 / r
+    A1 = (E0r - p * A0) * ir
+    B1 = -math.log1p(r * (cb - ca) / (p + r * ca)) * ir
+    two_r = 2.0 * ir
     A2 = two_r * (E1r - p * A1) - A0
     B2 = two_r * (E1i - p * B1)
     A3 = two_r * (E2r - p * A2) - A1
@@ -132,16 +134,18 @@ def loss_arc_moments(p, g1, g2, h0, h1, h2, depsv, ax, ay):
         return 0.0, 0.0, 0.0  # no direction loses contacts
     full = tiny or -H0 >= R
     r = math.sqrt(g1 * g1 + g2 * g2)
-    cg, sg = (g1 / r, g2 / r) if r > 0.0 else (1.0, 0.0)
+    ir = 1.0 / r if r > 0.0 else 0.0
+    cg, sg = (g1 * ir, g2 * ir) if r > 0.0 else (1.0, 0.0)
     if full:
         ca, sa, cb, sb = 1.0, 0.0, 1.0, 0.0
         hc, hs = -1.0, 0.0
         E0r = _TWO_PI
     else:
         # the sector H < 0: centred on -(H1, H2)/R, half-width hw with cos hw = H0/R
-        cc = -(H1 * cg + H2 * sg) / R  # its centre, in the psi frame
-        sc = -(H2 * cg - H1 * sg) / R
-        hc = H0 / R
+        iR = 1.0 / R
+        cc = -(H1 * cg + H2 * sg) * iR  # its centre, in the psi frame
+        sc = -(H2 * cg - H1 * sg) * iR
+        hc = H0 * iR
         hs = math.sqrt(max(0.0, (1.0 - hc) * (1.0 + hc)))
         ca = cc * hc + sc * hs
         sa = sc * hc - cc * hs
@@ -156,7 +160,7 @@ def loss_arc_moments(p, g1, g2, h0, h1, h2, depsv, ax, ay):
     c3b, s3b = c2b * cb - s2b * sb, s2b * cb + c2b * sb
     E1r, E1i = sb - sa, ca - cb
     E2r, E2i = 0.5 * (s2b - s2a), 0.5 * (c2a - c2b)
-    E3r, E3i = (s3b - s3a) / 3.0, (c3a - c3b) / 3.0
+    E3r, E3i = (s3b - s3a) * _THIRD, (c3a - c3b) * _THIRD
     if r < K_SERIES * p:
         A0, A1, A2, A3, B1, B2, B3 = _basis_series(p, r, ca, sa, cb, sb, E0r, E1r, E1i, E2r,
                                                    E2i, E3r, E3i)

@@ -78,6 +78,8 @@ from granfab_models._lossgain_core import (
 )
 
 _OK = core._OK
+_INV_TWO_PI = 1.0 / _TWO_PI  # hot-path quotients taken as products (a division costs ~4 products)
+_INV_PI = 1.0 / math.pi
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -162,14 +164,15 @@ def _gain_moments(params, de0, de1, de2):
         # I, J, K of THEORY §5.2 (theory's pos_part_integrals_cs), rotated to the strain frame
         A = 0.5 * depsv
         B = math.sqrt(ded * ded + dexy * dexy)
-        ce, se = (ded / B, dexy / B) if B > 0.0 else (1.0, 0.0)
+        iB = 1.0 / B if B > 0.0 else 0.0
+        ce, se = (ded * iB, dexy * iB) if B > 0.0 else (1.0, 0.0)
         a1 = wc * ce + ws * se  # the gap-fabric weight in the strain frame
         a2 = ws * ce - wc * se
         ps = positive_half_width(A, B)
         if ps <= 0.0 or ps >= math.pi:
             cps, sps = (1.0 if ps <= 0.0 else -1.0), 0.0
         else:
-            cps = -A / B
+            cps = -A * iB
             sps = math.sqrt((1.0 - cps) * (1.0 + cps))
         I, J, K = pos_part_integrals_cs(A, B, a1, ps, cps, sps)
         Ms = a2 * K
@@ -226,9 +229,10 @@ def _quad_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd, dsxy, depsv, p
     """Quadrature (L0, Lc, Ls, dax', day') for a guess (dax, day) of the fabric rate."""
     ddn, dsxyn = normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy, dax, day)
     L0, Lc, Ls = _loss_moments(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay)
-    tZ = dZg - Z * L0 / _TWO_PI
-    return (L0, Lc, Ls, (dWxg - 2.0 * Z * Lc / _TWO_PI - ax * tZ) / Z,
-            (dWyg - 2.0 * Z * Ls / _TWO_PI - ay * tZ) / Z)
+    tZ = dZg - Z * L0 * _INV_TWO_PI
+    iZ = 1.0 / Z
+    return (L0, Lc, Ls, (dWxg - Z * Lc * _INV_PI - ax * tZ) * iZ,
+            (dWyg - Z * Ls * _INV_PI - ay * tZ) * iZ)
 
 
 @njit(cache=True, error_model="numpy")
@@ -320,9 +324,9 @@ def _rate_values(params, exx, eyy, exy, sxx, syy, sxy, Z, ax, ay, de0, de1, de2,
     if (flags & 2) != 0:
         G0, Gc, Gs = _gain_moments(params, de0, de1, de2)
     # per 2 pi: dZ_G = G0 / 2pi, d(Z a)_G = 2 G / 2pi
-    dZ = G0 / _TWO_PI
-    dWx = 2.0 * Gc / _TWO_PI
-    dWy = 2.0 * Gs / _TWO_PI
+    dZ = G0 * _INV_TWO_PI
+    dWx = Gc * _INV_PI
+    dWy = Gs * _INV_PI
     if (flags & 1) != 0:
         dn, sxyn, c0 = normal_deviator(params, p, d, sxy, ax, ay)
         if p - 2.0 * math.sqrt(dn * dn + sxyn * sxyn) <= 0.0:
@@ -351,10 +355,11 @@ def _rate_values(params, exx, eyy, exy, sxx, syy, sxy, Z, ax, ay, de0, de1, de2,
             dax, day = newton2(dax, day, nax, nay, gxx, gyx, gxy, gyy, hh)
         if not converged:
             return core._NOT_CONVERGED, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        dZ -= Z * L0 / _TWO_PI
-        dWx -= 2.0 * Z * Lc / _TWO_PI
-        dWy -= 2.0 * Z * Ls / _TWO_PI
-    return _finite_rates(s0, s1, s2, dZ, (dWx - ax * dZ) / Z, (dWy - ay * dZ) / Z)
+        dZ -= Z * L0 * _INV_TWO_PI
+        dWx -= Z * Lc * _INV_PI
+        dWy -= Z * Ls * _INV_PI
+    iZ = 1.0 / Z
+    return _finite_rates(s0, s1, s2, dZ, (dWx - ax * dZ) * iZ, (dWy - ay * dZ) * iZ)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
