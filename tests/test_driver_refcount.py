@@ -1,6 +1,7 @@
-"""The driver's stage loop compiled without numba's reference counting (a law that declares
-``kernels_allocate = False``) gives the same bits as the counted one, on every method; and the
-in-place LU that backward Euler now uses solves like LAPACK and reports a singular matrix."""
+"""The driver's stage loop compiled without numba's reference counting (a law whose rate and
+tangent kernels are marked allocation-free) gives the same bits as the counted one, on every
+method; the mark is the kernels', so a subclass with kernels of its own does not inherit it;
+and the in-place LU of backward Euler solves like LAPACK and reports a singular matrix."""
 
 import numpy as np
 import pytest
@@ -9,15 +10,25 @@ from _driver_laws import ToyLaw
 from granfab.driver import _kernels as kn
 from granfab.driver import drive, paths
 from granfab.driver.codegen import kernels_for
+from granfab.laws import get_law
 
 INITIAL = {"stress": [1.0e5, 1.0e5, 0.0], "Z": 4.0, "a_c": 0.0, "x": 0.5}
 
 
 class _UncountedToy(ToyLaw):
-    """The toy law's kernels (which allocate nothing) with the uncounted stage loop."""
+    """The toy law's kernels (which allocate nothing) with the uncounted stage loop, claimed
+    for the law as a whole (a class attribute overrides the kernels' marks)."""
 
     name = "toy_uncounted"
     kernels_allocate = False
+
+
+def test_the_mark_is_the_kernels_not_the_laws():
+    assert get_law("frozen").kernels_allocate is False
+    assert get_law("loss_gain_2nd").kernels_allocate is False
+    # the plastic variant subclasses loss_gain_2nd with kernels that allocate
+    assert get_law("loss_gain_plastic_2nd").kernels_allocate is True
+    assert ToyLaw().kernels_allocate is True
 
 
 def test_the_flag_reaches_the_generated_module():

@@ -17,6 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
+from granfab.laws import allocation_free
 from granfab_models import _lossgain_core as core
 from granfab_models._lossgain_core import (
     I_CHIG,
@@ -56,6 +57,7 @@ def grid_tangent(params, y, deps, D):
     return tangent(params, Z, 2.0 * Wx / Z, 2.0 * Wy / Z, D)
 
 
+@allocation_free
 @njit(cache=True, error_model="numpy")
 def second_order_tangent(params, y, deps, D):
     """Tangent of the second-order law's stiffness at its current (Z, a_c_x, a_c_y)."""

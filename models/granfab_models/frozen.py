@@ -15,12 +15,13 @@ import numpy as np
 from numba import njit
 
 from granfab.errors import InputError
-from granfab.laws import EvolutionLaw, LawStatus, Parameter, Variable
+from granfab.laws import EvolutionLaw, LawStatus, Parameter, Variable, allocation_free
 
 _OK = int(LawStatus.OK)
 _NON_FINITE = int(LawStatus.NON_FINITE)
 
 
+@allocation_free
 @njit(cache=True, error_model="numpy")
 def frozen_tangent(params, y, deps, D):
     """Isotropic 2D tangent ``D`` (3x3, Voigt, tensor shear) from K = params[0], G = params[1]."""
@@ -38,6 +39,7 @@ def frozen_tangent(params, y, deps, D):
     return _OK
 
 
+@allocation_free
 @njit(cache=True, error_model="numpy")
 def frozen_rate(params, y, deps, dsig, stress_given, out):
     """dy/ds: strain rate copied, stress rate from the isotropic tangent, structure fixed."""
@@ -76,7 +78,6 @@ class FrozenLaw(EvolutionLaw):
 
     name = "frozen"
     description = "linear isotropic elasticity, structure fixed (baseline)"
-    kernels_allocate = False  # the rate and tangent kernels allocate nothing
     parameters = (
         Parameter("K", 1.0e6, "Pa", 0.0, np.inf, "2D bulk modulus: dp = K d(eps_v)"),
         Parameter("G", 5.0e5, "Pa", 0.0, np.inf, "shear modulus: dq = 2 G d(eps_q)"),

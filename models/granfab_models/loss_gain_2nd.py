@@ -33,7 +33,7 @@ import numpy as np
 from numba import njit
 
 from granfab.errors import InputError
-from granfab.laws import Variable
+from granfab.laws import Variable, allocation_free
 from granfab.laws.borrow import borrowed
 from granfab.theory.kernels import sff_invert_kappa, sff_invert_omega
 from granfab.theory.second_order import (
@@ -289,7 +289,7 @@ def _closed_form(params, flags, Z, ax, ay, p, d, sxy, dp, dd, dsxy, de0, de1, de
     return core._NOT_CONVERGED, 0.0, 0.0, 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _rate_values(params, exx, eyy, exy, sxx, syy, sxy, Z, ax, ay, de0, de1, de2, ds0, ds1, ds2,
                  stress_given):
     """(status, stress rate xx, yy, xy, dZ, dax, day) of the second-order law, from scalars.
@@ -370,7 +370,8 @@ def _finite_rates(s0, s1, s2, dZ, dax, day):
     return (_OK if ok else core._NON_FINITE), s0, s1, s2, dZ, dax, day
 
 
-@njit(cache=True, error_model="numpy")
+@allocation_free
+@njit(cache=True, error_model="numpy", _nrt=False)
 def second_order_rate(params, y, deps, dsig, stress_given, out):
     """dy/ds of the second-order law (see the module docstring). Returns a LawStatus code.
 
@@ -437,7 +438,6 @@ class LossGain2ndLaw(LossGainFamily):
 
     name = "loss_gain_2nd"
     description = "contact loss and gain keeping only the second-order fabric (Z, a_c, theta_c)"
-    kernels_allocate = False  # the rate and tangent kernels work on scalars and given arrays
     _state_variables = (
         Variable("Z", "-", "coordination number", 0.0, np.inf),
         Variable("a_c_x", "-", "a_c cos 2 theta_c", -1.0, 1.0),

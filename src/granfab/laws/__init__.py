@@ -13,6 +13,7 @@ from granfab.laws.protocol import (
     LawStatus,
     Parameter,
     Variable,
+    allocation_free,
 )
 from granfab.laws.registry import available_laws, get_law, refresh_laws
 
@@ -24,6 +25,7 @@ __all__ = [
     "LawStatus",
     "Parameter",
     "Variable",
+    "allocation_free",
     "available_laws",
     "get_law",
     "refresh_laws",

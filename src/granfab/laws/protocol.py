@@ -28,6 +28,10 @@ Contract (read this before writing a law or an integrator):
   back to finite differences when a law has none.
 * **Jacobian kernel** (optional). ``jacobian(params, y, deps, dsig, stress_given, J) -> int``
   writes ``J = d(rate)/dy`` (n_state x n_state) for implicit integrators and stiffness detection.
+* **Allocation-free kernels** (optional). A rate or tangent kernel that allocates nothing, in
+  itself or in what it calls (no ``np.empty``, no array returned), may say so with
+  :func:`allocation_free`. When both of a law's say so, the driver compiles its per-stage
+  functions without numba's reference counting, most of its own cost per step.
 * **Step-limit hint** (optional, added after the first release; ``None`` by default).
   ``max_step(params, y, deps, dsig, stress_given) -> float`` returns the largest pseudo-time
   step ``ds`` over which the law's finite-step assumptions hold (for the loss laws: the largest
@@ -65,6 +69,17 @@ STRAIN = slice(0, 3)
 STRESS = slice(3, 6)
 N_KINEMATIC = 6
 KINEMATIC_NAMES = ("strain_xx", "strain_yy", "strain_xy", "stress_xx", "stress_yy", "stress_xy")
+
+
+def allocation_free(kernel):
+    """Mark an njit kernel as allocating nothing (see the module docstring); returns it.
+
+    The mark sits on the kernel, not on the law, so a subclass that brings kernels of its own
+    does not inherit a claim made for its parent's. Claimed wrongly, the driver fails to compile
+    with numba's "NRT required but not enabled".
+    """
+    kernel.allocation_free = True
+    return kernel
 
 
 class LawStatus(IntEnum):
@@ -132,13 +147,6 @@ class EvolutionLaw(ABC):
     description: ClassVar[str] = ""
     parameters: ClassVar[tuple[Parameter, ...]] = ()
     outputs: ClassVar[tuple[Variable, ...]] = ()
-    #: True when the rate or tangent kernel may allocate (np.empty and the like). A law whose
-    #: two hot kernels allocate nothing sets False: the driver then compiles its per-stage
-    #: functions without numba's reference counting, which is most of its own cost per step.
-    #: Set False wrongly and numba refuses to compile the driver ("NRT required but not
-    #: enabled"); the Jacobian and output kernels may allocate either way.
-    kernels_allocate: ClassVar[bool] = True
-
     def __init__(self, **options: Any) -> None:
         if options:
             key = sorted(options)[0]
@@ -230,6 +238,14 @@ class EvolutionLaw(ABC):
     @property
     def jacobian_kernel(self) -> Callable[..., int] | None:
         return None
+
+    @property
+    def kernels_allocate(self) -> bool:
+        """False when the rate kernel and the tangent kernel (if any) are marked
+        :func:`allocation_free`; the Jacobian and output kernels may allocate either way."""
+        tangent = self.tangent_kernel
+        return not (getattr(self.rate_kernel, "allocation_free", False)
+                    and (tangent is None or getattr(tangent, "allocation_free", False)))
 
     @property
     def max_step_kernel(self) -> Callable[..., float] | None:
