@@ -42,23 +42,29 @@ def _half_angle(c, s):
 
 
 @njit(cache=True, error_model="numpy")
-def _basis_recurrence(p, r, ca, sa, cb, sb, hc, hs, E0r, E1r, E1i, E2r, E2i):
+def _basis_recurrence(p, r, ir, ca, cb, cc, sc, hc, E0r, E1r, E1i, E2r, E2i):
     """(A0..A3, B1..B3) = Re, Im of F_n by the closed forms and the recurrence (r/p large).
 
-    (ca, sa), (cb, sb): the sector's ends in the psi frame; (hc, hs): cos, sin of half its
-    length; E_n = C_n + i S_n the plain integrals. Full circle: pass equal ends and hc = -1.
+    ca, cb: cosines of the sector's ends in the psi frame; (cc, sc): its centre; hc: cosine of
+    its half-length hw; ir = 1/r; E_n = C_n + i S_n the plain integrals. Full circle: hc = -1.
+    The ends' half angles are the centre's turned by -+hw/2, which keeps the sines of hw and
+    of the ends (two square roots and a division) off the chain to the arctangent.
     """
     t = math.sqrt((p - r) / (p + r))
-    uc, us = _half_angle(ca, sa)
-    vc = uc * hc - us * hs  # the end's half angle: the start's plus half the length
-    vs = us * hc + uc * hs
+    two_over_root = 2.0 / math.sqrt((p - r) * (p + r))  # off the atan2 chain: A0 is a product
+    kc, ks = _half_angle(cc, sc)
+    wc = math.sqrt(0.5 * (1.0 + hc))  # cos, sin of hw/2, hw in [0, pi]
+    ws = math.sqrt(0.5 * (1.0 - hc))
+    uc = kc * wc + ks * ws  # the start's half angle: the centre's minus hw/2
+    us = ks * wc - kc * ws
+    vc = kc * wc - ks * ws  # the end's: plus hw/2
+    vs = ks * wc + kc * ws
     ux, uy = uc, t * us
     vx, vy = vc, t * vs
     dtheta = math.atan2(ux * vy - uy * vx, ux * vx + uy * vy)
     if hc <= -1.0:
         dtheta = math.pi
-    A0 = 2.0 * dtheta / math.sqrt((p - r) * (p + r))
-    ir = 1.0 / r
+    A0 = dtheta * two_over_root
     A1 = (E0r - p * A0) * ir
     B1 = -math.log1p(r * (cb - ca) / (p + r * ca)) * ir
     two_r = 2.0 * ir
@@ -138,6 +144,7 @@ def loss_arc_moments(p, g1, g2, h0, h1, h2, depsv, ax, ay):
     cg, sg = (g1 * ir, g2 * ir) if r > 0.0 else (1.0, 0.0)
     if full:
         ca, sa, cb, sb = 1.0, 0.0, 1.0, 0.0
+        cc, sc = -1.0, 0.0
         hc, hs = -1.0, 0.0
         E0r = _TWO_PI
     else:
@@ -165,7 +172,7 @@ def loss_arc_moments(p, g1, g2, h0, h1, h2, depsv, ax, ay):
         A0, A1, A2, A3, B1, B2, B3 = _basis_series(p, r, ca, sa, cb, sb, E0r, E1r, E1i, E2r,
                                                    E2i, E3r, E3i)
     else:
-        A0, A1, A2, A3, B1, B2, B3 = _basis_recurrence(p, r, ca, sa, cb, sb, hc, hs, E0r, E1r,
+        A0, A1, A2, A3, B1, B2, B3 = _basis_recurrence(p, r, ir, ca, cb, cc, sc, hc, E0r, E1r,
                                                        E1i, E2r, E2i)
     # numerator h w in the psi frame: P0 + Pc1 cos + Ps1 sin + Pc2 cos 2 + Ps2 sin 2
     H1p = h1 * cg + h2 * sg

@@ -298,7 +298,7 @@ def moduli(params, Z):
     return K, G, K / Z, G / Z
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def tangent(params, Z, ax, ay, D):
     """The 3x3 tangent (Voigt, tensor shear) of the law's stiffness at (Z, fabric)."""
     if int(params[T_STIFF]) == 2:
