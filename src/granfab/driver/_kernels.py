@@ -184,11 +184,12 @@ def inv3(A, Ainv):
 
 @njit(cache=True, inline="always")
 def check_finite(v):
-    """True if every entry of ``v`` is finite; branch-free (``x * 0`` is NaN for inf and NaN)."""
-    acc = 0.0
+    """True if every entry of ``v`` is finite; branch-free (``x - x`` is NaN for inf and NaN),
+    with a chain of boolean ands rather than of float additions (one cycle a link, not four)."""
+    ok = True
     for i in range(v.shape[0]):
-        acc += v[i] * 0.0
-    return acc == 0.0
+        ok &= v[i] - v[i] == 0.0
+    return ok
 
 
 @njit(cache=True, inline="always")
