@@ -14,25 +14,31 @@ with RK4 and with the adaptive scheme:
 * compile (or cache-load) time separately.
 
 Usage: ``python benchmarks/driver.py [--points P] [--steps S] [--quick]``. The machine may be
-shared: numbers are medians of a few repeats, taken with NUMBA_NUM_THREADS threads = 1.
+shared: single-path times are the median (and the minimum) of 15 runs, taken with one numba
+thread and one BLAS thread (an idle OpenBLAS pool spins on the other core after any BLAS call
+and was seen to slow the measured thread by up to 1.5x on a 2-core VM).
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
-import platform
-import time
-from functools import partial
-from pathlib import Path
 
-import numba
-import numpy as np
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy is imported
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-from granfab.driver import drive, paths
-from granfab.driver.card import bind, load_card
-from granfab.driver.codegen import kernels_for
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import time  # noqa: E402
+from functools import partial  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numba  # noqa: E402
+import numpy as np  # noqa: E402
+
+from granfab.driver import drive, paths  # noqa: E402
+from granfab.driver.card import bind, load_card  # noqa: E402
+from granfab.driver.codegen import kernels_for  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -87,7 +93,7 @@ def _bench_law(law_name: str, args, strain: float) -> tuple[dict, dict]:
         path = paths.drained_biaxial(strain, args.steps)
         res = drive(card, path, method, **opts)
         ts = _median_time(partial(drive, card, path, method, **opts), 3)
-        runs = [drive(card, path, method, **opts).run_seconds for _ in range(3)]
+        runs = [drive(card, path, method, **opts).run_seconds for _ in range(15)]
         if opts.get("dense_output"):
             # dense output spans path steps: sweep the whole path, with fewer points
             Pv, vsteps, vpath = max(100, P // 100), args.steps, path
@@ -107,6 +113,7 @@ def _bench_law(law_name: str, args, strain: float) -> tuple[dict, dict]:
         results[f"{law_name}_{key}"] = {
             "single_path_s_with_python": ts,
             "single_run_s": float(np.median(runs)),
+            "single_run_min_s": float(np.min(runs)),
             "single_point_steps_per_s": args.steps / float(np.median(runs)),
             "vectorised_point_steps_per_s": vec_rate,
             "vectorised_points": Pv,
@@ -145,6 +152,7 @@ def main() -> None:
     out["results"] = results
     lg = results["loss_gain_2nd_rk4"]
     out["single_path_10k_s"] = lg["single_run_s"]
+    out["single_path_10k_s_min"] = lg["single_run_min_s"]
     out["single_path_10k_s_with_python_overhead"] = lg["single_path_s_with_python"]
     out["vectorised_point_steps_per_s"] = lg["vectorised_point_steps_per_s"]
     out["kernel_point_steps_per_s"] = lg["kernel_point_steps_per_s"]
