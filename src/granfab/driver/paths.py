@@ -60,7 +60,8 @@ def _path(name: str, *segments: Segment) -> LoadPath:
 
 def drained_biaxial(axial_strain: float = 2e-3, steps: int = 200,
                     stop: dict[str, float] | None = None) -> LoadPath:
-    """σ_yy and σ_xy held, ε_xx increased (compression): the drained biaxial test."""
+    """σ_yy held, no shear strain, ε_xx increased (compression): the drained biaxial test, with
+    the same rows as the engine's ``drained_biaxial`` control program."""
     return _path("drained biaxial", Segment(
         "shear", (strain("xx", axial_strain), stress("yy"), strain("xy")), steps=steps,
         stop=_stops(stop)))
