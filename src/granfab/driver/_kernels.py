@@ -1,10 +1,12 @@
 """Compiled driver: mixed control, the integrators, stop events, cut-backs, the path loop.
 
-This module is a **template**. It calls the law through three global names, ``law_rate``,
-``law_tangent`` and ``law_jacobian``, imported from :mod:`granfab.driver._stub`.
+This module is a **template**. It calls the law through four global names, ``law_rate``,
+``law_tangent``, ``law_jacobian`` and ``law_outputs``, imported from :mod:`granfab.driver._stub`.
 :mod:`granfab.driver.codegen` writes a copy of this file per law with that import line pointing
 at the law's kernels, so every function here compiles with the law inlined and is cached by numba
 (a dispatcher passed as an *argument* is never served from numba's cache: it is a dynamic global).
+The copy also sets ``STAGE_NRT``: False for a law whose rate and tangent kernels are marked
+allocation-free, and then the per-stage functions compile without reference counting.
 The single-point driver and the vectorised one both call :func:`drive_point`, so a point gives the
 same bits either way.
 
@@ -27,7 +29,7 @@ from granfab.driver._stub import law_jacobian, law_outputs, law_rate, law_tangen
 from granfab.laws.borrow import borrowed
 
 # numba's reference counting in the per-stage functions; codegen turns it off for a law whose
-# rate and tangent kernels allocate nothing (EvolutionLaw.kernels_allocate)
+# rate and tangent kernels allocate nothing (EvolutionLaw.kernels_allocate, allocation_free)
 STAGE_NRT = True  # LAW-NRT
 
 # methods
@@ -131,7 +133,7 @@ N_WORK = 19
 
 NOT_PROVIDED = -1
 
-# rows of the control-and-scratch array X (n, 3) of one point: the segment's rows and their
+# rows of the control-and-scratch array X (N_X, 3) of one point: the segment's rows and their
 # inverse, then 3-vector scratch (one array, so each stage call passes one argument, not ten)
 X_E = 0  # 0..2: strain coefficients E of the control rows
 X_S = 3  # 3..5: stress coefficients S
