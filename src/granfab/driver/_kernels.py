@@ -724,6 +724,46 @@ def illinois_update(a, ga, b, gb, side, c, gc):
 
 
 @njit(cache=True, _nrt=STAGE_NRT)
+def earliest_event(within_substep, method, params, y0, y1, h, ytrial, s, X, mode, W, aux, cnt,
+                   opt, info, finfo, floor, lo, hi, Jm, errmax, stop_code, stop_dir, stop_val,
+                   qbuf):
+    """(status, tau): the earliest stop event of segment ``s`` crossed between ``y0`` and
+    ``y1`` (fractions 0 and 1 of a step), located on the fraction by false position (Illinois);
+    tau = 2 if none crosses. Each trial fraction c is integrated afresh from ``y0`` into
+    ``ytrial``: one adaptive substep of size c h when ``within_substep`` (the dense-output
+    segment), else ``advance`` over the fraction c of the path step (``h`` unused)."""
+    tau_best = 2.0
+    for e in range(stop_code.shape[1]):
+        d = stop_dir[s, e]
+        if d == 0:
+            continue
+        g1 = d * (quantity(stop_code[s, e], y1, params, qbuf) - stop_val[s, e])
+        if g1 < 0.0:
+            continue
+        g0 = d * (quantity(stop_code[s, e], y0, params, qbuf) - stop_val[s, e])
+        a, ga, b, gb = 0.0, g0, 1.0, g1
+        side = 0
+        tol = opt[O_EVENT_TOL] * max(abs(stop_val[s, e]), 1e-300)
+        for _it in range(200):
+            if b - a <= 1e-15 or gb <= tol:
+                break
+            c = illinois_point(a, ga, b, gb)
+            cnt[C_EVENT_ITER] += 1
+            if within_substep:
+                st = substep(ADAPTIVE, params, y0, c * h, X, mode, ytrial, W, aux, cnt, opt,
+                             info, finfo, floor, Jm)
+            else:
+                st = advance(method, params, y0, c, X, mode, ytrial, W, aux, cnt, opt, info,
+                             finfo, floor, lo, hi, Jm, errmax)
+            if st != OK:
+                return st, tau_best
+            gc = d * (quantity(stop_code[s, e], ytrial, params, qbuf) - stop_val[s, e])
+            a, ga, b, gb, side = illinois_update(a, ga, b, gb, side, c, gc)
+        tau_best = min(tau_best, b)
+    return OK, tau_best
+
+
+@njit(cache=True, _nrt=STAGE_NRT)
 def stiff_bookkeeping(aux, cnt, opt):
     """Count accepted steps whose h|λ| exceeds the method's stability bound (NUMERICS §1.4)."""
     if aux[A_HLAM] > opt[O_STIFF_BOUND]:
@@ -805,7 +845,6 @@ def adaptive_segment(params, y, nst, s, X, mode, W, aux, cnt, opt, info, finfo, 
     c_steps0 = cnt[C_STEPS]
     c_rhs0 = cnt[C_RHS]
     errrow = 0.0
-    n_stop = stop_code.shape[1]
     while next_out <= nst and not stopped:
         h = min(dT, nst - T)
         last = h >= nst - T
@@ -831,31 +870,12 @@ def adaptive_segment(params, y, nst, s, X, mode, W, aux, cnt, opt, info, finfo, 
             yb[i] = y1[i]
         hb = h
         Tb = float(nst) if last else T + h
-        # stop events inside this substep
-        tau_best = 2.0
-        for e in range(n_stop):
-            d = stop_dir[s, e]
-            if d == 0:
-                continue
-            g1 = d * (quantity(stop_code[s, e], yb, params, qbuf) - stop_val[s, e])
-            if g1 < 0.0:
-                continue
-            g0 = d * (quantity(stop_code[s, e], ya, params, qbuf) - stop_val[s, e])
-            a, ga, b, gb = 0.0, g0, 1.0, g1
-            side = 0
-            tol = opt[O_EVENT_TOL] * max(abs(stop_val[s, e]), 1e-300)
-            for _it in range(200):
-                if b - a <= 1e-15 or gb <= tol:
-                    break
-                c = illinois_point(a, ga, b, gb)
-                cnt[C_EVENT_ITER] += 1
-                st = substep(ADAPTIVE, params, ya, c * h, X, mode, ye, W, aux, cnt, opt, info,
-                             finfo, floor, Jm)
-                if st != OK:
-                    return st, row, stopped, gstep
-                gc = d * (quantity(stop_code[s, e], ye, params, qbuf) - stop_val[s, e])
-                a, ga, b, gb, side = illinois_update(a, ga, b, gb, side, c, gc)
-            tau_best = min(tau_best, b)
+        # stop events inside this substep (errmax, the W[W_SEG_E] slot, is advance's only)
+        st, tau_best = earliest_event(True, ADAPTIVE, params, ya, yb, h, ye, s, X, mode, W, aux,
+                                      cnt, opt, info, finfo, floor, lo, hi, Jm, W[W_SEG_E],
+                                      stop_code, stop_dir, stop_val, qbuf)
+        if st != OK:
+            return st, row, stopped, gstep
         if tau_best < 2.0:
             stopped = True
             if tau_best < 1.0:
@@ -1076,34 +1096,14 @@ def _follow_path(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_
                 cnt[C_ROWS] = row
                 return st, row
             # stop events: the earliest crossing inside the step, located on the fraction tau
-            tau_best = 2.0
-            for e in range(n_stop):
-                d = stop_dir[s, e]
-                if d == 0:
-                    continue
-                g1 = d * (quantity(stop_code[s, e], ytry, params, qbuf) - stop_val[s, e])
-                if g1 < 0.0:
-                    continue
-                g0 = d * (quantity(stop_code[s, e], ysave, params, qbuf) - stop_val[s, e])
-                a, ga, b, gb = 0.0, g0, 1.0, g1
-                side = 0
-                tol = opt[O_EVENT_TOL] * max(abs(stop_val[s, e]), 1e-300)
-                for _it in range(200):
-                    if b - a <= 1e-15 or gb <= tol:
-                        break
-                    c = illinois_point(a, ga, b, gb)
-                    cnt[C_EVENT_ITER] += 1
-                    st = advance(method, params, ysave, c, X, mode, W[W_YBEST], W, aux, cnt, opt,
-                                 info, finfo, floor, lo, hi, Jm, errmax)
-                    if st != OK:
-                        info[I_STEP] = gstep
-                        info[I_SEGMENT] = s
-                        cnt[C_ROWS] = row
-                        return st, row
-                    gc = d * (quantity(stop_code[s, e], W[W_YBEST], params, qbuf) - stop_val[s, e])
-                    a, ga, b, gb, side = illinois_update(a, ga, b, gb, side, c, gc)
-                if b < tau_best:
-                    tau_best = b
+            st, tau_best = earliest_event(False, method, params, ysave, ytry, 1.0, W[W_YBEST], s,
+                                          X, mode, W, aux, cnt, opt, info, finfo, floor, lo, hi,
+                                          Jm, errmax, stop_code, stop_dir, stop_val, qbuf)
+            if st != OK:
+                info[I_STEP] = gstep
+                info[I_SEGMENT] = s
+                cnt[C_ROWS] = row
+                return st, row
             if tau_best < 2.0:
                 if tau_best < 1.0:
                     st = advance(method, params, ysave, tau_best, X, mode, ybest, W, aux, cnt, opt,
