@@ -274,3 +274,34 @@ def test_cli_prepare_writes_a_prepared_packing_that_run_reuses(tmp_path, capsys)
     with open_run(out) as r:
         assert r.attrs["prepared"] == "imported"
         assert r.series("stress")[0, 1] == pytest.approx(1e5, rel=1e-2)
+
+
+def _servo_updates(prepared, chunks):
+    """Steps at which the servo's stiffness is re-estimated when a drained biaxial program is
+    stepped in the given chunks (as outputs or checkpoints would split it)."""
+    from granfab_dem import control
+    from granfab_dem.runner import initial_simulation
+
+    scene, _, _, path = prepared
+    sim, _ = initial_simulation(scene, packing_file=str(path))
+    steps = []
+    update = sim.update_servo_stiffness
+
+    def counted():
+        steps.append(sim.step_count)
+        update()
+
+    sim.update_servo_stiffness = counted
+    sim.set_program(control.drained_biaxial(1.0, 1.0e5, 1.0)[0], 10.0)
+    for n in chunks:
+        sim.advance(n)
+    return steps, sim.servo_every
+
+
+def test_servo_stiffness_schedule_does_not_depend_on_how_the_steps_are_split(prepared):
+    a, every = _servo_updates(prepared, [37, 1000, 463, 3, 997])
+    b, _ = _servo_updates(prepared, [2500])
+    start = a[0]  # set_program's own estimate
+    assert a == b
+    assert len(a) - 1 == (start + 2500) // every - start // every > 0
+    assert all(s % every == 0 for s in a[1:])

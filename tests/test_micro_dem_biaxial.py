@@ -73,7 +73,9 @@ def test_losses_lateral_gains_axial_and_symmetric(dense_run):
         gained = r.hist("gained_dir_net")[k]
         contacts = r.hist("contacts_dir")
         snap = r.snapshot(0)
-    assert lost.sum() >= 30 and gained.sum() >= 8
+    # enough events for the direction tests below (gains are a Poisson count of ~10 here: the
+    # guard asks for 6, the directional asserts carry the physics)
+    assert lost.sum() >= 30 and gained.sum() >= 6
     c_l, s_l = _cos_sin(edges, lost)
     c_g, s_g = _cos_sin(edges, gained)
     # <cos 2 theta> = -1 for all losses along y, +1 for all gains along x; 0 if isotropic

@@ -135,7 +135,7 @@ def relax(sim, target: float, *, tol: float, kinetic_ratio: float, unbalanced: f
     ok_streak = 0
     while True:
         sim.advance(chunk, until=isotropic_stress(target).until)
-        sim.update_servo_stiffness()
+        sim.update_servo_stiffness()  # denser than the engine's schedule: Z moves fast here
         st = sim.stress()
         en = sim.energies()
         kr = en["energy_kinetic"] / max(en["energy_elastic"], 1e-300)

@@ -263,7 +263,6 @@ def _run_loop(sim, scene, programs, rec, rate_max, progress, chunk, loop, resume
                     status = StepStatus.OUTPUT
             if steps_left is not None:
                 steps_left -= sim.step_count - before
-            sim.update_servo_stiffness()
             if progress is not None:
                 progress(float(sim.acc[ACC_OUT_PATH]), total, prog.name)
             event = False

@@ -135,6 +135,9 @@ SPEC: dict[str, dict[str, Key]] = {
         "servo_gain": Key(float, 0.1, "-", "proportional servo gain (fraction of the affine "
                           "stress error removed per step)", 0.0, 1.0, lo_open=True),
         "servo_integral": Key(float, 0.0025, "-", "integral servo gain per step", 0.0, 1.0),
+        "servo_stiffness_every": Key(int, 500, "steps", "the servo's affine stiffness is "
+                                     "re-estimated every this many steps (a schedule of the "
+                                     "step count alone, not of where outputs fall)", 1),
         "rate_cap": Key(float, 10.0, "-", "stress-controlled rates are capped at rate_cap times "
                         "the loading rate", 1.0, 1e6),
     },
@@ -214,6 +217,7 @@ class Engine:
     overlap_limit: float
     servo_gain: float
     servo_integral: float
+    servo_stiffness_every: int
     rate_cap: float
 
 

@@ -126,6 +126,7 @@ class Simulation:
         self.ctrl_mode = np.zeros(3, dtype=np.int64)
         self.ctrl_value = np.zeros(3)
         self.ctrl_gain = np.array([e.servo_gain, e.servo_integral])
+        self.servo_every = int(e.servo_stiffness_every)
         self.ctrl_K = np.full(3, 1.0)
         self.ctrl_rate_max = np.zeros(3)
         self.ctrl_integral = np.zeros(3)
@@ -245,19 +246,30 @@ class Simulation:
                 until: Until | None = None) -> StepStatus:
         """Run up to ``n_steps`` steps; stop early at an output crossing or ``until``.
 
-        Returns STEPS_DONE, OUTPUT or STOP; rebuilds happen inside. Raises UnstableError.
+        Returns STEPS_DONE, OUTPUT or STOP; rebuilds happen inside, and so do the re-estimates
+        of the servo's stiffness, at every multiple of ``engine.servo_stiffness_every`` steps:
+        a schedule of the step count alone, so where the caller stops for outputs does not
+        change the trajectory. Raises UnstableError.
         """
         target = int(self.istate[0]) + int(n_steps)
         u = until or self.program.until
+        every = self.servo_every
         while True:
-            left = target - int(self.istate[0])
+            step = int(self.istate[0])
+            left = target - step
             if left <= 0:
                 return StepStatus.STEPS_DONE
-            status = StepStatus(self._call(left, out_comp, out_next, u))
+            to_update = every - step % every
+            status = StepStatus(self._call(min(left, to_update), out_comp, out_next, u))
+            self._check(status)
+            now = int(self.istate[0])
+            if now % every == 0 and now > step:
+                self.update_servo_stiffness()
             if status == StepStatus.REBUILD:
                 self.rebuild()
                 continue
-            self._check(status)
+            if status == StepStatus.STEPS_DONE and now < target:
+                continue  # stopped at the stiffness update, not at the caller's end
             return status
 
     def _check(self, status) -> None:
@@ -456,6 +468,7 @@ class Simulation:
         sim._pp = np.zeros((sim.n, 8))
         sim.threads = threads_for(sim.n)
         sim.ctrl_gain = np.array([scene.engine.servo_gain, scene.engine.servo_integral])
+        sim.servo_every = int(scene.engine.servo_stiffness_every)
         sim.n_rebuilds = int(attrs["n_rebuilds"])
         prog = json.loads(attrs["program"])
         u = prog["until"]
