@@ -26,6 +26,7 @@ SUBCOMMAND_MODULES = (
     "granfab.cli.laws",
     "granfab.cli.drive",
     "granfab.cli.compare",
+    "granfab.cli.ensemble",
 )
 
 
