@@ -305,3 +305,26 @@ def test_servo_stiffness_schedule_does_not_depend_on_how_the_steps_are_split(pre
     assert a == b
     assert len(a) - 1 == (start + 2500) // every - start // every > 0
     assert all(s % every == 0 for s in a[1:])
+
+
+def _stepped(prepared, chunks):
+    from granfab_dem import control
+    from granfab_dem.runner import initial_simulation
+
+    scene, _, _, path = prepared
+    sim, _ = initial_simulation(scene, packing_file=str(path))
+    sim.set_program(control.drained_biaxial(1.0, 1.0e5, 1.0)[0], 10.0)
+    for n in chunks:
+        sim.advance(n)
+    return sim
+
+
+def test_splitting_the_stepping_anywhere_gives_the_same_bits(prepared):
+    """Outputs, servo updates and checkpoints split the engine's calls; the trajectory must
+    not see where (no FMA contraction whose choice depends on the call's shape)."""
+    whole = _stepped(prepared, [1700])
+    for chunks in ([1, 1699], [700, 600, 400], [850, 850]):
+        split = _stepped(prepared, chunks)
+        assert split.step_count == whole.step_count
+        for name in ("s", "v", "om", "H", "frc", "acc", "ctrl_integral"):
+            assert np.array_equal(getattr(split, name), getattr(whole, name)), (chunks, name)

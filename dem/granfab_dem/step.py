@@ -44,9 +44,12 @@ from granfab_dem.contact import linear_coulomb
 os.environ.setdefault("GOMP_SPINCOUNT", "30000")
 
 N_CHUNKS = 64
-# Contractions (FMA), reciprocal division and signed zeros only: never 'nnan'/'ninf', so the
-# blow-up checks (isfinite) stay; results stay bitwise reproducible for a given build.
-FASTMATH = {"contract", "arcp", "nsz"}
+# Reciprocal division and signed zeros only: never 'nnan'/'ninf', so the blow-up checks
+# (isfinite) stay. No 'contract' either: whether LLVM fuses a product into an FMA depends on how
+# many uses the product has, which differs between the fused kicks of two steps inside one call
+# and the kicks at a call's end and the next call's start; without contraction a run split
+# anywhere (outputs, servo updates, checkpoints) gives the same bits as an unsplit one.
+FASTMATH = {"arcp", "nsz"}
 
 
 class StepStatus(IntEnum):
