@@ -135,6 +135,20 @@ def _kick_drift(k, v, om, frc, tq, inv_m, inv_I, s, s_ref, pp, dt, keep, use_dra
     return ux * ux + uy * uy, edrag
 
 
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _gather_kick(k, i_start, j_start, j_row, fx, fy, ft, r, frc, tq, v, om, inv_m, inv_I, h):
+    """Gather k's net force and torque into ``frc``, ``tq`` and give its velocity and spin the
+    half kick of a step ``h`` (the second half of a step, at a call's end or fused with the
+    next step's first half)."""
+    gx, gy, t = _gather(k, i_start, j_start, j_row, fx, fy, ft, r)
+    frc[k, 0] = gx
+    frc[k, 1] = gy
+    tq[k] = t
+    v[k, 0] += 0.5 * h * gx * inv_m[k]
+    v[k, 1] += 0.5 * h * gy * inv_m[k]
+    om[k] += 0.5 * h * t * inv_I[k]
+
+
 @njit(cache=True, inline="always")
 def _gather(k, i_start, j_start, j_row, fx, fy, ft, r):
     """Net force and torque on particle k: its rows as i (contiguous) and as j (CSR)."""
@@ -385,13 +399,8 @@ def advance(
                 lo = c * n // C
                 hi = (c + 1) * n // C
                 for k in range(lo, hi):
-                    gx, gy, t = _gather(k, i_start, j_start, j_row, fx, fy, ft, r)
-                    frc[k, 0] = gx
-                    frc[k, 1] = gy
-                    tq[k] = t
-                    v[k, 0] += 0.5 * dtf * gx * inv_m[k]
-                    v[k, 1] += 0.5 * dtf * gy * inv_m[k]
-                    om[k] += 0.5 * dtf * t * inv_I[k]
+                    _gather_kick(k, i_start, j_start, j_row, fx, fy, ft, r, frc, tq, v, om,
+                                 inv_m, inv_I, dtf)
             istate[1] = 0
             return status
         # 4b. fused: gather + second half kick of this step, first half kick + drift of the next
@@ -407,13 +416,8 @@ def advance(
             dmax = 0.0
             edrag = 0.0
             for k in range(lo, hi):
-                gx, gy, t = _gather(k, i_start, j_start, j_row, fx, fy, ft, r)
-                frc[k, 0] = gx
-                frc[k, 1] = gy
-                tq[k] = t
-                v[k, 0] += 0.5 * dt * gx * inv_m[k]
-                v[k, 1] += 0.5 * dt * gy * inv_m[k]
-                om[k] += 0.5 * dt * t * inv_I[k]
+                _gather_kick(k, i_start, j_start, j_row, fx, fy, ft, r, frc, tq, v, om, inv_m,
+                             inv_I, dt)
                 d2, ed = _kick_drift(k, v, om, frc, tq, inv_m, inv_I, s, s_ref, pp, dt, keep,
                                      use_drag, m00, m01, m10, m11, Hn00, Hn01, Hn10, Hn11)
                 edrag += ed
