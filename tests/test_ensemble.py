@@ -130,3 +130,16 @@ def test_samples_on_a_dask_cluster_are_the_local_ones(ensemble, tmp_path):
     assert ens.statuses == ["complete", "complete"]
     for name in ("strain", "stress", "Z", "a_c"):
         assert np.array_equal(ens.series[name], local.series[name]), name
+
+
+def test_failed_samples_are_kept_and_exit_3(tmp_path, capsys):
+    """A sample that fails (here in preparation, so it leaves no run file) is a status in the
+    ensemble file, not a crash of the whole ensemble."""
+    scene = tmp_path / "short.toml"
+    scene.write_text(SCENE.replace("mu = 0.0\n", "mu = 0.0\nmax_steps = 2000\n", 1))
+    out = tmp_path / "e.h5"
+    assert main(["ensemble", str(scene), "--samples", "2", "-o", str(out)]) == 3
+    ens = read_ensemble(out)
+    assert ens.statuses == ["unstable", "unstable"]
+    assert "preparation" in json.loads(ens.attrs["messages"])[0]
+    assert ens.count.size == 0 and not ens.series

@@ -117,24 +117,31 @@ def _map(tasks: list[tuple], scheduler: str | None,
 
 
 def _stack(run_files: list[Path]) -> tuple[dict[str, np.ndarray], np.ndarray]:
-    """(name -> (K, N, ...) series padded with NaN, (N,) count of samples per row)."""
+    """(name -> (K, N, ...) series padded with NaN, (N,) count of samples per row).
+
+    A sample without a run file (it failed in preparation, before loading began) has no rows.
+    """
     from granfab_dem.runfile import open_run
 
-    per_sample = []
+    per_sample: list[dict[str, np.ndarray]] = []
     for f in run_files:
+        if not f.exists():
+            per_sample.append({})
+            continue
         with open_run(f) as r:
             per_sample.append({n: np.asarray(r.series(n)) for n in r.series_names})
-    names = sorted(set.intersection(*(set(s) for s in per_sample)))
-    names = [n for n in names if all(np.issubdtype(s[n].dtype, np.floating)
-                                     for s in per_sample)]
+    present = [s for s in per_sample if s]
+    names = sorted(set.intersection(*(set(s) for s in present))) if present else []
+    names = [n for n in names if all(np.issubdtype(s[n].dtype, np.floating) for s in present)]
     rows = [len(next(iter(s.values()))) if s else 0 for s in per_sample]
     N = max(rows)
     stacked = {}
     for n in names:
-        tail = per_sample[0][n].shape[1:]
+        tail = present[0][n].shape[1:]
         a = np.full((len(per_sample), N) + tail, np.nan)
         for k, s in enumerate(per_sample):
-            a[k, :len(s[n])] = s[n]
+            if s:
+                a[k, :len(s[n])] = s[n]
         stacked[n] = a
     count = np.array([sum(r > i for r in rows) for i in range(N)], dtype=np.int64)
     return stacked, count
