@@ -34,7 +34,6 @@ from numba import njit
 
 from granfab.errors import InputError
 from granfab.laws import Variable, allocation_free
-from granfab.laws.borrow import borrowed
 from granfab.theory.kernels import sff_invert_kappa, sff_invert_omega
 from granfab.theory.second_order import (
     pos_part_integrals_cs,
@@ -294,9 +293,9 @@ def _rate_values(params, exx, eyy, exy, sxx, syy, sxy, Z, ax, ay, de0, de1, de2,
                  stress_given):
     """(status, stress rate xx, yy, xy, dZ, dax, day) of the second-order law, from scalars.
 
-    Scalars in and out: an array argument whose last use sits in one of this function's
-    early-return branches keeps numba's reference-count operations (atomic, ~5 ns each) in the
-    hot path; :func:`second_order_rate` unpacks and packs the arrays without branching.
+    Scalars in and out, the parameters as a tuple (``param_tuple``): the core holds no array
+    across its branches and early returns, where numba would otherwise keep reference-count
+    operations; it is inlined into :func:`second_order_rate`, which unpacks and packs the arrays.
     """
     st = state_status(exx, eyy, exy, sxx, syy, sxy, Z, ax, ay)
     if st != _OK:
@@ -375,11 +374,11 @@ def _finite_rates(s0, s1, s2, dZ, dax, day):
 def second_order_rate(params, y, deps, dsig, stress_given, out):
     """dy/ds of the second-order law (see the module docstring). Returns a LawStatus code.
 
-    Unpacks and packs the arrays without branching (see :func:`_rate_values`; ``out`` is
-    written through a borrowed view, so no reference count spans the call); on a status other
-    than OK the entries of ``out`` are not meaningful.
+    Unpacks the arrays into the scalar core (:func:`_rate_values`) and packs its result into
+    ``out``; it only reads and writes arrays it is given, so it is compiled without reference
+    counting and is marked allocation-free. On a status other than OK the entries of ``out``
+    are not meaningful.
     """
-    out = borrowed(out)
     de0 = deps[0]
     de1 = deps[1]
     de2 = deps[2]
