@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from granfab.laws import get_law
@@ -132,6 +132,10 @@ def test_isotropic_gains_dilute_the_anisotropy(which, fab, e):
 
 @PROPS
 @given(law_choice, fabric, stress, vec3, st.integers(0, 2 * K - 1))
+# a shear strain rate whose square underflows, beside O(1) stress rates (was 0/0 in the closed
+# form's gain sector; hypothesis found it)
+@example(which=4, fab=(3.0, 0.0, 0.0), sts=(0.0, 0.0), v=(0.0, 0.0, 6.329840630636211e-239),
+         m=0)
 def test_rotation_covariance(which, fab, sts, v, m):
     """Rotating loading and fabric by alpha rotates theta_c by alpha; Z's rate is unchanged."""
     law, params = make(which)

@@ -53,6 +53,8 @@ __all__ = [
 N_SECOND_ORDER_INPUTS = 20
 
 
+_TINY_AMPLITUDE = 1e-150  # deviatoric amplitudes below this are taken as zero (_regularised)
+
 @njit(cache=True, error_model="numpy")
 def positive_half_width(A, B):
     """Half-width φ* ∈ [0, π] of the set where A + B cos φ > 0, for B ≥ 0 [rad]."""
@@ -85,17 +87,19 @@ def _regularised(p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy):
     """Half-widths, and a tiny deviatoric amplitude where a driver has none (see module).
 
     The half-width is computed from the unperturbed driver, so a driver that is zero or negative
-    everywhere contributes exactly zero.
+    everywhere contributes exactly zero. "None" includes an amplitude below 1e-150: the
+    generated closed forms square the amplitude, and a square that underflows to zero gave
+    0/0 (a shear strain rate of 1e-240 beside O(1) stress rates, found by hypothesis).
     """
     A_L = -(dp - depsv * p)
     sdd, sdxy = dsnd - depsv * snd, dsnxy - depsv * snxy
     phis_L = positive_half_width(A_L, 2.0 * math.hypot(sdd, sdxy))
-    if sdd == 0.0 and sdxy == 0.0:
-        dsnd = depsv * snd + max(0.5e-13 * abs(A_L), 1e-150)
+    if math.hypot(sdd, sdxy) < _TINY_AMPLITUDE:
+        dsnd = depsv * snd + max(0.5e-13 * abs(A_L), _TINY_AMPLITUDE)
     A_G = 0.5 * depsv
     phis_G = positive_half_width(A_G, math.hypot(de_d, de_xy))
-    if de_d == 0.0 and de_xy == 0.0:
-        de_d = max(1e-13 * abs(A_G), 1e-150)
+    if math.hypot(de_d, de_xy) < _TINY_AMPLITUDE:
+        de_d = max(1e-13 * abs(A_G), _TINY_AMPLITUDE)
     return dsnd, de_d, phis_L, phis_G
 
 
