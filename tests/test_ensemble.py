@@ -143,3 +143,32 @@ def test_failed_samples_are_kept_and_exit_3(tmp_path, capsys):
     assert ens.statuses == ["unstable", "unstable"]
     assert "preparation" in json.loads(ens.attrs["messages"])[0]
     assert ens.count.size == 0 and not ens.series
+
+
+def test_resume_keeps_complete_samples_and_runs_the_rest(ensemble, tmp_path):
+    scene, out = ensemble
+    folder = tmp_path / "r.samples"
+    folder.mkdir()
+    import shutil
+
+    shutil.copy(samples_folder(out) / "sample_11.h5", folder / "sample_11.h5")
+    stamp = (folder / "sample_11.h5").stat().st_mtime_ns
+    lines = []
+    from granfab.ensemble import run_ensemble
+
+    ens = run_ensemble(scene, 3, tmp_path / "r.h5", seed=11, resume=True, progress=lines.append)
+    assert (folder / "sample_11.h5").stat().st_mtime_ns == stamp  # kept, not rerun
+    assert lines[0] == "1 of 3 samples already complete, kept" and len(lines) == 3
+    assert ens.statuses == ["complete"] * 3
+    first = read_ensemble(out)
+    for name in ("Z", "stress"):  # the two seeds both ensembles have agree bit for bit
+        assert np.array_equal(ens.series[name][:2], first.series[name]), name
+    # another scene text (or seed) in the kept file means it is run again
+    (folder / "sample_13.h5").unlink()
+    scene.write_text(scene.read_text().replace("axial_strain = 5.0e-4", "axial_strain = 4.0e-4"))
+    try:
+        again = run_ensemble(scene, 3, tmp_path / "r.h5", seed=11, resume=True)
+        assert (folder / "sample_11.h5").stat().st_mtime_ns != stamp
+        assert again.series["Z"].shape[1] < ens.series["Z"].shape[1]
+    finally:
+        scene.write_text(SCENE)

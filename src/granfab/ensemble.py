@@ -77,6 +77,20 @@ def run_sample(scene_text: str, source: str, base: str | None, seed: int,
     return "complete", ""
 
 
+def _finished(run_file: Path, scene_text: str, seed: int) -> bool:
+    """True if ``run_file`` is a complete run of this scene text and seed (``--resume``)."""
+    from granfab_dem.runfile import RunStatus, open_run
+
+    if not run_file.exists():
+        return False
+    try:
+        with open_run(run_file) as r:
+            return (r.status is RunStatus.COMPLETE and r.scene_text == scene_text
+                    and r.seed == seed)
+    except InputError:  # unreadable or foreign: run it again
+        return False
+
+
 def _check_samples(samples: Any) -> int:
     if isinstance(samples, bool) or not isinstance(samples, int | np.integer) or samples < 1:
         raise InputError("bad number of samples", key="--samples", value=samples,
@@ -180,12 +194,14 @@ class EnsembleFile:
 
 
 def run_ensemble(scene_path: str | Path, samples: int, out: str | Path, *,
-                 seed: int | None = None, scheduler: str | None = None,
+                 seed: int | None = None, scheduler: str | None = None, resume: bool = False,
                  progress: Callable[[str], None] | None = None) -> EnsembleFile:
     """Run ``samples`` seeds of the scene at ``scene_path`` and write the ensemble file ``out``.
 
     Bad input (the scene, the number of samples, the output name) is an InputError before
-    anything runs. ``progress`` gets one line per finished sample.
+    anything runs. With ``resume``, a sample whose run file is already a complete run of the
+    same scene text and seed is kept, not run again (an interrupted ensemble continues).
+    ``progress`` gets one line per finished sample.
     """
     from granfab_dem.scene import load_scene
 
@@ -200,15 +216,22 @@ def run_ensemble(scene_path: str | Path, samples: int, out: str | Path, *,
     folder = samples_folder(out)
     folder.mkdir(parents=True, exist_ok=True)
     run_files = [folder / f"sample_{s}.h5" for s in seeds]
-    tasks = [(scene.text, str(scene_path), str(scene_path.parent), s, str(f))
-             for s, f in zip(seeds, run_files, strict=True)]
+    kept = [resume and _finished(f, scene.text, s) for s, f in zip(seeds, run_files, strict=True)]
+    todo = [k for k in range(K) if not kept[k]]
+    tasks = [(scene.text, str(scene_path), str(scene_path.parent), seeds[k], str(run_files[k]))
+             for k in todo]
 
-    def done(k: int, result: tuple[str, str]) -> None:
+    def done(j: int, result: tuple[str, str]) -> None:
+        k = todo[j]
         if progress is not None:
             progress(f"sample {k + 1}/{K} (seed {seeds[k]}): {result[0]}"
                      + (f": {result[1]}" if result[1] else ""))
 
-    results = _map(tasks, scheduler, done)
+    if progress is not None and K > len(todo):
+        progress(f"{K - len(todo)} of {K} samples already complete, kept")
+    results: list[tuple[str, str]] = [("complete", "")] * K
+    for j, result in enumerate(_map(tasks, scheduler, done)):
+        results[todo[j]] = result
     stacked, count = _stack(run_files)
     statuses = [r[0] for r in results]
     root = {

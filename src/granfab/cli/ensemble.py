@@ -1,4 +1,4 @@
-"""``granfab ensemble SCENE --samples K [--seed S] [--scheduler ADDRESS] -o OUT.h5``.
+"""``granfab ensemble SCENE --samples K [--seed S] [--scheduler ADDRESS] [--resume] -o OUT.h5``.
 
 Runs K seeds of a scene (:mod:`granfab.ensemble`), one after the other here or on a dask
 cluster, and writes the ensemble file; each sample's run file goes to ``OUT.samples/``. A line
@@ -20,6 +20,8 @@ def register(sub) -> None:
     p.add_argument("--scheduler", default=None,
                    help="address of a dask.distributed scheduler (needs granfab[dask])")
     p.add_argument("-o", "--out", required=True, help="ensemble file (.h5)")
+    p.add_argument("--resume", action="store_true",
+                   help="keep samples whose run files are already complete (same scene, seed)")
     p.add_argument("--json", action="store_true")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=run)
@@ -42,7 +44,7 @@ def run(args) -> int:
             print(f"granfab ensemble: {text}", flush=True)
 
     ens = run_ensemble(args.scene, args.samples, args.out, seed=args.seed,
-                       scheduler=args.scheduler, progress=say)
+                       scheduler=args.scheduler, resume=args.resume, progress=say)
     z, dz = _final(ens, "Z")
     a, da = _final(ens, "a_c")
     statuses = ens.statuses
