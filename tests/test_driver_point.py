@@ -1,5 +1,5 @@
 """The one-step API and failure cases: init/step give the same states as a whole-path drive,
-and a written case reproduces its failure."""
+a written case reproduces its failure, and a full output buffer is regrown."""
 
 import numpy as np
 import pytest
@@ -52,3 +52,18 @@ def test_a_failed_step_is_written_as_a_case_that_reproduces_it(tmp_path):
     assert np.array_equal(again.failed_state, original.failed_state)
     # the same step passes with backward Euler: the case is a ready-made regression test
     assert replay_case(case, integrator="backward_euler").success
+
+
+def test_a_full_output_buffer_is_regrown_with_the_same_rows():
+    """The path loop reports BUFFER_FULL when its rows run out (the row writer it shares with
+    the dense-output segment); the driver then reruns with twice the rows, so a buffer that
+    starts far too small ends with the rows a large enough one gives."""
+    from granfab.driver.integrators import get_integrator
+    from granfab.driver.run import _drive_single, _resolve
+
+    card = _resolve(LAW, None, INITIAL)
+    path = paths.drained_biaxial(5e-3, 40)
+    big = drive(card, path, "rk4")
+    small = _drive_single(card, path, get_integrator("rk4"), None, True, rows=3)
+    assert big.success and small.success and len(big.y) == 41
+    assert np.array_equal(small.y, big.y) and np.array_equal(small.n_rhs, big.n_rhs)

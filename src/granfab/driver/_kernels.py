@@ -1020,8 +1020,6 @@ def _follow_path(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_
     gs = X[X_GS]
     n = y0.shape[0]
     n_seg = seg_row.shape[0]
-    K = out_y.shape[0]
-    record_all = K > 2
     for i in range(n):
         y[i] = y0[i]
         out_y[0, i] = y0[i]
@@ -1071,11 +1069,10 @@ def _follow_path(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_
                 if stop_dir[s, e] * g >= 0.0:
                     stopped = True
         if method == ADAPTIVE and opt[O_DENSE] > 0.0 and not stopped:
-            st, row, stopped, gstep = adaptive_segment( params, y, nst, s, X, mode, W, aux, cnt,
-                                                       opt, info, finfo, floor, lo, hi, Jm,
-                                                       stop_code, stop_dir, stop_val, qbuf, out_y,
-                                                       out_seg, out_sub, out_rhs, out_err, row,
-                                                       gstep)
+            st, row, stopped, gstep = adaptive_segment(
+                params, y, nst, s, X, mode, W, aux, cnt, opt, info, finfo, floor, lo, hi, Jm,
+                stop_code, stop_dir, stop_val, qbuf, out_y, out_seg, out_sub, out_rhs, out_err,
+                row, gstep)
             if st != OK:
                 record_failure(info, gstep, s, aux, fail_y, y, fail_ctl, X, mode)
                 cnt[C_ROWS] = row
@@ -1119,23 +1116,13 @@ def _follow_path(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_
             for i in range(n):
                 y[i] = ytry[i]
             gstep += 1
-            r_out = row if record_all else 1
-            if r_out >= K:
+            new_row = _record(out_y, out_seg, out_sub, out_rhs, out_err, row, y, s,
+                              cnt[C_STEPS] - c_steps0, cnt[C_RHS] - c_rhs0, errmax[0], cnt)
+            if new_row < 0:
                 cnt[C_ROWS] = row
                 info[I_STEP] = gstep
                 return BUFFER_FULL, row
-            for i in range(n):
-                out_y[r_out, i] = y[i]
-            out_seg[r_out] = s
-            if record_all:
-                out_sub[r_out] = cnt[C_STEPS] - c_steps0
-                out_rhs[r_out] = cnt[C_RHS] - c_rhs0
-                out_err[r_out] = errmax[0]
-            else:
-                out_sub[r_out] = cnt[C_STEPS]
-                out_rhs[r_out] = cnt[C_RHS]
-                out_err[r_out] = max(out_err[r_out], errmax[0])
-            row = r_out + 1
+            row = new_row
         if stopped and seg_end[s]:
             break
     cnt[C_ROWS] = row
