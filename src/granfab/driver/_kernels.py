@@ -1130,16 +1130,10 @@ def _follow_path(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_
 
 
 @njit(cache=True)
-def controlled_rate(params, y, E, S, Rr, mode, Einv, gs, out, aux, cnt, opt, finfo):
-    """The controlled rate dy/dT alone (for the scipy reference integrator)."""
-    X = np.zeros((N_X, 3))
-    X[X_E:X_E + 3] = E
-    X[X_S:X_S + 3] = S
-    X[X_EINV:X_EINV + 3] = Einv
-    X[X_RR] = Rr
-    X[X_GS] = gs
-    return mixed_rate(params, y, X, mode, out, np.zeros((N_WORK, y.shape[0])), aux, cnt, opt,
-                      finfo)
+def controlled_rate(params, y, X, mode, out, W, aux, cnt, opt, finfo):
+    """The controlled rate dy/dT alone (for the scipy reference integrator), with the control
+    rows in ``X`` (layout X_*) and the workspace ``W`` (N_WORK, n_state) built once per segment."""
+    return mixed_rate(params, y, X, mode, out, W, aux, cnt, opt, finfo)
 
 
 @njit(cache=True)

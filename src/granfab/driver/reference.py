@@ -50,16 +50,21 @@ def drive_reference(card, lp, integ, steps) -> DriveResult:
         if packed.seg_inc[s] > 0:
             nst = seg.n_steps(y[0:3], y[3:6], lp.default_steps)
         mode = int(packed.seg_mode[s])
-        Rr = R / nst
         gs = (np.asarray(seg.given_stress) - y[3:6]) / nst if mode == kn.GIVEN else np.zeros(3)
-        Einv = np.linalg.inv(E) if mode != kn.MIXED else np.zeros((3, 3))
+        X = np.zeros((kn.N_X, 3))  # the control rows in the compiled layout, once a segment
+        X[kn.X_E:kn.X_E + 3] = E
+        X[kn.X_S:kn.X_S + 3] = S
+        X[kn.X_EINV:kn.X_EINV + 3] = np.linalg.inv(E) if mode != kn.MIXED else 0.0
+        X[kn.X_RR] = R / nst
+        X[kn.X_GS] = gs
+        W = np.zeros((kn.N_WORK, law.n_state))
         aux = np.zeros(kn.N_AUX)
         out = np.empty(law.n_state)
         bad = {}
 
-        def fun(t, yy, E=E, S=S, Rr=Rr, mode=mode, Einv=Einv, gs=gs, aux=aux, out=out, bad=bad):
-            st = mod.controlled_rate(card.params, np.ascontiguousarray(yy), E, S, Rr, mode,
-                                     Einv, gs, out, aux, cnt, opt, finfo)
+        def fun(t, yy, X=X, mode=mode, W=W, aux=aux, out=out, bad=bad):
+            st = mod.controlled_rate(card.params, np.ascontiguousarray(yy), X, mode, out, W, aux,
+                                     cnt, opt, finfo)
             if st != kn.OK and not bad:
                 bad["status"] = st
             return out.copy() if st == kn.OK else np.zeros_like(out)
