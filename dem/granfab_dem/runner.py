@@ -26,6 +26,7 @@ from granfab_dem import control as ctl
 from granfab_dem.errors import InputError
 from granfab_dem.health import HealthMonitor
 from granfab_dem.prepare import prepare_rate, relax
+from granfab_dem.runfile import RunWriter
 from granfab_dem.step import ACC_OUT_PATH, StepStatus
 
 ENGINE_SERIES_UNITS = {"energy_residual": "J/m", "servo_error": "1"}
@@ -280,6 +281,28 @@ def _run_loop(sim, scene, programs, rec, rate_max, progress, chunk, loop, resume
         rec.record()
     rec.maybe_checkpoint(force=True)
     return rec
+
+
+def run_scene(scene, out, *, programs=None, packing_file: str | None = None,
+              load_path: str | None = None, progress=None):
+    """A fresh run of ``scene`` into the run file ``out``; returns (simulation, recorder).
+
+    The packing is placed and prepared (or read from ``packing_file``), then the scene's loading
+    programs (or ``programs``) run. The run file's attributes (engine, dt, n_particles, the
+    preparation's, and ``load_path`` when given) are the same whoever starts the run: ``granfab
+    dem run``, the demo, an ensemble sample. A failure inside the loading leaves a valid run
+    file with status "unstable"; one in preparation leaves none.
+    """
+    sim, info = initial_simulation(scene, packing_file=packing_file, progress=progress)
+    attrs = {"engine": "granfab_dem", "dt": sim.dt, "n_particles": sim.n}
+    if load_path is not None:
+        attrs["load_path"] = load_path
+    attrs.update(info)
+    if programs is None:
+        programs = loading_programs(scene)
+    with RunWriter(out, scene_text=scene.text, seed=scene.seed, attrs=attrs) as w:
+        rec = run_programs(sim, scene, programs, writer=w, progress=progress)
+    return sim, rec
 
 
 def initial_simulation(scene, packing_file: str | None = None, progress=None):

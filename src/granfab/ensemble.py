@@ -61,17 +61,13 @@ def run_sample(scene_text: str, source: str, base: str | None, seed: int,
     A top-level function of plain arguments, so a dask worker can run it. A numerical failure
     ends this sample only: its run file stays valid with status "unstable".
     """
-    from granfab_dem.runfile import RunWriter
-    from granfab_dem.runner import initial_simulation, loading_programs, run_programs
+    from granfab_dem.runner import run_scene
     from granfab_dem.scene import parse_scene
 
     scene = parse_scene(scene_text, source=source, seed=seed,
                         base=Path(base) if base else None)
     try:
-        sim, info = initial_simulation(scene)
-        attrs = {"engine": "granfab_dem", "dt": sim.dt, "n_particles": sim.n, **info}
-        with RunWriter(run_file, scene_text=scene.text, seed=scene.seed, attrs=attrs) as w:
-            run_programs(sim, scene, loading_programs(scene), writer=w)
+        run_scene(scene, run_file)
     except UnstableError as exc:
         return "unstable", str(exc)
     return "complete", ""

@@ -97,11 +97,11 @@ def run_prepare(args) -> int:
 def run_run(args) -> int:
     from granfab_dem.runfile import RunWriter
     from granfab_dem.runner import (
-        initial_simulation,
         loading_programs,
         loading_rate,
         programs_from_path_file,
         run_programs,
+        run_scene,
     )
     from granfab_dem.scene import load_scene
 
@@ -129,11 +129,8 @@ def run_run(args) -> int:
                 rec = run_programs(sim, scene, programs, writer=w, progress=bar,
                                    resume=(arrays, attrs))
         else:
-            sim, info = initial_simulation(scene, packing_file=args.packing, progress=bar)
-            attrs = {"engine": "granfab_dem", "dt": sim.dt, "n_particles": sim.n,
-                     "load_path": args.path or "", **info}
-            with RunWriter(args.out, scene_text=scene.text, seed=scene.seed, attrs=attrs) as w:
-                rec = run_programs(sim, scene, programs, writer=w, progress=bar)
+            sim, rec = run_scene(scene, args.out, programs=programs, packing_file=args.packing,
+                                 load_path=args.path or "", progress=bar)
     finally:
         bar.close()
     last = rec.last

@@ -51,14 +51,10 @@ def _say(text: str) -> None:
 
 
 def _run_dem(scene, out: Path, progress) -> Path:
-    from granfab_dem.runfile import RunWriter
-    from granfab_dem.runner import initial_simulation, loading_programs, run_programs
+    from granfab_dem.runner import run_scene
 
-    sim, info = initial_simulation(scene, progress=progress)
-    attrs = {"engine": "granfab_dem", "dt": sim.dt, "n_particles": sim.n, **info}
     run_file = out / "run.h5"
-    with RunWriter(run_file, scene_text=scene.text, seed=scene.seed, attrs=attrs) as w:
-        run_programs(sim, scene, loading_programs(scene), writer=w, progress=progress)
+    run_scene(scene, run_file, progress=progress)
     return run_file
 
 
