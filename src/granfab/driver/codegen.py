@@ -173,8 +173,9 @@ def _generate(rate, tangent, jacobian, outputs=None, allocates=True) -> ModuleTy
 def kernels_for(law) -> ModuleType:
     """The compiled driver module for an :class:`~granfab.laws.EvolutionLaw` instance.
 
-    Its per-stage functions are compiled without numba's reference counting when the law
-    declares ``kernels_allocate = False`` (see :attr:`~granfab.laws.EvolutionLaw.kernels_allocate`).
+    Its per-stage functions are compiled without numba's reference counting when the law's
+    rate and tangent kernels are marked :func:`~granfab.laws.allocation_free` (then
+    :attr:`~granfab.laws.EvolutionLaw.kernels_allocate` is False).
     """
     return _generate(law.rate_kernel, law.tangent_kernel, law.jacobian_kernel,
                      getattr(law, "output_kernel", None),

@@ -147,6 +147,7 @@ class EvolutionLaw(ABC):
     description: ClassVar[str] = ""
     parameters: ClassVar[tuple[Parameter, ...]] = ()
     outputs: ClassVar[tuple[Variable, ...]] = ()
+
     def __init__(self, **options: Any) -> None:
         if options:
             key = sorted(options)[0]
