@@ -13,6 +13,11 @@ A card::
     [initial]                         # initial state: strain, stress (Voigt [xx, yy, xy],
     stress = [1.0e5, 1.0e5, 0.0]      # compression positive), Z, a_c, theta_c ...
     Z = 4.0
+    [tables]                          # optional: parameters that are functions of another
+    over = "mu"                       # parameter, tabulated (linear interpolation between
+    mu = [0.1, 0.3, 0.5, 0.8]         # the rows; a value outside the table's range is an
+    M = [0.24, 0.36, 0.40, 0.42]      # error unless the card is built with extrapolate)
+    M_sd = [0.01, 0.01, 0.01, 0.01]   # "<name>_sd": the column's uncertainty (kept, not used)
 
 Everything is checked when the card is read: unknown keys, wrong types, NaN or infinite values,
 values out of range, options and parameters the law does not accept. Every failure is an
@@ -37,7 +42,7 @@ from granfab_dem.textfiles import parse_toml, read_text_file
 from granfab.errors import InputError
 from granfab.laws import EvolutionLaw, get_law
 
-TOP_KEYS = ("law", "description", "options", "parameters", "initial")
+TOP_KEYS = ("law", "description", "options", "parameters", "initial", "tables")
 
 
 @dataclass(frozen=True)
@@ -51,22 +56,61 @@ class ModelCard:
     description: str = ""
     source: str = "<string>"
     text: str = field(default="", repr=False)
+    tables: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
 
     def make_law(self) -> EvolutionLaw:
         """A fresh law instance with the card's options."""
         return _with_source(lambda: get_law(self.law, **dict(self.options)), self.source,
                             "options")
 
-    def build(self) -> tuple[EvolutionLaw, np.ndarray, np.ndarray]:
+    def resolved_parameters(self, extrapolate: bool = False) -> dict[str, float]:
+        """The ``[parameters]`` with the ``[tables]`` columns interpolated at the value of the
+        table's ``over`` parameter (from ``[parameters]``, else the law's default)."""
+        values = dict(self.parameters)
+        if not self.tables:
+            return values
+        over = self.tables["over"]
+        xs = np.asarray(self.tables[over], float)
+        x = values.get(over)
+        if x is None:
+            x = {p.name: p.default for p in self.make_law().parameters}[over]
+        if not extrapolate and not (xs[0] - 1e-12 <= x <= xs[-1] + 1e-12):
+            raise InputError(f"{over} lies outside the range the card's tables were measured "
+                             "over", key=f"parameters.{over}", value=x,
+                             allowed=f"[{xs[0]:g}, {xs[-1]:g}] (or extrapolate)",
+                             source=self.source)
+        for name, col in self.tables.items():
+            if name in ("over", over) or name.endswith("_sd"):
+                continue
+            ys = np.asarray(col, float)
+            if len(xs) == 1:
+                values[name] = float(ys[0])
+                continue
+            i = int(np.clip(np.searchsorted(xs, x) - 1, 0, len(xs) - 2))
+            values[name] = float(ys[i] + (ys[i + 1] - ys[i]) * (x - xs[i]) / (xs[i + 1] - xs[i]))
+        return values
+
+    def with_scene(self, parameters: Mapping[str, float], initial: Mapping[str, Any]
+                   ) -> ModelCard:
+        """The same card with some parameters set (a scene's friction, stiffness ...) and its
+        initial state replaced (the state a run starts from)."""
+        merged = {**dict(self.parameters), **{k: float(v) for k, v in parameters.items()}}
+        return ModelCard(law=self.law, options=self.options,
+                         parameters=MappingProxyType(merged),
+                         initial=MappingProxyType({k: _freeze(v) for k, v in initial.items()}),
+                         description=self.description, source=self.source, text=self.text,
+                         tables=self.tables)
+
+    def build(self, extrapolate: bool = False) -> tuple[EvolutionLaw, np.ndarray, np.ndarray]:
         """(law, params, y0): the law, its packed parameter vector and the initial state.
 
         The ``[initial]`` keys are checked against the law's ``initial_keys`` (default: strain,
         stress and the names of its state variables), and the state against the bounds its
-        state variables declare.
+        state variables declare. ``extrapolate`` lets tabulated parameters leave their table.
         """
         law = self.make_law()
-        params = _with_source(lambda: law.pack_parameters(dict(self.parameters),
-                                                          source=self.source),
+        values = self.resolved_parameters(extrapolate)
+        params = _with_source(lambda: law.pack_parameters(values, source=self.source),
                               self.source, "parameters")
         allowed = tuple(getattr(law, "initial_keys", None) or
                         ("strain", "stress") + tuple(v.name for v in law.state_variables))
@@ -120,7 +164,7 @@ def parse_card(raw: Mapping[str, Any], source: str = "<dict>", text: str = "") -
         raise InputError("must be a string", key="description", value=description,
                          allowed="text", source=source)
     tables = {}
-    for key in ("options", "parameters", "initial"):
+    for key in ("options", "parameters", "initial", "tables"):
         table = raw.get(key, {})
         if not isinstance(table, Mapping):
             raise InputError("must be a table", key=key, value=table,
@@ -140,8 +184,10 @@ def parse_card(raw: Mapping[str, Any], source: str = "<dict>", text: str = "") -
                              allowed="a finite real number", source=source)
     for key, value in tables["initial"].items():
         _check_initial_value(f"initial.{key}", value, source)
+    param_tables = _check_tables(tables["tables"], tables["parameters"], source)
     card = ModelCard(
         law=law,
+        tables=MappingProxyType(param_tables),
         options=MappingProxyType(tables["options"]),
         parameters=MappingProxyType({k: float(v) for k, v in tables["parameters"].items()}),
         initial=MappingProxyType({k: _freeze(v) for k, v in tables["initial"].items()}),
@@ -155,13 +201,14 @@ def parse_card(raw: Mapping[str, Any], source: str = "<dict>", text: str = "") -
 
 def card_text(law: str, options: Mapping[str, Any] | None = None,
               parameters: Mapping[str, float] | None = None,
-              initial: Mapping[str, Any] | None = None, description: str = "") -> str:
+              initial: Mapping[str, Any] | None = None, description: str = "",
+              tables: Mapping[str, Any] | None = None) -> str:
     """TOML text of a card (round-trips through :func:`loads_card`)."""
     lines = [f"law = {_toml_value(law)}"]
     if description:
         lines.append(f"description = {_toml_value(description)}")
     for name, table in (("options", options), ("parameters", parameters),
-                        ("initial", initial)):
+                        ("initial", initial), ("tables", tables)):
         if table:
             lines.append("")
             lines.append(f"[{name}]")
@@ -170,6 +217,49 @@ def card_text(law: str, options: Mapping[str, Any] | None = None,
 
 
 # -- helpers ------------------------------------------------------------------------------------
+def _check_tables(raw: Mapping[str, Any], parameters: Mapping[str, Any],
+                  source: str) -> dict[str, Any]:
+    """Validate a ``[tables]`` table (module docstring); columns become tuples of floats. That
+    the column names are parameters of the law is checked when the card is built."""
+    if not raw:
+        return {}
+    over = raw.get("over")
+    if not isinstance(over, str) or over not in raw:
+        raise InputError("[tables] needs 'over', the name of the column the others are "
+                         "functions of", key="tables.over", value=over,
+                         allowed="a parameter name that is also a column", source=source)
+    out: dict[str, Any] = {"over": over}
+    n = None
+    for key, col in raw.items():
+        if key == "over":
+            continue
+        if (not isinstance(col, list) or not col
+                or any(isinstance(v, bool) or not isinstance(v, int | float) or not _finite(v)
+                       for v in col)):
+            raise InputError("a table column is a list of finite numbers", key=f"tables.{key}",
+                             value=col, allowed="[x1, x2, ...]", source=source)
+        if n is not None and len(col) != n:
+            raise InputError("every table column has as many rows as the others",
+                             key=f"tables.{key}", value=len(col), allowed=f"{n} rows",
+                             source=source)
+        n = len(col)
+        if key in parameters and key != over:
+            raise InputError("given both in [parameters] and in [tables]",
+                             key=f"tables.{key}", value=col, allowed="one of the two",
+                             source=source)
+        out[key] = tuple(float(v) for v in col)
+    for key in out:
+        if key.endswith("_sd") and key[:-3] not in out:
+            raise InputError("an uncertainty column without its column", key=f"tables.{key}",
+                             value=out[key], allowed=f"a column {key[:-3]!r} beside it",
+                             source=source)
+    xs = np.asarray(out[over])
+    if np.any(np.diff(xs) <= 0.0):
+        raise InputError("the table's abscissa must increase strictly", key=f"tables.{over}",
+                         value=list(xs), allowed="increasing numbers", source=source)
+    return out
+
+
 def _check_initial_value(key: str, value: Any, source: str) -> None:
     values = value if isinstance(value, list) else [value]
     for v in values:
