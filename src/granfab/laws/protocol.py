@@ -45,6 +45,13 @@ Contract (read this before writing a law or an integrator):
 * **Compiled outputs** (optional, ``None`` by default). ``outputs(params, y, out) -> int`` writes
   ``out[k]`` for the names in ``law.output_kernel_names`` (e.g. ``Z``, ``a_c`` of a law whose
   state holds a histogram), so compiled drivers can evaluate stop events on them.
+* **Run inputs** (optional). :meth:`EvolutionLaw.run_inputs` returns the parameters and the
+  initial state a DEM run file sets by itself (the scene's friction and stiffness, the state at
+  output 0), for a law whose card describes a material rather than one run; the driver applies
+  them when the law is driven along that run.
+* **Calibration** (optional). ``law.calibration`` names, as ``"module:function"``, how the law
+  is calibrated on DEM run files: ``function(run_files, **options) -> (card_text, report)``. The
+  core imports it only when asked, so a plugin's calibration may import the law freely.
 * **Derived outputs.** :meth:`EvolutionLaw.derived` maps states (any leading shape, last axis
   ``n_state``) to named arrays (``p``, ``q``, ``Z``, ``a_c``, ``a_n``, ``a_t``...). Asking for
   an output a law does not declare raises :class:`~granfab.errors.OutputNotImplementedError`.
@@ -95,6 +102,7 @@ class LawStatus(IntEnum):
     INVALID_STATE = 7
     NEGATIVE_COORDINATION = 8
     NORMAL_FORCE_NOT_POSITIVE = 9  # a direction's total normal force T(theta) would be <= 0
+    ELASTOPLASTIC_INSTABILITY = 10  # the strain-driven tangent lost positiveness (softening)
 
 
 @dataclass(frozen=True)
@@ -147,6 +155,7 @@ class EvolutionLaw(ABC):
     description: ClassVar[str] = ""
     parameters: ClassVar[tuple[Parameter, ...]] = ()
     outputs: ClassVar[tuple[Variable, ...]] = ()
+    calibration: ClassVar[str | None] = None  # "module:function" (see the module docstring)
 
     def __init__(self, **options: Any) -> None:
         if options:
@@ -225,6 +234,11 @@ class EvolutionLaw(ABC):
             Y[k] = self.initial_state(params[k], {**initial,
                                                   **{n: v[k] for n, v in sweep.items()}})
         return Y
+
+    def run_inputs(self, run_file: str) -> tuple[dict[str, float], dict[str, Any]] | None:
+        """(parameters, initial-state table) that a DEM run file sets when the law is driven
+        along it, or None (the default): the card's own values are used."""
+        return None
 
     # -- kernels ------------------------------------------------------------------------------
     @property

@@ -1,0 +1,354 @@
+"""``loss_gain_cs``: a strain-driven law whose stress comes from the contact network and whose
+network evolves by contact loss, gain and plastic relaxation towards the critical state.
+
+State (after the six kinematic slots): ``Z``, the fabric pair ``a_c_x = a_c cos 2 theta_c``,
+``a_c_y = a_c sin 2 theta_c``, the solid fraction ``phi``, the contact stiffness ``k_n`` (fixed:
+``kappa`` times the initial mean stress, so a card is the same in any unit system) and the stress
+ratio ``r_in`` (x, y) the loading started from (fixed).
+
+* **Stress** (:mod:`granfab_models._cs_stress`): elasticity with ``G, K ~ k_n (Z - z)``,
+  bounding-surface plasticity with a peak and a dilatancy set by the state parameter
+  ``psi = phi_cs - phi`` (Li & Dafalias 2012), and a critical state ``eta = M``.
+* **Structure.** The stress rate just computed drives the second-order loss/gain law
+  (``loss_gain_2nd``'s kernel, stress given): losses where the normal force a direction carries
+  falls, with the measured spread of force increments ``s_f``; gains from the near-neighbour gaps
+  approached by the strain. On top, the plastic shear strain ``L`` relaxes the network towards
+  its critical state, paced by ``d gamma = (kappa / 1e4)^a_beta L`` (elastic strain ranges scale
+  with ``p / k_n``, so a plastic strain normalised by it transfers across stiffness levels)::
+
+      dZ   += -beta (Z - Z_cs) |Z - Z_cs| d gamma
+      da_c += beta_a (a_cs n - a_c) d gamma          (a_c as the Cartesian pair, n the unit
+                                                      deviatoric strain rate in that pair)
+
+* **Solid fraction** ``d phi = phi d eps_v``.
+
+Every parameter is dimensionless. ``mu`` and ``kappa`` are the scene's (a card driven along a run
+takes them, with the initial state, from the run file: :meth:`LossGainCSLaw.run_inputs`); the
+material's functions of friction (``M``, ``phi_cs``, ``Z_cs``, ...) are tables in the card
+(``[tables]``, see docs/validation.md), interpolated at the scene's ``mu``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from granfab.errors import InputError
+from granfab.laws import EvolutionLaw, Parameter, Variable, allocation_free
+from granfab_models import _cs_stress as cs
+from granfab_models import _lossgain_core as core
+from granfab_models._lossgain_core import (
+    I_CHIG,
+    I_LBAR,
+    I_OMEGA,
+    I_P0,
+    I_R2MEAN,
+    I_RHOG,
+    I_RMEAN,
+    I_SF,
+    I_XMAX,
+    T_BINS,
+    T_CLOSURE,
+    T_FLAGS,
+    T_PDF,
+    T_STIFF,
+    Closure,
+    Flag,
+    Pdf,
+    Stiffness,
+    fabric_stress_outputs,
+)
+from granfab_models.cs_runs import read_run, scene_parameters
+from granfab_models.loss_gain_2nd import _rate_values
+
+N_FAMILY = core.N_PARAMETERS + len(core.TAIL)  # the loss/gain block the family kernel reads
+
+PARAMETERS = (
+    # the scene (taken from a run file when driven along one)
+    Parameter("mu", 0.5, "-", 0.0, 5.0, "interparticle friction during loading"),
+    Parameter("kappa", 1.0e4, "-", 1.0, 1.0e9, "stiffness number k_n / p0"),
+    # elasticity
+    Parameter("gG", 0.1, "-", 0.0, 10.0, "G / k_n per unit of Z above zG"),
+    Parameter("zG", 0.0, "-", -10.0, 6.0, "coordination at which G vanishes"),
+    Parameter("gK", 0.2, "-", 0.0, 10.0, "K / k_n per unit of Z above zK"),
+    Parameter("zK", 0.0, "-", -10.0, 6.0, "coordination at which K vanishes"),
+    # critical state and plasticity
+    Parameter("M", 0.4, "-", 1e-3, 0.99, "critical-state stress ratio q/p"),
+    Parameter("phi_cs", 0.83, "-", 0.1, 0.99, "critical-state solid fraction as p/k_n -> 0"),
+    Parameter("c_phi", 3.0, "-", 0.0, 1.0e3, "phi_cs grows as (1 + c_phi p/k_n)"),
+    Parameter("h0", 1.0, "-", 1e-6, 1.0e6, "plastic modulus coefficient (K_p = G h ...)"),
+    Parameter("a_h", 0.0, "-", -2.0, 2.0, "h grows as (kappa / 1e4)^a_h"),
+    Parameter("m_h", 1.0, "-", 0.2, 5.0, "K_p ~ |M_b - r.n|^m_h: slower approach above 1"),
+    Parameter("k_h", 1.0, "-", 0.0, 5.0, "K_p ~ 1 / ((r - r_in).n)^k_h: elastic longer above 1"),
+    Parameter("n_b", 10.0, "-", 0.0, 1.0e3, "looser than critical: M_b = M exp(-n_b psi)"),
+    Parameter("n_p", 1.0, "-", 0.0, 1.0e3, "denser than critical (peak): M_b = M exp(-n_p psi)"),
+    Parameter("n_d", 10.0, "-", 0.0, 1.0e3, "denser than critical: dilation from M_d = "
+              "M exp(n_d psi)"),
+    Parameter("n_dl", 0.0, "-", 0.0, 1.0e3, "looser than critical: M_d = M exp(n_dl psi)"),
+    Parameter("A_d", 1.0, "-", 0.0, 100.0, "dilatancy D = A_d (M_d - r.n)"),
+    # the loss/gain engine of the structure
+    Parameter("P0", 0.6, "-", 0.0, 20.0, "P(0) of the normal-force PDF (C_P = P0 x)"),
+    Parameter("omega_n", 0.85, "-", 0.0, 1.0, "normal share of the deviator"),
+    Parameter("s_f", 0.0, "-", 0.0, 100.0, "spread of normal-force increments / their mean"),
+    Parameter("rho_g", 1.0, "-", 0.0, 1.0e4, "near-neighbour gap density at contact x dbar"),
+    Parameter("chi_g", 1.0, "-", 0.0, 100.0, "approach efficiency of near pairs"),
+    Parameter("lbar_d", 1.0, "-", 0.1, 10.0, "mean branch length / mean diameter"),
+    # plastic relaxation of the network towards its critical state
+    Parameter("Z_cs", 2.7, "-", 0.0, 6.0, "critical-state coordination number"),
+    Parameter("a_cs", 0.3, "-", 0.0, 0.99, "critical-state fabric anisotropy"),
+    Parameter("beta", 10.0, "-", 0.0, 1.0e8, "rate of the Z relaxation per unit d gamma"),
+    Parameter("a_beta", 0.0, "-", -2.0, 2.0, "d gamma = (kappa / 1e4)^a_beta |de^p|"),
+    Parameter("beta_a", 10.0, "-", 0.0, 1.0e8, "rate of the fabric relaxation per d gamma"),
+)
+_J = {p.name: N_FAMILY + k for k, p in enumerate(PARAMETERS)}
+J_MU, J_KAPPA, J_GG = _J["mu"], _J["kappa"], _J["gG"]
+J_ZCS, J_ACS, J_BETA, J_ABETA, J_BETAA = (_J[k] for k in ("Z_cs", "a_cs", "beta", "a_beta",
+                                                          "beta_a"))
+S0 = J_GG  # the stress model's parameters start here, in _cs_stress's slot order
+_STRESS_ORDER = ("gG", "zG", "gK", "zK", "M", "phi_cs", "c_phi", "h0", "a_h", "m_h", "k_h", "n_b",
+                 "n_p", "n_d", "n_dl", "A_d")
+assert [_J[k] - S0 for k in _STRESS_ORDER] == list(range(cs.N_STRESS - 1))
+N_STATE = 13
+_OK = core._OK
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _stress_params(params):
+    """The stress model's parameter tuple in _cs_stress's slot order (kappa last)."""
+    return (params[S0], params[S0 + 1], params[S0 + 2], params[S0 + 3], params[S0 + 4],
+            params[S0 + 5], params[S0 + 6], params[S0 + 7], params[S0 + 8], params[S0 + 9],
+            params[S0 + 10], params[S0 + 11], params[S0 + 12], params[S0 + 13],
+            params[S0 + 14], params[S0 + 15], params[J_KAPPA])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _family_tuple(params, eta_cap):
+    """The loss/gain block as the tuple the family core reads, with omega_n capped so that the
+    direction of the minor stress keeps a positive normal force (2 omega_n eta < 1)."""
+    om = min(params[I_OMEGA], eta_cap)
+    return (params[0], params[1], params[2], params[3], params[4], params[5], params[6], om,
+            params[8], params[9], params[10], params[11], params[12], params[13], params[14],
+            params[15], params[16], params[17], params[18], params[19], params[20], params[21],
+            params[22], params[23], params[24], params[25], params[26], params[27], params[28],
+            params[29])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _rates(params, y, de0, de1, de2, ds0, ds1, ds2, stress_given):
+    """(status, dsxx, dsyy, dsxy, dZ, dax, day, dphi) per unit pseudo-time."""
+    q = _stress_params(params)
+    if stress_given:
+        st, L = cs.plastic_rate_given(q, y, de0, de1, de2, ds0, ds1, ds2)
+    else:
+        st, ds0, ds1, ds2, L = cs.stress_rate(q, y, de0, de1, de2)
+    if st != _OK:
+        return st, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    p = 0.5 * (y[3] + y[4])
+    eta = math.hypot(0.5 * (y[3] - y[4]), y[5]) / p
+    cap = 0.49 / eta if eta > 0.0 else 1.0
+    st, s0, s1, s2, dZ, dax, day = _rate_values(
+        _family_tuple(params, cap), y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], y[8],
+        de0, de1, de2, ds0, ds1, ds2, True)
+    if st != _OK:
+        return st, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    if L > 0.0:
+        dg = L * (params[J_KAPPA] * (1.0 / cs.KAPPA_REF)) ** params[J_ABETA]
+        x = y[6] - params[J_ZCS]
+        dZ -= params[J_BETA] * x * abs(x) * dg
+        ed = 0.5 * (de0 - de1)
+        en = math.hypot(ed, de2)
+        acs = params[J_ACS]
+        ba = params[J_BETAA] * dg
+        dax += ba * (acs * ed / en - y[7])
+        day += ba * (acs * de2 / en - y[8])
+    return _OK, s0, s1, s2, dZ, dax, day, y[9] * (de0 + de1)
+
+
+@allocation_free
+@njit(cache=True, error_model="numpy")
+def cs_rate(params, y, deps, dsig, stress_given, out):
+    """dy/ds of ``loss_gain_cs`` (module docstring); returns a LawStatus code."""
+    de0 = deps[0]
+    de1 = deps[1]
+    de2 = deps[2]
+    st, s0, s1, s2, dZ, dax, day, dphi = _rates(params, y, de0, de1, de2, dsig[0], dsig[1],
+                                                dsig[2], stress_given)
+    out[0] = de0
+    out[1] = de1
+    out[2] = de2
+    out[3] = s0
+    out[4] = s1
+    out[5] = s2
+    out[6] = dZ
+    out[7] = dax
+    out[8] = day
+    out[9] = dphi
+    out[10] = 0.0
+    out[11] = 0.0
+    out[12] = 0.0
+    if st == _OK and not (math.isfinite(s0) and math.isfinite(s1) and math.isfinite(s2)
+                          and math.isfinite(dZ) and math.isfinite(dax) and math.isfinite(day)
+                          and math.isfinite(dphi)):
+        return core._NON_FINITE
+    return st
+
+
+@allocation_free
+@njit(cache=True, error_model="numpy")
+def cs_tangent(params, y, deps, D):
+    """The elastoplastic tangent for strain rates along ``deps`` (exact for that direction)."""
+    return cs.tangent_values(_stress_params(params), y, deps[0], deps[1], deps[2], D)
+
+
+@njit(cache=True, error_model="numpy")
+def cs_outputs(params, y, out):
+    """(Z, a_c, theta_c, p, q, eta) for the driver's compiled stop events."""
+    return fabric_stress_outputs(y, y[6], y[7], y[8], out)
+
+
+def _family_block(v: Mapping[str, float]) -> np.ndarray:
+    """The 30 numbers the loss/gain kernel reads, from this law's dimensionless parameters:
+    the 'linear' PDF with P0, the omega_n closure, losses and gains on, lengths in units of the
+    mean radius (the kernel only uses lbar / dbar)."""
+    b = np.array([p.default for p in core.PARAMETERS] + [0.0] * len(core.TAIL))
+    b[I_P0] = v["P0"]
+    b[I_OMEGA] = v["omega_n"]
+    b[I_SF] = v["s_f"]
+    b[I_RHOG] = v["rho_g"]
+    b[I_CHIG] = v["chi_g"]
+    b[I_RMEAN] = 1.0
+    b[I_LBAR] = 2.0 * v["lbar_d"]
+    b[I_R2MEAN] = 1.0
+    b[I_XMAX] = 1.0
+    b[T_BINS] = 0.0
+    b[T_PDF] = float(Pdf.LINEAR)
+    b[T_CLOSURE] = float(Closure.OMEGA_N)
+    b[T_STIFF] = float(Stiffness.DIRECT)
+    b[T_FLAGS] = float(Flag.LOSSES | Flag.GAINS)
+    return b
+
+
+class LossGainCSLaw(EvolutionLaw):
+    """Strain-driven: critical-state stress from the network, loss/gain structure (docstring)."""
+
+    name = "loss_gain_cs"
+    description = ("strain-driven: critical-state bounding-surface stress with moduli from Z, "
+                   "loss/gain structure and plastic relaxation towards the critical state")
+    parameters = PARAMETERS
+    outputs = (
+        Variable("p", "Pa", "mean stress (sxx + syy)/2"),
+        Variable("q", "Pa", "deviator radius"),
+        Variable("eta", "-", "q/p"),
+        Variable("eps_v", "-", "volumetric strain, compression positive"),
+        Variable("Z", "-", "coordination number"),
+        Variable("a_c", "-", "fabric anisotropy"),
+        Variable("theta_c", "rad", "major fabric direction, in [0, pi)"),
+        Variable("a_f", "-", "force anisotropy a_n + a_t from the stress-force-fabric relation "
+                 "eta = (a_c + a_n + a_t)/2"),
+        Variable("phi", "-", "solid fraction"),
+        Variable("psi", "-", "state parameter phi_cs - phi (positive: looser than critical)"),
+        Variable("G", "Pa", "elastic shear modulus"),
+        Variable("K", "Pa", "elastic bulk modulus"),
+    )
+    supports_stress_control = True
+    output_kernel_names = ("Z", "a_c", "theta_c", "p", "q", "eta")
+    initial_keys = ("strain", "stress", "Z", "a_c", "theta_c", "phi")
+    calibration = "granfab_models.cs_calibration:calibrate_runs"
+
+    @property
+    def state_variables(self) -> tuple[Variable, ...]:
+        return (
+            Variable("Z", "-", "coordination number", 0.0, 12.0),
+            Variable("a_c_x", "-", "a_c cos 2 theta_c", -1.0, 1.0),
+            Variable("a_c_y", "-", "a_c sin 2 theta_c", -1.0, 1.0),
+            Variable("phi", "-", "solid fraction", 0.0, 1.0),
+            Variable("k_n", "Pa", "contact stiffness kappa * initial p (fixed)", 0.0, math.inf),
+            Variable("r_in_x", "-", "initial (sxx - syy)/2p (fixed)", -1.0, 1.0),
+            Variable("r_in_y", "-", "initial sxy/p (fixed)", -1.0, 1.0),
+        )
+
+    def pack_parameters(self, values: Mapping[str, Any] | None = None,
+                        source: str | None = None) -> np.ndarray:
+        """The loss/gain block (30 numbers, built from the parameters), then the parameters."""
+        own = super().pack_parameters(values, source=source)
+        return np.concatenate([_family_block(self.unpack_parameters(own)), own])
+
+    def unpack_parameters(self, params: np.ndarray) -> dict[str, float]:
+        tail = params[N_FAMILY:] if len(params) == N_FAMILY + len(PARAMETERS) else params
+        return {p.name: float(v) for p, v in zip(PARAMETERS, tail, strict=True)}
+
+    def initial_state(self, params: np.ndarray, initial: Mapping[str, Any]) -> np.ndarray:
+        strain = np.asarray(initial.get("strain", [0.0, 0.0, 0.0]), float)
+        stress = np.asarray(initial.get("stress", [1.0e5, 1.0e5, 0.0]), float)
+        if strain.shape != (3,) or stress.shape != (3,):
+            raise InputError("strain and stress are three numbers [xx, yy, xy]",
+                             key="initial.stress", value=initial.get("stress"),
+                             allowed="[xx, yy, xy]")
+        p = 0.5 * (stress[0] + stress[1])
+        if not p > 0.0:
+            raise InputError("the initial mean stress must be positive (compression)",
+                             key="initial.stress", value=stress.tolist(),
+                             allowed="sxx + syy > 0")
+        Z = float(initial.get("Z", 4.0))
+        a_c = float(initial.get("a_c", 0.0))
+        th = float(initial.get("theta_c", 0.0))
+        phi = float(initial.get("phi", 0.84))
+        for key, v, lo, hi in (("Z", Z, 0.0, 12.0), ("a_c", a_c, 0.0, 0.999),
+                               ("phi", phi, 0.0, 1.0)):
+            if not (lo < v <= hi) and not (key == "a_c" and v == 0.0):
+                raise InputError("out of range", key=f"initial.{key}", value=v,
+                                 allowed=f"({lo:g}, {hi:g}]")
+        kn = params[J_KAPPA] * p
+        r_in = (0.5 * (stress[0] - stress[1]) / p, stress[2] / p)
+        return np.array([*strain, *stress, Z, a_c * math.cos(2 * th), a_c * math.sin(2 * th),
+                         phi, kn, *r_in])
+
+    def run_inputs(self, run_file: str) -> tuple[dict[str, float], dict[str, Any]]:
+        """The scene's friction, stiffness number and branch length, and the state at output 0
+        (stress, Z, a_c, theta_c, solid fraction) of a drained biaxial run file."""
+        run = read_run(run_file)
+        return scene_parameters(run), dict(run.initial)
+
+    @property
+    def rate_kernel(self):
+        return cs_rate
+
+    @property
+    def tangent_kernel(self):
+        return cs_tangent
+
+    @property
+    def output_kernel(self):
+        return cs_outputs
+
+    def derived(self, params: np.ndarray, y: np.ndarray) -> dict[str, np.ndarray]:
+        y = np.asarray(y, float)
+        v = self.unpack_parameters(np.asarray(params))
+        p = 0.5 * (y[..., 3] + y[..., 4])
+        q = np.hypot(0.5 * (y[..., 3] - y[..., 4]), y[..., 5])
+        Z = y[..., 6]
+        a_c = np.hypot(y[..., 7], y[..., 8])
+        kn = y[..., 10]
+        eta = q / p
+        G = kn * v["gG"] * np.maximum(Z - v["zG"], cs.Z_FLOOR)
+        K = kn * v["gK"] * np.maximum(Z - v["zK"], cs.Z_FLOOR)
+        return {
+            "p": p, "q": q, "eta": eta, "eps_v": y[..., 0] + y[..., 1], "Z": Z, "a_c": a_c,
+            "theta_c": (0.5 * np.arctan2(y[..., 8], y[..., 7])) % np.pi,
+            "a_f": 2.0 * eta - a_c, "phi": y[..., 9],
+            "psi": v["phi_cs"] * (1.0 + v["c_phi"] * p / kn) - y[..., 9],
+            "G": G, "K": K,
+        }
+
+    def explain(self, status: int, params: np.ndarray, y: np.ndarray, deps: np.ndarray) -> str:
+        if status == cs.SOFTENING:
+            d = self.derived(params, y)
+            return (f"law {self.name!r}: the elastoplastic tangent is no longer positive "
+                    f"(softening faster than the elastic stiffness at eta = "
+                    f"{float(d['eta']):.3f}, psi = {float(d['psi']):.4f}); the strain-driven "
+                    "response is not unique here")
+        return super().explain(status, params, y, deps)
