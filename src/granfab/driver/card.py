@@ -60,3 +60,20 @@ def bind(law: Any, params: dict | np.ndarray | None = None,
     else:
         y0 = np.asarray(law.initial_state(p, dict(initial or {})), float)
     return DriveCard(law, p, y0, "", "", dict(initial) if isinstance(initial, dict) else {})
+
+
+def for_run(card: DriveCard, run_file: str | Path, extrapolate: bool = False) -> DriveCard:
+    """``card`` with what the run file sets for its law (:meth:`EvolutionLaw.run_inputs`): the
+    scene's parameters and the state at output 0; the card unchanged for a law that takes
+    nothing from a run. ``extrapolate`` lets tabulated parameters leave their table's range."""
+    inputs = card.law.run_inputs(str(run_file))
+    if inputs is None:
+        return card
+    parameters, initial = inputs
+    if card.text:
+        mc = config.loads_card(card.text, source=card.source).with_scene(parameters, initial)
+        law, params, y0 = mc.build(extrapolate=extrapolate)
+        return DriveCard(law, np.asarray(params, float), np.asarray(y0, float), card.text,
+                         card.source, dict(initial))
+    values = {**card.law.unpack_parameters(card.params), **parameters}
+    return bind(card.law, values, dict(initial))

@@ -151,6 +151,12 @@ def _is_hdf5(p: Path) -> bool:
         return False
 
 
+def is_run_file(path: str | Path) -> bool:
+    """True for an existing HDF5 file (a DEM run file, when given as a load path)."""
+    p = Path(path)
+    return p.is_file() and _is_hdf5(p)
+
+
 def resolve_path(path: Any) -> LoadPath:
     """A LoadPath from an object or a file (TOML, CSV, or HDF5 run file by signature)."""
     if isinstance(path, LoadPath):

@@ -12,17 +12,18 @@ import math
 import time
 import warnings
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from granfab_dem.loadpath import LoadPath
 
 from granfab.driver import _kernels as kn
-from granfab.driver.card import DriveCard, bind, load_card
+from granfab.driver.card import DriveCard, bind, for_run, load_card
 from granfab.driver.codegen import kernels_for
 from granfab.driver.integrators import Integrator, Reference, get_integrator
 from granfab.driver.packing import PackedPath, pack_path
-from granfab.driver.paths import resolve_path
+from granfab.driver.paths import is_run_file, resolve_path
 from granfab.driver.result import COUNTER_NAMES, DriveResult, DriveStatus
 from granfab.errors import InputError, UnstableError
 
@@ -222,6 +223,8 @@ def drive(
         case_file: where to write a replayable case file when a step fails.
     """
     card = _resolve(law_or_card, params, initial)
+    if isinstance(path, str | Path) and is_run_file(path):
+        card = for_run(card, path)
     lp = resolve_path(path)
     integ = get_integrator(integrator, rtol=rtol, **options)
     record = record or ("all" if points is None else "final")
