@@ -1,0 +1,206 @@
+"""Leave one scene out: calibrate ``loss_gain_cs`` on the reference family without a scene,
+predict that scene strain-driven, and compare with the DEM mean of its seeds. One JSON line.
+
+A scene is one (density, mu, kappa) of ``dem/reference/family`` (make_family.py); its seeds are
+its independent packings. For each held-out scene:
+
+* ``loss_gain_cs`` is calibrated (``fit_family``) on every other run, critical-state runs
+  included, written as a card and driven by :func:`granfab.driver.drive` along each seed's own
+  control (axial strain imposed, lateral stress as the DEM held it, no shear), from the seed's
+  own state at output 0;
+* ``loss_gain_2nd``, calibrated on one training run of the same friction (the other density or
+  stiffness: its own calibration, ``granfab.compare.calibrate``), and ``frozen`` (the seed's own
+  measured initial moduli, a structure that never changes) are driven the same way;
+* the model's change at eps_a = 2e-4, 1e-3, 2e-3, 1e-2 (ΔZ, Δa_c, eta = q/p, eps_v), averaged
+  over the seeds, is compared with the DEM mean over the seeds, beside the seed-to-seed standard
+  error of that mean and the bound of each quantity (|ΔZ error| <= max(0.15 |ΔZ|, 0.05),
+  |Δa_c error| <= max(0.15 |Δa_c|, 0.02), |eta error| <= 0.03,
+  |eps_v error| <= max(0.2 |eps_v|, 2e-4)). A drive that stops early counts as failed from
+  the strain it stopped at.
+
+Usage (from the repository root; the fits take seconds each, the first drives compile)::
+
+    python benchmarks/model_validation.py [--scenes dense_mu0.5_k1e4 ...] [--family DIR]
+        [--no-baselines] [--max-nfev N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+import tempfile
+import time
+import warnings
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+FAMILY = ROOT / "dem" / "reference" / "family"
+STRAINS = (2.0e-4, 1.0e-3, 2.0e-3, 1.0e-2)
+QUANTITIES = ("dZ", "da_c", "eta", "eps_v")
+NAME = re.compile(r"^(dense|loose|critical)_mu([0-9.]+)_(k1e\d)_s(\d+)$")
+
+
+def scene_of(path: Path) -> str | None:
+    """'dense_mu0.5_k1e4' for 'dense_mu0.5_k1e4_s2.h5'; None for a file of another name."""
+    m = NAME.match(path.stem)
+    return None if m is None else f"{m[1]}_mu{m[2]}_{m[3]}"
+
+
+def _at(eps: np.ndarray, values: np.ndarray, target: float, reached: float) -> float:
+    """The value at the row nearest ``target``; NaN beyond what a drive reached."""
+    if target > reached * (1 + 1e-6) or target > eps.max() * (1 + 1e-6):
+        return float("nan")
+    return float(values[int(np.argmin(np.abs(eps - target)))])
+
+
+def dem_values(run) -> dict:
+    s = run.series
+    e = s["strain"] - s["strain"][0]
+    ea = e[:, 0]
+    top = float(ea.max())
+    out = {"dZ": s["Z"] - s["Z"][0], "da_c": s["a_c"] - s["a_c"][0], "eta": s["q"] / s["p"],
+           "eps_v": e[:, 0] + e[:, 1]}
+    return {q: [_at(ea, out[q], t, top) for t in STRAINS] for q in QUANTITIES}
+
+
+def drive_values(card, run_file: str) -> tuple[dict, str]:
+    """(values at STRAINS, message) of a card driven along a run's own control."""
+    from granfab.driver import drive
+
+    res = drive(card, run_file, check=False)
+    d = res.law.derived(res.params, res.y)
+    ea = res.y[:, 0] - res.y[0, 0]
+    reached = float(ea.max()) if res.success else float(ea[-1]) if len(ea) else 0.0
+    out = {"dZ": d["Z"] - d["Z"][0], "da_c": d["a_c"] - d["a_c"][0], "eta": d["eta"],
+           "eps_v": (res.y[:, 0] - res.y[0, 0]) + (res.y[:, 1] - res.y[0, 1])}
+    msg = "" if res.success else str(res.message)
+    return {q: [_at(ea, out[q], t, reached) for t in STRAINS] for q in QUANTITIES}, msg
+
+
+def score(errors: dict, bnd: dict) -> float:
+    """Sum of |error| / bound over quantities and strains (10 for a strain not reached)."""
+    return float(sum(10.0 if not np.isfinite(e) else abs(e) / b for q in QUANTITIES
+                     for e, b in zip(errors[q], bnd[q])))
+
+
+def bounds(dem_mean: dict) -> dict:
+    from granfab_models.cs_runs import tolerance
+
+    return {q: tolerance(q, np.asarray(dem_mean[q])).tolist() for q in QUANTITIES}
+
+
+def frozen_card(run):
+    """The frozen-structure baseline: the seed's own measured initial moduli, forever."""
+    from granfab.driver.card import bind
+
+    kn = run.kappa * 0.5 * (run.initial["stress"][0] + run.initial["stress"][1])
+    return bind("frozen", {"K": run.measured["K0"] * kn, "G": run.measured["G0"] * kn},
+                {"stress": run.initial["stress"], "Z": run.initial["Z"],
+                 "a_c": run.initial["a_c"], "theta_c": run.initial["theta_c"]})
+
+
+def second_order_card(train_file: str, run, cache: dict):
+    """``loss_gain_2nd`` calibrated on ``train_file`` (cached), from the seed's initial state."""
+    from granfab.compare.calibrate import calibrate
+    from granfab.driver.card import bind
+    from granfab.laws import get_law
+
+    if train_file not in cache:
+        cache[train_file] = calibrate(train_file, law="loss_gain_2nd")
+    cal = cache[train_file]
+    initial = {"stress": run.initial["stress"], "Z": run.initial["Z"], "a_c": run.initial["a_c"],
+               "theta_c": run.initial["theta_c"]}
+    return bind(get_law(cal.law, **dict(cal.options)), dict(cal.parameters), initial)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--family", default=str(FAMILY), help="folder of the family's run files")
+    ap.add_argument("--scenes", nargs="*", help="held-out scenes (default: every drained one)")
+    ap.add_argument("--no-baselines", action="store_true", help="only loss_gain_cs")
+    ap.add_argument("--max-nfev", type=int, default=60, help="least-squares evaluations a fit")
+    ap.add_argument("--cards", default=None, help="keep the held-out cards in this folder")
+    args = ap.parse_args()
+
+    from granfab_models.cs_calibration import card_toml, fit_family
+    from granfab_models.cs_runs import read_run
+
+    files = sorted(Path(args.family).glob("*.h5"))
+    runs = {f: read_run(f) for f in files if scene_of(f)}
+    by_scene = defaultdict(list)
+    for f in runs:
+        by_scene[scene_of(f)].append(f)
+    held = [s for s in sorted(by_scene) if not s.startswith("critical")]
+    if args.scenes:
+        unknown = sorted(set(args.scenes) - set(held))
+        if unknown:
+            sys.exit(f"model_validation: unknown scene(s) {unknown}; the family has {held}")
+        held = args.scenes
+    card_dir = Path(args.cards or tempfile.mkdtemp(prefix="granfab_validation_"))
+    card_dir.mkdir(parents=True, exist_ok=True)
+    t0 = time.time()
+    lg2_cache: dict = {}
+    scenes = []
+    for name in held:
+        test = by_scene[name]
+        train = [runs[f] for f in runs if f not in test]
+        t_fit = time.time()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            fc = fit_family(train, max_nfev=args.max_nfev)
+        card_path = card_dir / f"without_{name}.toml"
+        card_path.write_text(card_toml(fc, f"loss_gain_cs without {name}"))
+        t_fit = time.time() - t_fit
+        dem = [dem_values(runs[f]) for f in test]
+        dem_mean = {q: np.nanmean([d[q] for d in dem], axis=0).tolist() for q in QUANTITIES}
+        dem_se = {q: (np.nanstd([d[q] for d in dem], axis=0, ddof=1) / np.sqrt(len(dem))
+                      ).tolist() if len(dem) > 1 else [float("nan")] * len(STRAINS)
+                  for q in QUANTITIES}
+        bnd = bounds(dem_mean)
+        laws = {"loss_gain_cs": lambda f, c=card_path: str(c)}
+        if not args.no_baselines:
+            mu = runs[test[0]].mu
+            train_same_mu = [f for f in runs if f not in test and runs[f].mu == mu
+                             and runs[f].kind != "critical"]
+            laws["loss_gain_2nd"] = lambda f, t=train_same_mu: second_order_card(
+                str(t[0]), runs[f], lg2_cache)
+            laws["frozen"] = lambda f: frozen_card(runs[f])
+        errors, messages, costs = {}, {}, {}
+        for law, make in laws.items():
+            vals, msgs = [], []
+            tl = time.time()
+            for f in test:
+                v, msg = drive_values(make(f), str(f))
+                vals.append(v)
+                msgs.append(msg)
+            costs[law] = (time.time() - tl) / len(test)
+            mean = {q: np.mean([v[q] for v in vals], axis=0) for q in QUANTITIES}
+            errors[law] = {q: (mean[q] - np.asarray(dem_mean[q])).tolist() for q in QUANTITIES}
+            messages[law] = [m for m in msgs if m]
+        ok = all(abs(e) <= b for q in QUANTITIES
+                 for e, b in zip(errors["loss_gain_cs"][q], bnd[q]))
+        beats = None
+        if not args.no_baselines:
+            s_new = score(errors["loss_gain_cs"], bnd)
+            beats = all(s_new < score(errors[b], bnd) for b in ("loss_gain_2nd", "frozen"))
+        scenes.append({"name": name, "ok": bool(ok), "beats_baselines": beats,
+                       "seeds": [runs[f].name for f in test], "errors": errors,
+                       "dem_mean": dem_mean, "dem_se": dem_se, "bounds": bnd,
+                       "messages": messages, "fit_seconds": round(t_fit, 1),
+                       "drive_seconds": {k: round(v, 3) for k, v in costs.items()},
+                       "fit_warnings": fc.warnings})
+        print(f"{name}: ok={ok}", file=sys.stderr, flush=True)
+    line = {"benchmark": "model_validation", "law": "loss_gain_cs", "strains": list(STRAINS),
+            "quantities": list(QUANTITIES), "n_runs": len(runs), "scenes": scenes,
+            "n_ok": sum(s["ok"] for s in scenes), "n_scenes": len(scenes),
+            "seconds": round(time.time() - t0, 1), "cards": str(card_dir)}
+    print(json.dumps(line, allow_nan=True))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,325 @@
+"""Calibration of ``loss_gain_cs`` on a family of DEM runs of one material.
+
+What is measured, not fitted (each run file, its first outputs and its scene):
+
+* the scene inputs ``mu``, ``kappa`` and the initial state (stress, Z, a_c, theta_c, phi);
+* the elastic moduli ``G0``, ``K0`` (secants over the first ~3e-6 of axial strain), fitted
+  linearly in Z over the runs: ``G/k_n = gG (Z - zG)``, ``K/k_n = gK (Z - zK)``;
+* the normal share of the deviator ``omega_n`` (the runs' mean past 1e-4), the relative spread of
+  normal-force increments ``s_f`` (rms over directions of the spread of the increments of
+  persisting contacts, over the rms of their mean, in the first outputs), the gap density at
+  contact ``rho_g`` and the branch length ``lbar_d``;
+* the critical state per friction from the ``critical`` runs (their last 40 % of strain): ``M``,
+  ``Z_cs``, ``a_cs`` and ``phi_cs`` (brought to p/k_n -> 0 with ``c_phi = k_n / K_cs``).
+
+What is fitted (least squares over every training run at once, errors in units of the
+tolerances the validation asks for): the plastic modulus ``h0``, its stiffness exponent ``a_h``,
+the peak and dilatancy exponents ``n_b``, ``n_d``, the dilatancy ``A_d``, and the structure's
+``P0``, ``chi_g``, ``beta``, ``a_beta``, ``beta_a``. :func:`simulate` follows a run's own control
+(axial strain imposed, lateral stress as measured, no shear) with the law's kernels in a small
+compiled RK4 loop, so a fit needs no driver compilation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from granfab.errors import InputError
+from granfab_models import _cs_stress as cs
+from granfab_models import loss_gain_cs as law_module
+from granfab_models.cs_runs import (
+    CHECK_STRAINS,
+    QUANTITIES,
+    FamilyRun,
+    critical_values,
+    dem_changes,
+    read_run,
+    run_rows,
+    scene_parameters,
+    tolerance,
+)
+from granfab_models.loss_gain_cs import LossGainCSLaw
+
+TABLE_COLUMNS = ("M", "phi_cs", "Z_cs", "a_cs", "omega_n")
+FITTED = ("h0", "a_h", "m_h", "k_h", "n_b", "n_p", "n_d", "n_dl", "A_d", "P0", "chi_g",
+          "beta", "a_beta", "beta_a")
+FIT_BOUNDS = {"h0": (1e-3, 1e3), "a_h": (-1.0, 1.0), "m_h": (0.3, 4.0), "k_h": (0.3, 4.0),
+              "n_b": (0.0, 200.0), "n_p": (0.0, 200.0), "n_d": (0.0, 300.0), "n_dl": (0.0, 100.0),
+              "A_d": (0.01, 20.0), "P0": (0.0, 3.0), "chi_g": (0.0, 30.0),
+              "beta": (0.0, 1e4), "a_beta": (-1.0, 1.5), "beta_a": (0.0, 1e4)}
+
+
+# -- the run's own control, followed with the law's kernels (no driver) ------------------------
+@njit(cache=True, error_model="numpy")
+def _mixed_rate(params, y, a, b, out, D):
+    """dy/ds with the axial strain rate ``a`` and lateral stress rate ``b`` imposed, no shear
+    strain: the lateral strain rate from the law's tangent (two passes, for the direction)."""
+    x = -0.5 * a
+    for _ in range(3):
+        y_dir = np.array((a, x, 0.0))
+        st = law_module.cs_tangent(params, y, y_dir, D)
+        if st != 0:
+            return st
+        if D[1, 1] <= 0.0:
+            return 10
+        x = (b - D[1, 0] * a) / D[1, 1]
+    deps = np.array((a, x, 0.0))
+    dsig = np.zeros(3)
+    return law_module.cs_rate(params, y, deps, dsig, False, out)
+
+
+@njit(cache=True, error_model="numpy")
+def simulate(params, y0, ea, sy, n_sub, Y):
+    """Follow rows (axial strain ``ea[k]`` from the start, lateral stress ``sy[k]``) with RK4,
+    ``n_sub`` substeps a row; states into ``Y`` (rows, n_state). Returns (status, rows done)."""
+    n = y0.shape[0]
+    y = y0.copy()
+    Y[0] = y
+    k1 = np.empty(n)
+    k2 = np.empty(n)
+    k3 = np.empty(n)
+    k4 = np.empty(n)
+    t = np.empty(n)
+    D = np.empty((3, 3))
+    for r in range(1, ea.shape[0]):
+        a = (ea[r] - ea[r - 1]) / n_sub
+        b = (sy[r] - sy[r - 1]) / n_sub
+        for _ in range(n_sub):
+            st = _mixed_rate(params, y, a, b, k1, D)
+            if st == 0:
+                t[:] = y + 0.5 * k1
+                st = _mixed_rate(params, t, a, b, k2, D)
+            if st == 0:
+                t[:] = y + 0.5 * k2
+                st = _mixed_rate(params, t, a, b, k3, D)
+            if st == 0:
+                t[:] = y + k3
+                st = _mixed_rate(params, t, a, b, k4, D)
+            if st != 0:
+                return st, r
+            y += (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
+        Y[r] = y
+    return 0, ea.shape[0]
+
+
+def predict(law: LossGainCSLaw, params: np.ndarray, run: FamilyRun, until: float = 1.0e-2,
+            n_sub: int = 4) -> dict:
+    """Model series along a run's control at the run's rows: (status, rows, and the changes
+    dZ, da_c, eta, eps_v as arrays)."""
+    idx, ea, sy = run_rows(run, until)
+    y0 = law.initial_state(params, run.initial)
+    Y = np.full((len(ea), law.n_state), np.nan)
+    st, done = simulate(params, y0, ea, sy, n_sub, Y)
+    d = law.derived(params, Y)
+    return {"status": int(st), "rows": idx, "done": int(done), "eps_a": ea,
+            "dZ": d["Z"] - d["Z"][0], "da_c": d["a_c"] - d["a_c"][0], "eta": d["eta"],
+            "eps_v": d["eps_v"]}
+
+
+# -- the family fit -----------------------------------------------------------------------------
+FIT_STRAINS = (2e-5, 5e-5, 1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2)
+FAILED_PENALTY = 20.0  # residual of every point a failed prediction did not reach (tolerances)
+
+
+@dataclass
+class FamilyCard:
+    """A calibrated card: tables over friction, scalar parameters, and what backs them."""
+
+    tables: dict  # column name -> list over ``mu``; ``mu`` the abscissa; ``<name>_sd`` spreads
+    parameters: dict  # scalar, friction-independent parameters
+    uncertainty: dict  # parameter -> standard error of the fit
+    quality: dict  # run name -> {quantity: [error / tolerance at CHECK_STRAINS]}
+    warnings: list
+    runs: list
+
+
+def interpolate(tables: dict, mu: float, extrapolate: bool = False) -> dict:
+    """The table columns at friction ``mu`` (linear; InputError outside the table's range)."""
+    xs = np.asarray(tables["mu"], float)
+    if not (xs.min() - 1e-12 <= mu <= xs.max() + 1e-12) and not extrapolate:
+        raise InputError("friction outside the card's measured range", key="mu", value=mu,
+                         allowed=f"[{xs.min():g}, {xs.max():g}] (or extrapolate)")
+    out = {}
+    for name, col in tables.items():
+        if name == "mu" or name.endswith("_sd"):
+            continue
+        ys = np.asarray(col, float)
+        if len(xs) == 1:
+            out[name] = float(ys[0])
+        elif extrapolate and (mu < xs.min() or mu > xs.max()):
+            i = 0 if mu < xs.min() else len(xs) - 2
+            out[name] = float(ys[i] + (ys[i + 1] - ys[i]) * (mu - xs[i]) / (xs[i + 1] - xs[i]))
+        else:
+            out[name] = float(np.interp(mu, xs, ys))
+    return out
+
+
+def _line(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """(slope, intercept at y = 0) of a least-squares line y = slope (x - x0)."""
+    A = np.vstack([x, np.ones_like(x)]).T
+    (a, b), *_ = np.linalg.lstsq(A, y, rcond=None)
+    return float(a), float(-b / a)
+
+
+def measured_material(runs: list[FamilyRun]) -> tuple[dict, dict, list]:
+    """(tables over mu, scalar parameters, warnings) from measurement alone (no fit)."""
+    drained = [r for r in runs if r.kind != "critical"]
+    crit = {r.mu: critical_values(r) for r in runs if r.kind == "critical"}
+    warnings = []
+    Z0 = np.array([r.initial["Z"] for r in drained])
+    gG, zG = _line(Z0, np.array([r.measured["G0"] for r in drained]))
+    gK, zK = _line(Z0, np.array([r.measured["K0"] for r in drained]))
+    mus = sorted({r.mu for r in drained} | set(crit))
+    tables: dict[str, list] = {"mu": []}
+    for c in TABLE_COLUMNS + tuple(f"{c}_sd" for c in ("M", "Z_cs")):
+        tables[c] = []
+    for mu in mus:
+        if mu not in crit:
+            warnings.append(f"no critical-state run at mu = {mu:g}: left out of the tables")
+            continue
+        c = crit[mu]
+        K_cs = gK * max(c["Z_cs"] - zK, cs.Z_FLOOR)
+        tables["mu"].append(mu)
+        tables["M"].append(c["M"])
+        tables["Z_cs"].append(c["Z_cs"])
+        tables["a_cs"].append(c["a_cs"])
+        kappa = [r.kappa for r in runs if r.kind == "critical" and r.mu == mu][0]
+        tables["phi_cs"].append(c["phi"] / (1.0 + 1.0 / (K_cs * kappa)))
+        om = [r.measured["omega_n"] for r in drained if r.mu == mu]
+        tables["omega_n"].append(float(np.mean(om)) if om else 0.85)
+        tables["M_sd"].append(c["M_sd"])
+        tables["Z_cs_sd"].append(c["Z_cs_sd"])
+    K_mean = gK * max(float(np.mean(tables["Z_cs"])) - zK, cs.Z_FLOOR) if tables["Z_cs"] else 1
+    scalars = {"gG": gG, "zG": zG, "gK": gK, "zK": zK, "c_phi": 1.0 / K_mean,
+               "s_f": float(np.median([r.measured["s_f"] for r in drained])),
+               "rho_g": float(np.median([r.measured["rho_g"] for r in drained]))}
+    return tables, scalars, warnings
+
+
+def _params_for(law, run: FamilyRun, tables: dict, scalars: dict, extrapolate=False):
+    v = dict(scalars)
+    v.update(interpolate(tables, run.mu, extrapolate))
+    v.update(scene_parameters(run))
+    return law.pack_parameters(v)
+
+
+def run_errors(law, params, run: FamilyRun, strains=FIT_STRAINS) -> np.ndarray:
+    """(quantities, strains) errors / tolerance of the model along ``run`` (penalty where the
+    prediction failed before a strain)."""
+    top = max(strains)
+    pr = predict(law, params, run, until=top)
+    dem = dem_changes(run, pr["rows"])
+    out = np.full((len(QUANTITIES), len(strains)), FAILED_PENALTY)
+    for j, e in enumerate(strains):
+        k = int(np.argmin(np.abs(pr["eps_a"] - e)))
+        if abs(pr["eps_a"][k] - e) > 0.35 * e or k >= pr["done"]:
+            if k >= pr["done"]:
+                continue  # left at the penalty
+            out[:, j] = 0.0  # the run has no row near this strain: no information
+            continue
+        for i, qn in enumerate(QUANTITIES):
+            tol = tolerance(qn, np.asarray(dem[qn][k]))
+            out[i, j] = (pr[qn][k] - dem[qn][k]) / tol
+    return np.nan_to_num(out, nan=FAILED_PENALTY)
+
+
+def fit_family(runs: list[FamilyRun], fitted=FITTED, start: dict | None = None,
+               max_nfev: int = 200, verbose: int = 0) -> FamilyCard:
+    """Calibrate one card on ``runs`` (module docstring): measure, then least squares."""
+    from scipy.optimize import least_squares
+
+    law = LossGainCSLaw()
+    tables, scalars, warnings = measured_material(runs)
+    if not tables["mu"]:
+        raise InputError("the runs hold no critical-state run", key="runs",
+                         value=[r.name for r in runs],
+                         allowed="at least one run to >= 1.5e-2 of axial strain")
+    guess = {"h0": 3.0, "a_h": 0.0, "m_h": 1.0, "k_h": 1.0, "n_b": 45.0, "n_p": 0.5,
+             "n_d": 60.0, "n_dl": 1.0, "A_d": 6.0, "P0": 0.45, "chi_g": 0.12, "beta": 1500.0,
+             "a_beta": 1.0, "beta_a": 70.0}
+    guess.update(start or {})
+    drained = [r for r in runs if r.kind != "critical"]
+    names = list(fitted)
+    if len({r.kappa for r in drained}) < 2:
+        fixed = [n for n in ("a_h", "a_beta") if n in names]
+        names = [n for n in names if n not in fixed]
+        if fixed:
+            warnings.append(f"one stiffness number only: {', '.join(fixed)} kept at "
+                            + ", ".join(f"{guess[n]:g}" for n in fixed))
+    lo = np.array([FIT_BOUNDS[n][0] for n in names])
+    hi = np.array([FIT_BOUNDS[n][1] for n in names])
+    logs = np.array([n in ("h0", "beta", "beta_a") for n in names])
+
+    def unpack(x):
+        v = dict(scalars)
+        v.update({k: guess[k] for k in guess if k not in names})
+        for n, xi, lg in zip(names, x, logs):
+            v[n] = float(10 ** xi) if lg else float(xi)
+        return v
+
+    def residuals(x):
+        v = unpack(x)
+        res = [run_errors(law, _params_for(law, r, tables, v), r).ravel() for r in drained]
+        return np.concatenate(res)
+
+    x0 = np.array([math.log10(guess[n]) if lg else guess[n] for n, lg in zip(names, logs)])
+    lo_x = np.where(logs, np.log10(np.maximum(lo, 1e-12)), lo)
+    hi_x = np.where(logs, np.log10(hi), hi)
+    x0 = np.clip(x0, lo_x, hi_x)
+    sol = least_squares(residuals, x0, bounds=(lo_x, hi_x), max_nfev=max_nfev,
+                        x_scale="jac", diff_step=1e-3, verbose=verbose)
+    v = unpack(sol.x)
+    try:
+        J = sol.jac
+        cov = np.linalg.pinv(J.T @ J) * (2 * sol.cost / max(1, J.shape[0] - J.shape[1]))
+        se = np.sqrt(np.clip(np.diag(cov), 0, None))
+    except np.linalg.LinAlgError:
+        se = np.full(len(names), np.nan)
+    unc = {}
+    for n, s_, xi, lg in zip(names, se, sol.x, logs):
+        unc[n] = float(10 ** xi * math.log(10) * s_) if lg else float(s_)
+        if abs(xi - lo_x[names.index(n)]) < 1e-6 or abs(xi - hi_x[names.index(n)]) < 1e-6:
+            warnings.append(f"{n} = {v[n]:.4g} sits at its bound")
+    if not sol.success:
+        warnings.append(f"the least-squares fit did not converge: {sol.message}")
+    quality = {r.name: run_errors(law, _params_for(law, r, tables, v), r,
+                                  CHECK_STRAINS).tolist() for r in drained}
+    scalars_out = {k: float(v[k]) for k in v if k not in tables}
+    return FamilyCard(tables, scalars_out, unc, quality, warnings, [r.name for r in runs])
+
+
+DEFAULT_INITIAL = {"stress": [1.0e5, 1.0e5, 0.0], "Z": 3.86, "a_c": 0.0, "theta_c": 0.0,
+                   "phi": 0.843}
+
+
+def card_toml(card: FamilyCard, description: str = "") -> str:
+    """The card's TOML text: friction tables, scalar parameters (a dense isotropic start of the
+    material at mu = 0.5, kappa = 1e4 for driving without a run), and the fit's standard errors
+    and quality as comments."""
+    from granfab.config import card_text
+
+    params = {"mu": 0.5, "kappa": 1.0e4, **card.parameters}
+    text = card_text("loss_gain_cs", parameters=params, initial=DEFAULT_INITIAL,
+                     description=description or "loss_gain_cs calibrated on a family of runs",
+                     tables={k: v for k, v in card.tables.items()} | {"over": "mu"})
+    lines = ["# Calibrated with granfab_models.cs_calibration.fit_family on "
+             f"{len(card.runs)} runs: " + ", ".join(card.runs),
+             "# standard errors of the fitted parameters: "
+             + ", ".join(f"{k} {v:.3g}" for k, v in card.uncertainty.items())]
+    lines += [f"# warning: {w}" for w in card.warnings]
+    return "\n".join(lines) + "\n" + text
+
+
+def calibrate_runs(run_files: list[str], max_nfev: int = 200) -> tuple[str, dict]:
+    """The law's calibration from run files (``EvolutionLaw.calibration``): (card TOML, report
+    with the parameters, their standard errors, the tables, per-run fit quality in units of the
+    tolerances at 2e-4, 1e-3, 2e-3, 1e-2, and warnings)."""
+    runs = [read_run(f) for f in run_files]
+    fc = fit_family(runs, max_nfev=max_nfev)
+    report = {"parameters": fc.parameters, "uncertainty": fc.uncertainty, "tables": fc.tables,
+              "quality": fc.quality, "warnings": fc.warnings, "runs": fc.runs}
+    return card_toml(fc), report
