@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from granfab.cli.outputs import claim_output
 from granfab.errors import InputError
 
 CHECK_STRAINS = (1e-4, 2e-4, 5e-4, 1e-3, 2e-3)
@@ -86,17 +87,10 @@ def _finite(obj):
     return obj
 
 
-def _out_folder_exists(path: str) -> None:
-    folder = Path(path).resolve().parent
-    if not folder.is_dir():
-        raise InputError("the output folder does not exist", key="--out", value=path,
-                         allowed="a path in an existing folder")
-
-
 def run_calibrate(args) -> int:
     from granfab.compare.calibrate import calibrate
 
-    _out_folder_exists(args.out)
+    claim_output(args.out, "card", inputs=(args.run,))
     cal = calibrate(args.run, law=args.law, window=args.window, bins=args.bins)
     cal.write(args.out)
     summary = {"card": args.out, "law": cal.law, **cal.diagnostics}
@@ -111,11 +105,11 @@ def run_calibrate(args) -> int:
 def run_compare(args) -> int:
     from granfab_dem.runfile import open_run
 
-    from granfab.compare.metrics import change_errors, path_errors
+    from granfab.compare.metrics import change_error_measures, path_errors
     from granfab.compare.plots import plot_model_vs_dem
     from granfab.io import read_drive
 
-    _out_folder_exists(args.out)
+    claim_output(args.out, "figure", inputs=(args.run, *args.drives))
     with open_run(args.run) as run:
         dem = {k: np.asarray(run.series(k)) for k in ("strain", "stress", "Z", "a_c")}
     dem["strain"] = dem["strain"] - dem["strain"][0]
@@ -124,19 +118,34 @@ def run_compare(args) -> int:
         d = read_drive(file)
         label = f"{d.law} ({Path(file).stem})"
         models[label] = d.series
+        measures = change_error_measures(dem, d.series, CHECK_STRAINS)
         metrics[label] = {
-            "change_error": change_errors(dem, d.series, CHECK_STRAINS),
+            "change_error": {q: m["relative"] for q, m in measures.items()},
+            "change_error_absolute": {q: m["absolute"] for q, m in measures.items()},
+            "change_error_of_range": {q: m["of_range"] for q, m in measures.items()},
             "path_error": path_errors(dem, d.series),
         }
     plot_model_vs_dem(dem, models, args.out, title=Path(args.run).name)
     if args.json:
         print(json.dumps(_finite({"figure": args.out, "metrics": metrics})))
     else:
-        for label, m in metrics.items():
-            print(f"{label}: path error (rms of the change / max DEM change) " + ", ".join(
-                f"{k} {v:.3g}" for k, v in m["path_error"].items()))
+        print(compare_table(metrics))
         print(f"wrote {args.out}")
     return 0
+
+
+def compare_table(metrics: dict) -> str:
+    """The errors of every drive as one aligned table: a row per quantity and check strain."""
+    from granfab.cli.tables import table
+
+    rows = []
+    for label, m in metrics.items():
+        for q, rel in m["change_error"].items():
+            for at, value in rel.items():
+                rows.append([label, q, float(at), value, m["change_error_absolute"][q][at],
+                             m["change_error_of_range"][q][at], m["path_error"][q]])
+    return table(["drive", "quantity", "eps_a", "rel. error", "abs. error", "error / range",
+                  "path error"], rows)
 
 
 def run_work_precision(args) -> int:
@@ -145,7 +154,7 @@ def run_work_precision(args) -> int:
     from granfab.driver.card import bind
     from granfab.driver.paths import resolve_path
 
-    _out_folder_exists(args.out)
+    claim_output(args.out, "figure", inputs=(args.card, args.path))
     if not (args.tolerance > 0 and math.isfinite(args.tolerance)):
         raise InputError("must be a positive number", key="--tolerance", value=args.tolerance,
                          allowed="> 0")
@@ -187,7 +196,7 @@ def run_dem_resolution(args) -> int:
         resolution_errors,
     )
 
-    _out_folder_exists(args.out)
+    claim_output(args.out, "figure", inputs=(args.scene,))
     scene = load_scene(args.scene)
     safeties = sorted(_numbers(args.safety, "--safety"))
     inertial = sorted(_numbers(args.inertial, "--inertial"))

@@ -17,9 +17,16 @@ from pathlib import Path
 
 import numpy as np
 
+from granfab.cli.outputs import claim_outputs
 from granfab.errors import InputError
 
 DEFAULT_OUT = "granfab-demo"
+#: the files the demo writes into its folder (besides summary.json), with their kinds
+RESULT_FILES = (("run.h5", "run"), ("contacts.png", "figure"), ("card.toml", "card"),
+                ("card_plastic.toml", "card"), ("drive_measured.h5", "drive"),
+                ("drive_plastic.h5", "drive"), ("drive_control.h5", "drive"),
+                ("drive_frozen.h5", "drive"), ("compare.png", "figure"),
+                ("work_precision.png", "figure"))
 
 
 def register(sub) -> None:
@@ -77,11 +84,14 @@ def run(args) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError("not a folder", key="--out", value=str(out), allowed="a folder path")
-    out.mkdir(parents=True, exist_ok=True)
     if args.scene:
         scene_file = Path(args.scene)
     else:
         scene_file = bundled_scene("demo_quick.toml" if args.quick else "demo.toml")
+    if out.is_dir():
+        claim_outputs([(out / name, kind) for name, kind in RESULT_FILES],
+                      inputs=(scene_file,))
+    out.mkdir(parents=True, exist_ok=True)
     scene = load_scene(scene_file, seed=args.seed)
     t0 = time.perf_counter()
     summary: dict = {"scene": str(scene_file), "quick": bool(args.quick), "seed": scene.seed}

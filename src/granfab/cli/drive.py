@@ -13,6 +13,7 @@ import json
 import sys
 from pathlib import Path
 
+from granfab.cli.outputs import claim_output
 from granfab.errors import InputError, UnstableError
 
 
@@ -90,6 +91,7 @@ def run(args) -> int:
     if args.steps is not None and args.steps < 1:
         raise InputError("must be a whole number of steps", key="--steps", value=args.steps,
                          allowed="an integer >= 1")
+    claim_output(args.out, "drive", inputs=(args.card, args.path))
     card = load_card(args.card)
     path = resolve_path(args.path)
     out = Path(args.out)

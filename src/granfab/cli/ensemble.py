@@ -8,8 +8,11 @@ per finished sample on standard output; ``--json`` ends with one JSON object.
 from __future__ import annotations
 
 import json
+import shlex
 
 import numpy as np
+
+from granfab.cli.outputs import claim_output
 
 
 def register(sub) -> None:
@@ -37,14 +40,26 @@ def _final(ens, name: str) -> tuple[float, float]:
 
 
 def run(args) -> int:
+    from granfab_dem.interrupts import Interrupted
+
     from granfab.ensemble import run_ensemble
 
     def say(text: str) -> None:
         if not args.no_progress:
             print(f"granfab ensemble: {text}", flush=True)
 
-    ens = run_ensemble(args.scene, args.samples, args.out, seed=args.seed,
-                       scheduler=args.scheduler, resume=args.resume, progress=say)
+    claim_output(args.out, "ensemble", inputs=(args.scene,))
+    try:
+        ens = run_ensemble(args.scene, args.samples, args.out, seed=args.seed,
+                           scheduler=args.scheduler, resume=args.resume, progress=say)
+    except Interrupted as exc:  # finished samples are kept; a checkpointed one continues
+        words = ["granfab", "ensemble", args.scene, "--samples", str(args.samples)]
+        for flag, value in (("--seed", args.seed), ("--scheduler", args.scheduler)):
+            if value is not None:
+                words += [flag, str(value)]
+        hint = (("resume with: " if exc.resumable else "keep the finished samples with: ")
+                + shlex.join([*words, "-o", args.out, "--resume"]))
+        raise Interrupted(exc.where, exc.checkpoint, exc.signum, hint=hint) from None
     z, dz = _final(ens, "Z")
     a, da = _final(ens, "a_c")
     statuses = ens.statuses
