@@ -1,6 +1,6 @@
 """Errors of a model curve against a DEM curve along the same loading path.
 
-Both curves are series keyed by glossary names (DESIGN.md §4: ``strain`` (K, 3), ``stress``
+Both curves are series keyed by the names of :mod:`granfab.glossary` (``strain`` (K, 3), ``stress``
 (K, 3), ``Z``, ``a_c`` ...). They are joined on a monotonic abscissa, by default the axial strain
 ``strain[:, 0]`` (compression positive). The errors that matter for the loss/gain theory are on
 the *changes* from the start (ΔZ, Δa_c), since the initial state is copied from the DEM.
@@ -61,21 +61,50 @@ def change_errors(
     predicts a change 20 % larger than the DEM's. NaN where the point is outside either curve or
     the DEM change is zero.
     """
+    measures = change_error_measures(dem, model, at, quantities, x)
+    return {name: m["relative"] for name, m in measures.items()}
+
+
+def change_error_measures(
+    dem: Mapping[str, np.ndarray],
+    model: Mapping[str, np.ndarray],
+    at: Sequence[float],
+    quantities: Sequence[str] = DEFAULT_QUANTITIES,
+    x: str = "axial_strain",
+) -> dict[str, dict[str, dict[str, float]]]:
+    """Three errors of the model's change against the DEM's at strains ``at``, per quantity.
+
+    With ``e = Δy_model - Δy_dem`` (``Δy = y(x) - y(x_0)``):
+
+    * ``relative``: ``e / Δy_dem`` (as :func:`change_errors`; NaN where the DEM change is 0);
+    * ``absolute``: ``e`` in the quantity's own unit;
+    * ``of_range``: ``e / (max Δy_dem - min Δy_dem)``, the DEM's change range over its whole
+      path -- meaningful where the DEM's change passes through zero (a Z that falls and comes
+      back, an eta at a reversal), where the relative error blows up.
+
+    Returns ``{quantity: {"relative"|"absolute"|"of_range": {f"{a:.3g}": value}}}``; NaN where
+    the point is outside either curve (and ``of_range`` where the DEM never changes).
+    """
     dem = derived_series(dem)
     model = derived_series(model)
-    out: dict[str, dict[str, float]] = {}
+    out: dict[str, dict[str, dict[str, float]]] = {}
     for name in quantities:
         xd, yd = _curve(dem, x, name, "DEM")
         xm, ym = _curve(model, x, name, "model")
-        row = {}
+        span = float(np.max(yd) - np.min(yd)) if yd.size else 0.0
+        rows: dict[str, dict[str, float]] = {"relative": {}, "absolute": {}, "of_range": {}}
         for a in at:
-            inside = xd[0] <= a <= xd[-1] and xm[0] <= a <= xm[-1]
-            d_dem = np.interp(a, xd, yd) - yd[0]
-            d_mod = np.interp(a, xm, ym) - ym[0]
-            row[f"{a:.3g}"] = (
-                float((d_mod - d_dem) / d_dem) if inside and d_dem != 0 else float("nan")
-            )
-        out[name] = row
+            key = f"{a:.3g}"
+            nan = float("nan")
+            if not (xd[0] <= a <= xd[-1] and xm[0] <= a <= xm[-1]):
+                rows["relative"][key] = rows["absolute"][key] = rows["of_range"][key] = nan
+                continue
+            d_dem = float(np.interp(a, xd, yd) - yd[0])
+            err = float(np.interp(a, xm, ym) - ym[0]) - d_dem
+            rows["relative"][key] = err / d_dem if d_dem != 0 else nan
+            rows["absolute"][key] = err
+            rows["of_range"][key] = err / span if span > 0 else nan
+        out[name] = rows
     return out
 
 
