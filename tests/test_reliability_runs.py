@@ -224,3 +224,71 @@ def test_wall_clock_checkpoints_do_not_change_the_run(runs, tmp_path):
     assert run_digest(out, ignore_attrs=("created", "scene")) == run_digest(
         ref, ignore_attrs=("created", "scene")
     )
+
+
+# The tiny scene loaded ten times further, with the default checkpoints (every 600 s: none in a
+# run this short), so that only the interrupt itself can write the checkpoint.
+LONG_SCENE = (TINY_SCENE.replace("axial_strain = 0.004", "axial_strain = 0.04")
+              .replace("checkpoint_every = 1500\ncheckpoint_seconds = 0.0\n", ""))
+
+
+@pytest.fixture(scope="module")
+def long_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("long")
+    scene = root / "long.toml"
+    scene.write_text(LONG_SCENE)
+    ref = root / "ref.h5"
+    granfab("dem", "run", scene, "-o", ref, "--no-progress")
+    return scene, ref
+
+
+def _interrupt_mid_run(scene, out, sig, delay: float):
+    """Start ``dem run``, send ``sig`` ``delay`` seconds after loading began; (rc, stderr)."""
+    proc = granfab("dem", "run", scene, "-o", out, "--no-progress",
+                   stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 240
+        while not list(out.parent.glob(f".{out.name}.*.tmp")):  # the working file: loading
+            assert proc.poll() is None, proc.stderr.read().decode()[-3000:]
+            assert time.monotonic() < deadline, "the loading never started"
+            time.sleep(0.005)
+        time.sleep(delay)
+        os.kill(proc.pid, sig)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return proc.returncode, err.decode()
+
+
+@pytest.mark.parametrize(("sig", "delay"), [(signal.SIGINT, 0.5), (signal.SIGTERM, 0.0)],
+                         ids=["SIGINT", "SIGTERM"])
+def test_interrupt_writes_a_checkpoint_and_says_how_to_resume(long_run, tmp_path, sig, delay):
+    """No periodic checkpoint is due, yet the signal leaves a resumable run; the command the
+    message names completes it bit for bit as the uninterrupted run."""
+    import shlex
+
+    scene, ref = long_run
+    out = tmp_path / "interrupted.h5"
+    rc, err = _interrupt_mid_run(scene, out, sig, delay)
+    assert rc == 130, err[-3000:]
+    line = err.strip().splitlines()[-1]
+    assert line.startswith(f"granfab: interrupted: {signal.Signals(sig).name} at step "), line
+    assert f"checkpoint written to {checkpoint_path(out)}" in line
+    with open_run(out) as r, open_run(ref) as full:
+        assert r.status is RunStatus.INTERRUPTED and r.n_outputs < full.n_outputs
+    command = shlex.split(line.split("resume with: ", 1)[1])
+    assert command[:3] == ["granfab", "dem", "run"] and command[-1] == "--resume"
+    granfab(*command[1:])
+    assert run_digest(out) == run_digest(ref)
+    assert not checkpoint_path(out).exists()
+    again = granfab(*command[1:])
+    assert "already complete" in again.stdout
+
+
+def test_resume_of_a_complete_run_of_another_scene_is_refused(long_run, runs):
+    scene, _ = runs
+    _, long_ref = long_run
+    proc = granfab("dem", "run", scene, "-o", long_ref, "--resume", check=False)
+    assert proc.returncode == 2 and "another scene or seed" in proc.stderr

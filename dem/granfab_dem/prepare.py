@@ -7,7 +7,9 @@ isotropic stress servo to ``p0`` with the preparation friction ``mu_prep`` (0 gi
 random packings, a large friction looser ones), under a background drag, until the packing is
 quasi-static: ``|sigma_c - p0| < tol p0`` for xx and yy, kinetic/elastic energy below a ratio and
 the mean unbalanced force below a fraction of the mean contact force. :func:`relax` does the
-same at the loading friction without changing the target.
+same at the loading friction without changing the target. A relaxation that stops converging
+(:class:`StagnationWatch`) ends with an error naming the three measures well before
+``max_steps``.
 """
 
 from __future__ import annotations
@@ -31,6 +33,51 @@ class RelaxReport:
     kinetic_ratio: float
     unbalanced_force: float
     Z: float
+
+
+#: a measure has improved when it falls below this fraction of its best value so far
+IMPROVEMENT = 0.9
+#: the stagnation clock starts once |p - p0| / p0 is below this (the packing carries load)
+LOADED = 0.5
+
+
+class StagnationWatch:
+    """Tells a relaxation that no longer converges from one that is slow.
+
+    Fed the three convergence measures (relative pressure error, kinetic/elastic energy,
+    unbalanced force ratio) after every chunk, it remembers the step of the last *improvement*
+    (a measure below ``IMPROVEMENT`` times its value at its own last improvement, so a slow
+    steady decrease counts too). Before the
+    pressure error first falls below ``LOADED`` (a loose gas of disks being compressed, where
+    none of the measures means much) the clock does not run. :meth:`stalled` is True when no
+    measure has improved for ``window`` steps (``window`` 0: never). It only reads the measures,
+    so a run that converges is unchanged by it.
+    """
+
+    def __init__(self, window: int) -> None:
+        self.window = int(window)
+        self.best = [math.inf, math.inf, math.inf]  # lowest values seen (for the message)
+        self.level = [math.inf, math.inf, math.inf]  # the values of the last improvements
+        self.since: int | None = None
+        self.longest = 0  # the longest stretch without an improvement so far [steps]
+
+    def update(self, step: int, p_error: float, kinetic: float, unbalanced: float) -> None:
+        if self.since is None:
+            if not p_error < LOADED:
+                return
+            self.since = step
+        improved = False
+        for k, value in enumerate((p_error, kinetic, unbalanced)):
+            if value < IMPROVEMENT * self.level[k]:
+                improved = True
+                self.level[k] = value
+            self.best[k] = min(self.best[k], value)
+        if improved:
+            self.since = step
+        self.longest = max(self.longest, step - self.since)
+
+    def stalled(self, step: int) -> bool:
+        return self.window > 0 and self.since is not None and step - self.since >= self.window
 
 
 def draw_radii(particles, rng: np.random.Generator) -> np.ndarray:
@@ -127,13 +174,22 @@ def prepare_rate(scene, inertial_number: float) -> float:
 
 def relax(sim, target: float, *, tol: float, kinetic_ratio: float, unbalanced: float,
           rate_max: float, max_steps: int, chunk: int = 200, drag: float = 0.0,
-          progress=None, what: str = "relaxation") -> RelaxReport:
-    """Hold an isotropic stress ``target`` until quasi-static (module docstring)."""
+          progress=None, what: str = "relaxation", stagnation_steps: int = 0,
+          stop=None) -> RelaxReport:
+    """Hold an isotropic stress ``target`` until quasi-static (module docstring).
+
+    Raises UnstableError after ``max_steps``, or earlier when the measures stagnate for
+    ``stagnation_steps`` (:class:`StagnationWatch`); :class:`~granfab_dem.interrupts.Interrupted`
+    when ``stop`` (a :class:`~granfab_dem.interrupts.StopRequest`) has caught a signal.
+    """
     sim.set_program(isotropic_stress(target, what), rate_max)
     sim.set_drag(drag)
     start = sim.step_count
     ok_streak = 0
+    watch = StagnationWatch(stagnation_steps)
     while True:
+        if stop is not None:
+            stop.raise_if_requested(f"during the {what}, before the loading started")
         sim.advance(chunk, until=isotropic_stress(target).until)
         sim.update_servo_stiffness()  # denser than the engine's schedule: Z moves fast here
         st = sim.stress()
@@ -147,6 +203,17 @@ def relax(sim, target: float, *, tol: float, kinetic_ratio: float, unbalanced: f
             progress(sim.step_count - start, max_steps, f"{what}: p={0.5 * (st[0] + st[1]):.4g}")
         if ok_streak >= 2:
             break
+        p_error = abs(0.5 * (st[0] + st[1]) - target) / target
+        watch.update(sim.step_count - start, p_error, kr, uf)
+        if watch.stalled(sim.step_count - start):
+            raise UnstableError(
+                f"{what} stagnates: no improvement by 10 % in {watch.window} steps of the p "
+                f"error (now {p_error:.2e}, best {watch.best[0]:.2e}, needed {tol:.1e}), "
+                f"kinetic/elastic (now {kr:.2e}, best {watch.best[1]:.2e}, needed "
+                f"{kinetic_ratio:.1e}) or unbalanced force (now {uf:.2e}, best "
+                f"{watch.best[2]:.2e}, needed {unbalanced:.1e}); loosen the criteria, raise "
+                "prepare.background_damping, or raise prepare.stagnation_steps",
+                step=sim.step_count, method=what)
         if sim.step_count - start >= max_steps:
             raise UnstableError(
                 f"{what} did not reach a quasi-static state (p error "
@@ -160,7 +227,7 @@ def relax(sim, target: float, *, tol: float, kinetic_ratio: float, unbalanced: f
                        2.0 * cs.n / sim.n)
 
 
-def compress_and_relax(sim, scene, progress=None) -> RelaxReport:
+def compress_and_relax(sim, scene, progress=None, stop=None) -> RelaxReport:
     """Isotropic compression to p0 at the preparation friction, then relaxation (see module).
 
     Afterwards the strain, boundary work and dissipation counters start from zero, so a
@@ -172,6 +239,7 @@ def compress_and_relax(sim, scene, progress=None) -> RelaxReport:
     report = relax(sim, pr.pressure, tol=pr.pressure_tolerance, kinetic_ratio=pr.kinetic_ratio,
                    unbalanced=pr.unbalanced_force,
                    rate_max=prepare_rate(scene, pr.inertial_number), max_steps=pr.max_steps,
-                   drag=drag, progress=progress, what="preparation")
+                   drag=drag, progress=progress, what="preparation",
+                   stagnation_steps=pr.stagnation_steps, stop=stop)
     sim.reset_loading_counters()  # strain, work and dissipation count from the prepared state
     return report

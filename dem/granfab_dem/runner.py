@@ -169,15 +169,16 @@ class RunRecorder:
         sim.mark_output()
         self.index += 1
 
-    def maybe_checkpoint(self, loop=None, force: bool = False) -> None:
+    def maybe_checkpoint(self, loop=None, force: bool = False):
         """Checkpoint when due (scene ``output.checkpoint_every`` / ``checkpoint_seconds``).
 
         ``loop`` = (program index, next output point, steps left in the program) is where
-        :func:`run_programs` re-enters on resume; None after the last program.
+        :func:`run_programs` re-enters on resume; None after the last program. Returns the
+        sidecar written, or None.
         """
         out = self.scene.output
         if self.writer is None:
-            return
+            return None
         due = force
         steps = self.sim.step_count - self.last_ckpt_step
         seconds = time.monotonic() - self.last_ckpt_time
@@ -191,41 +192,46 @@ class RunRecorder:
             arrays.update({MICRO + k: v for k, v in micro_arrays.items()})
             attrs = dict(attrs, output_index=self.index, e0=self.e0, last=self.last,
                          micro=micro_attrs, loop=None if loop is None else list(loop))
-            self.writer.write_checkpoint(arrays, attrs)
+            side = self.writer.write_checkpoint(arrays, attrs)
             self.last_ckpt_step = self.sim.step_count
             self.last_ckpt_time = time.monotonic()
+            return side
+        return None
 
 
 def run_programs(sim, scene, programs, writer=None, progress=None, chunk: int = 20000,
-                 resume=None):
+                 resume=None, stop=None):
     """Run the programs from the current state, recording output points (module docstring).
 
     ``resume`` = ``(arrays, attrs)`` of a checkpoint (``RunWriter.resume``), with ``sim`` rebuilt
     by ``Simulation.from_checkpoint``: the run continues exactly where the checkpoint was taken
     (checkpoints are taken at the top of the stepping loop, so that point is re-enterable).
+    ``stop``: a :class:`granfab_dem.interrupts.StopRequest`; when it has caught a signal the
+    loop writes a checkpoint at its next re-entry point and raises
+    :class:`~granfab_dem.interrupts.Interrupted` (resumable with ``RunWriter.resume``).
     Returns the :class:`RunRecorder` (its ``last`` attribute holds the last series row).
     """
     rate = max((p.strain_rate_scale() for p in programs), default=0.0)
     rate_max = scene.engine.rate_cap * (rate if rate > 0 else loading_rate(scene))
     if resume is not None:
         return _run_loop(sim, scene, programs, RunRecorder(sim, scene, writer, resume=resume),
-                         rate_max, progress, chunk, resume[1]["loop"], resumed=True)
+                         rate_max, progress, chunk, resume[1]["loop"], resumed=True, stop=stop)
     if scene.loading.relax:
         sim.set_friction(scene.contact.mu)
         pr = scene.prepare
         relax(sim, scene.loading.lateral_stress, tol=pr.pressure_tolerance,
               kinetic_ratio=pr.kinetic_ratio, unbalanced=pr.unbalanced_force,
               rate_max=prepare_rate(scene, pr.inertial_number), max_steps=pr.max_steps,
-              what="relaxation before loading")
+              what="relaxation before loading", stagnation_steps=pr.stagnation_steps, stop=stop)
     sim.set_friction(scene.contact.mu)
     sim.reset_loading_counters()
     rec = RunRecorder(sim, scene, writer)
     rec.record()
     return _run_loop(sim, scene, programs, rec, rate_max, progress, chunk, [0, 0, None],
-                     resumed=False)
+                     resumed=False, stop=stop)
 
 
-def _run_loop(sim, scene, programs, rec, rate_max, progress, chunk, loop, resumed):
+def _run_loop(sim, scene, programs, rec, rate_max, progress, chunk, loop, resumed, stop=None):
     """The stepping loop of :func:`run_programs`, entered at ``loop`` = (program, k, steps left)
     (None: every program is done, only the final output and checkpoint remain). ``resumed``:
     the first program is already set in the restored state."""
@@ -247,6 +253,9 @@ def _run_loop(sim, scene, programs, rec, rate_max, progress, chunk, loop, resume
                              value=None, allowed="steps > 0", source=scene.source)
         event = False
         while True:
+            if stop is not None and stop.requested:
+                side = rec.maybe_checkpoint(loop=(index, k, steps_left), force=True)
+                stop.raise_if_requested(f"at step {sim.step_count} of {prog.name!r}", side)
             rec.maybe_checkpoint(loop=(index, k, steps_left))
             if comp >= 0:
                 nxt = points[k] if k < len(points) else math.inf
@@ -284,16 +293,18 @@ def _run_loop(sim, scene, programs, rec, rate_max, progress, chunk, loop, resume
 
 
 def run_scene(scene, out, *, programs=None, packing_file: str | None = None,
-              load_path: str | None = None, progress=None):
+              load_path: str | None = None, progress=None, stop=None):
     """A fresh run of ``scene`` into the run file ``out``; returns (simulation, recorder).
 
     The packing is placed and prepared (or read from ``packing_file``), then the scene's loading
     programs (or ``programs``) run. The run file's attributes (engine, dt, n_particles, the
     preparation's, and ``load_path`` when given) are the same whoever starts the run: ``granfab
     dem run``, the demo, an ensemble sample. A failure inside the loading leaves a valid run
-    file with status "unstable"; one in preparation leaves none.
+    file with status "unstable"; one in preparation leaves none. ``stop``: see
+    :func:`run_programs`.
     """
-    sim, info = initial_simulation(scene, packing_file=packing_file, progress=progress)
+    sim, info = initial_simulation(scene, packing_file=packing_file, progress=progress,
+                                   stop=stop)
     attrs = {"engine": "granfab_dem", "dt": sim.dt, "n_particles": sim.n}
     if load_path is not None:
         attrs["load_path"] = load_path
@@ -301,11 +312,56 @@ def run_scene(scene, out, *, programs=None, packing_file: str | None = None,
     if programs is None:
         programs = loading_programs(scene)
     with RunWriter(out, scene_text=scene.text, seed=scene.seed, attrs=attrs) as w:
-        rec = run_programs(sim, scene, programs, writer=w, progress=progress)
+        rec = run_programs(sim, scene, programs, writer=w, progress=progress, stop=stop)
     return sim, rec
 
 
-def initial_simulation(scene, packing_file: str | None = None, progress=None):
+def resume_scene(scene, out, *, programs=None, load_path: str = "", progress=None, stop=None):
+    """Continue the interrupted run ``out`` of ``scene`` from its checkpoint sidecar.
+
+    ``load_path`` must be the one the run was started with (InputError otherwise, the sidecar
+    kept). Returns (simulation, recorder) as :func:`run_scene`; the finished file is the one an
+    uninterrupted run writes, bit for bit.
+    """
+    from granfab_dem.simulation import Simulation
+
+    if programs is None:
+        programs = loading_programs(scene)
+    w = RunWriter.resume(out, scene_text=scene.text, seed=scene.seed)
+    before = w.attrs.get("load_path", "")
+    if before != (load_path or ""):
+        w.abandon()  # the sidecar stays for a resume with the right --path
+        raise InputError("give the same --path as the interrupted run", key="--path",
+                         value=load_path or None, allowed=repr(before))
+    arrays, attrs = w.resumed_checkpoint
+    with w:
+        sim = Simulation.from_checkpoint(scene, arrays, attrs)
+        rec = run_programs(sim, scene, programs, writer=w, progress=progress,
+                           resume=(arrays, attrs), stop=stop)
+    return sim, rec
+
+
+def complete_run(out, scene) -> bool:
+    """True if ``out`` is a complete run of this scene text and seed with no checkpoint left
+    to resume (``--resume`` then has nothing to do); InputError if it is complete but of
+    another scene or seed."""
+    from pathlib import Path
+
+    from granfab_dem.runfile import RunStatus, checkpoint_path, open_run
+
+    out = Path(out)
+    if not out.is_file() or checkpoint_path(out).exists():
+        return False
+    with open_run(out) as r:
+        if r.status is not RunStatus.COMPLETE:
+            return False
+        if r.scene_text != scene.text or r.seed != scene.seed:
+            raise InputError("is a complete run of another scene or seed", key="--out",
+                             value=str(out), allowed="the output of this scene and seed")
+    return True
+
+
+def initial_simulation(scene, packing_file: str | None = None, progress=None, stop=None):
     """The simulation a run starts from, and a dict describing how it was made.
 
     A packing file (``--packing`` or ``[packing] file``) is read with
@@ -339,7 +395,7 @@ def initial_simulation(scene, packing_file: str | None = None, progress=None):
     else:
         H, x, r = random_packing(scene, rng)
         sim = Simulation(scene, H, x, r, mu=scene.prepare.mu, rng=rng)
-    report = compress_and_relax(sim, scene, progress=progress)
+    report = compress_and_relax(sim, scene, progress=progress, stop=stop)
     info.update(prepared="compressed", preparation_steps=report.steps,
                 preparation_pressure=report.pressure, preparation_Z=report.Z,
                 preparation_kinetic_ratio=report.kinetic_ratio,

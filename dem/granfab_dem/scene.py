@@ -89,6 +89,9 @@ SPEC: dict[str, dict[str, Key]] = {
         "unbalanced_force": Key(float, 1e-3, "-", "relaxed when mean |net force| / mean contact "
                                 "force < this", 0.0, 1.0, lo_open=True),
         "max_steps": Key(int, 3_000_000, "-", "give up preparation after this many steps", 1),
+        "stagnation_steps": Key(int, 1_000_000, "-", "give up earlier when, with p within 50 % "
+                                "of p0, neither the p error, kinetic/elastic nor the unbalanced "
+                                "force has improved by 10 % for this many steps (0: never)", 0),
     },
     "loading": {
         "type": Key(("drained_biaxial", "isochoric_biaxial", "isotropic", "cyclic_axial",
@@ -182,6 +185,7 @@ class Prepare:
     kinetic_ratio: float
     unbalanced_force: float
     max_steps: int
+    stagnation_steps: int
 
 
 @dataclass(frozen=True)

@@ -55,19 +55,27 @@ def samples_folder(out: str | Path) -> Path:
 
 
 def run_sample(scene_text: str, source: str, base: str | None, seed: int,
-               run_file: str) -> tuple[str, str]:
+               run_file: str, resume: bool = False) -> tuple[str, str]:
     """Run one sample to ``run_file``; returns (run status, message).
 
     A top-level function of plain arguments, so a dask worker can run it. A numerical failure
-    ends this sample only: its run file stays valid with status "unstable".
+    ends this sample only: its run file stays valid with status "unstable". With ``resume`` a
+    sample interrupted after a checkpoint continues from it. SIGINT / SIGTERM in this process
+    write a checkpoint and raise :class:`granfab_dem.interrupts.Interrupted`.
     """
-    from granfab_dem.runner import run_scene
+    from granfab_dem.interrupts import StopRequest
+    from granfab_dem.runfile import checkpoint_path
+    from granfab_dem.runner import resume_scene, run_scene
     from granfab_dem.scene import parse_scene
 
     scene = parse_scene(scene_text, source=source, seed=seed,
                         base=Path(base) if base else None)
     try:
-        run_scene(scene, run_file)
+        with StopRequest() as stop:
+            if resume and checkpoint_path(run_file).exists():
+                resume_scene(scene, run_file, stop=stop)
+            else:
+                run_scene(scene, run_file, stop=stop)
     except UnstableError as exc:
         return "unstable", str(exc)
     return "complete", ""
@@ -196,7 +204,8 @@ def run_ensemble(scene_path: str | Path, samples: int, out: str | Path, *,
 
     Bad input (the scene, the number of samples, the output name) is an InputError before
     anything runs. With ``resume``, a sample whose run file is already a complete run of the
-    same scene text and seed is kept, not run again (an interrupted ensemble continues).
+    same scene text and seed is kept, not run again, and one interrupted after a checkpoint
+    continues from it (an interrupted ensemble continues).
     ``progress`` gets one line per finished sample.
     """
     from granfab_dem.scene import load_scene
@@ -214,8 +223,8 @@ def run_ensemble(scene_path: str | Path, samples: int, out: str | Path, *,
     run_files = [folder / f"sample_{s}.h5" for s in seeds]
     kept = [resume and _finished(f, scene.text, s) for s, f in zip(seeds, run_files, strict=True)]
     todo = [k for k in range(K) if not kept[k]]
-    tasks = [(scene.text, str(scene_path), str(scene_path.parent), seeds[k], str(run_files[k]))
-             for k in todo]
+    tasks = [(scene.text, str(scene_path), str(scene_path.parent), seeds[k], str(run_files[k]),
+              resume) for k in todo]
 
     def done(j: int, result: tuple[str, str]) -> None:
         k = todo[j]

@@ -13,6 +13,8 @@ import json
 import sys
 import time
 
+from granfab.cli.outputs import check_output, claim_output
+
 
 def register(sub) -> None:
     p = sub.add_parser("dem", help="the bundled 2D disk DEM")
@@ -44,7 +46,7 @@ def register(sub) -> None:
     except ImportError:
         show = None
     if show is not None and hasattr(show, "register_show"):
-        show.register_show(dsub)
+        show.register_show(dsub).set_defaults(func=run_show)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
 
@@ -78,6 +80,7 @@ def run_prepare(args) -> int:
     from granfab_dem.scene import load_scene
 
     scene = load_scene(args.scene, seed=args.seed)
+    claim_output(args.out, "packing", inputs=(args.scene, scene.packing.file))
     bar = _Progress(not args.no_progress)
     try:
         sim, info = initial_simulation(scene, progress=bar)
@@ -95,48 +98,72 @@ def run_prepare(args) -> int:
 
 
 def run_run(args) -> int:
-    from granfab_dem.runfile import RunWriter
+    from granfab_dem.interrupts import Interrupted, StopRequest
     from granfab_dem.runner import (
+        complete_run,
         loading_programs,
         loading_rate,
         programs_from_path_file,
-        run_programs,
+        resume_scene,
         run_scene,
     )
     from granfab_dem.scene import load_scene
 
     scene = load_scene(args.scene, seed=args.seed)
+    inputs = (args.scene, args.packing, args.path, scene.packing.file)
+    if args.resume:
+        check_output(args.out, "run", inputs=inputs)  # the interrupted run it continues
+        if complete_run(args.out, scene):
+            print(f"{args.out}: already complete, nothing to resume")
+            return 0
+    else:
+        claim_output(args.out, "run", inputs=inputs)
     if args.path:
         programs = programs_from_path_file(args.path, loading_rate(scene), scene)
     else:
         programs = loading_programs(scene)
     bar = _Progress(not args.no_progress)
     try:
-        if args.resume:
-            from granfab_dem.simulation import Simulation
-
-            w = RunWriter.resume(args.out, scene_text=scene.text, seed=scene.seed)
-            before = w.attrs.get("load_path", "")
-            if before != (args.path or ""):
-                from granfab_dem.errors import InputError
-
-                w.abandon()  # the sidecar stays for a resume with the right --path
-                raise InputError("give the same --path as the interrupted run", key="--path",
-                                 value=args.path, allowed=repr(before))
-            arrays, attrs = w.resumed_checkpoint
-            with w:
-                sim = Simulation.from_checkpoint(scene, arrays, attrs)
-                rec = run_programs(sim, scene, programs, writer=w, progress=bar,
-                                   resume=(arrays, attrs))
-        else:
-            sim, rec = run_scene(scene, args.out, programs=programs, packing_file=args.packing,
-                                 load_path=args.path or "", progress=bar)
+        with StopRequest() as stop:
+            if args.resume:
+                sim, rec = resume_scene(scene, args.out, programs=programs,
+                                        load_path=args.path or "", progress=bar, stop=stop)
+            else:
+                sim, rec = run_scene(scene, args.out, programs=programs,
+                                     packing_file=args.packing, load_path=args.path or "",
+                                     progress=bar, stop=stop)
+    except Interrupted as exc:
+        raise Interrupted(exc.where, exc.checkpoint, exc.signum,
+                          hint=_how_to_continue(args, exc.resumable)) from None
     finally:
         bar.close()
     last = rec.last
     print(f"{args.out}: {rec.index} outputs, {sim.step_count} steps, eps_xx = "
           f"{last['strain'][0]:.4g}, Z = {last['Z']:.3f}, a_c = {last['a_c']:.3f}")
     return 0
+
+
+def _how_to_continue(args, resumable: bool) -> str:
+    """The command that continues (or restarts) this ``dem run``, ready to paste."""
+    import shlex
+
+    words = ["granfab", "dem", "run", args.scene]
+    for flag, value in (("--packing", args.packing), ("--path", args.path),
+                        ("--seed", args.seed)):
+        if value is not None:
+            words += [flag, str(value)]
+    words += ["-o", args.out]
+    if resumable:
+        return "resume with: " + shlex.join([*words, "--resume"])
+    return "start again with: " + shlex.join(words)
+
+
+def run_show(args) -> int:
+    """``granfab dem show``: the engine's picture, its output checked like every command's."""
+    from granfab_dem.show import run_show as show
+
+    claim_output(args.out, "figure", inputs=(args.run,))
+    return show(args)
 
 
 def run_bench(args) -> int:

@@ -90,8 +90,9 @@ def _main(argv: list[str], debug: bool) -> int:
             traceback.print_exc()
         print(f"granfab: numerical failure: {exc}", file=sys.stderr)
         return 3
-    except KeyboardInterrupt:
-        print("granfab: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:  # a run's Interrupted says where and how to resume
+        print(f"granfab: interrupted: {exc}" if str(exc) else "granfab: interrupted",
+              file=sys.stderr)
         return 130
     except Exception as exc:  # anything else is a bug or an environment problem
         if debug:
