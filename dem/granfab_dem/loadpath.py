@@ -49,7 +49,6 @@ read it.
 from __future__ import annotations
 
 import csv
-import io
 import math
 from dataclasses import dataclass, field
 from enum import Enum
@@ -474,28 +473,36 @@ def from_series(
 
 
 def _read_csv(text: str, source: str, controls: dict[str, str] | None) -> LoadPath:
-    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
-    reader = csv.reader(io.StringIO("\n".join(lines)))
-    try:
-        header = [h.strip() for h in next(reader)]
-    except StopIteration:
-        raise _err("empty table", "header", "", "a header line and rows", source) from None
+    """A CSV table as a path; every error about a row names its line in the file (from 1)."""
+    numbered = [(n, ln) for n, ln in enumerate(text.splitlines(), start=1)
+                if ln.strip() and not ln.lstrip().startswith("#")]
+    if not numbered:
+        raise _err("empty table", "header", "", "a header line and rows", source)
+    header = [h.strip() for h in next(csv.reader([numbered[0][1]]))]
     allowed = [f"{q}_{c}" for q in ("strain", "stress") for c in COMPONENTS] + ["steps"]
     for h in header:
         if h not in allowed:
-            raise _err("unknown column", "header", h, ", ".join(allowed), source)
+            raise _err("unknown column", f"line {numbered[0][0]}", h, ", ".join(allowed),
+                       source)
     data = []
-    for n, row in enumerate(reader, start=2):
+    for n, line in numbered[1:]:
+        row = next(csv.reader([line]))
         if len(row) != len(header):
             raise _err("wrong number of columns", f"line {n}", row, f"{len(header)} values",
                        source)
         try:
-            data.append([float(v) for v in row])
+            values = [float(v) for v in row]
         except ValueError:
             raise _err("not a number", f"line {n}", row, "numbers", source) from None
+        if not all(np.isfinite(values)):
+            raise _err("must be finite", f"line {n}", row, "finite numbers", source)
+        if "steps" in header:
+            k = values[header.index("steps")]
+            if not (k >= 1 and k == int(k)):
+                raise _err("must be a whole number of steps", f"line {n}", row,
+                           "steps: an integer >= 1", source)
+        data.append(values)
     arr = np.array(data, dtype=float).reshape(-1, len(header))
-    if not np.all(np.isfinite(arr)):
-        raise _err("must be finite", "rows", "nan/inf", "finite numbers", source)
 
     def block(q: str) -> np.ndarray | None:
         cols = [f"{q}_{c}" for c in COMPONENTS]

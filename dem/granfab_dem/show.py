@@ -12,7 +12,9 @@
   ones drawn on the left; an outline adds the path counts, summed from the per-interval
   ``/hist/lost_dir`` and ``gained_dir`` rows (breaks and re-formations seen at output points).
 
-matplotlib is imported lazily with the Agg backend; the figure is written atomically.
+matplotlib is imported lazily with the Agg backend; the figure is written atomically. When a
+snapshot lies far from the strain asked for (more than a tenth of ``|B - A|``) the command warns
+on standard error and names the strains of the snapshots the run has.
 :func:`register_show` adds ``granfab dem show RUN.h5 --from A --to B -o FIG.png`` to the ``dem``
 subparsers (called by :mod:`granfab.cli.dem`).
 """
@@ -45,6 +47,23 @@ def nearest_outputs(strain_axial, candidates, a: float, b: float) -> tuple[int, 
                          value=(a, b), allowed="strains nearer two different snapshots: "
                          + ", ".join(f"{x:.3g}" for x in e))
     return (ka, kb) if ka < kb else (kb, ka)
+
+
+#: a snapshot farther than this fraction of |B - A| from the strain asked for is "distant"
+SNAP_TOLERANCE = 0.1
+
+
+def snap_warnings(asked: tuple[float, float], got: tuple[float, float], available) -> list[str]:
+    """A warning per end (``--from``, ``--to``) whose snapshot's axial strain is distant from
+    the one asked for (:data:`SNAP_TOLERANCE`), naming the strains of the snapshots there are."""
+    span = abs(asked[1] - asked[0])
+    listed = ", ".join(f"{x:.3g}" for x in available)
+    out = []
+    for flag, a, g in (("--from", asked[0], got[0]), ("--to", asked[1], got[1])):
+        if abs(g - a) > SNAP_TOLERANCE * span:
+            out.append(f"{flag} {a:g}: the nearest snapshot is at axial strain {g:.3g} "
+                       f"(snapshots at {listed})")
+    return out
 
 
 def _keys(snap) -> np.ndarray:
@@ -156,6 +175,9 @@ def show_run(run_path, a: float, b: float, out, *, dpi: int = 150) -> dict:
     with open_run(run_path) as run:
         strain = np.asarray(run.series("strain"))
         ka, kb = nearest_outputs(strain[:, 0], run.snapshot_indices, a, b)
+        snapped = snap_warnings((a, b), (strain[ka, 0], strain[kb, 0]) if a <= b
+                                else (strain[kb, 0], strain[ka, 0]),
+                                strain[sorted(run.snapshot_indices), 0])
         snap_a, snap_b = run.snapshot(ka), run.snapshot(kb)
         edges = np.asarray(run.hist("theta_edges"))
         has_events = {"lost_dir", "gained_dir"} <= set(run.hist_names)
@@ -217,7 +239,7 @@ def show_run(run_path, a: float, b: float, out, *, dpi: int = 150) -> dict:
         plt.close(fig)
     return {"from": ka, "to": kb, "n_lost": int(len(lost)), "n_gained": int(len(gained)),
             "lost_dir": lost_dir, "gained_dir": gained_dir, "lost_path": lost_path,
-            "gained_path": gained_path}
+            "gained_path": gained_path, "warnings": snapped}
 
 
 def register_show(dem_sub):
@@ -243,7 +265,11 @@ def register_show(dem_sub):
 
 def run_show(args) -> int:
     """Command-line action of ``granfab dem show``; returns the exit status."""
+    import sys
+
     info = show_run(args.run, args.strain_from, args.strain_to, args.out, dpi=args.dpi)
+    for text in info["warnings"]:
+        print(f"granfab dem show: warning: {text}", file=sys.stderr)
     summary = {"figure": str(args.out), "from_output": info["from"], "to_output": info["to"],
                "n_lost": info["n_lost"], "n_gained": info["n_gained"]}
     if args.json:

@@ -167,9 +167,15 @@ def run_work_precision(args) -> int:
         print(json.dumps(_finite({"figure": args.out, "tolerance": args.tolerance,
                                   "cheapest": pick, **wp.as_dict()})))
     else:
+        from granfab.cli.tables import cell, table
+
+        print(table(["method", "steps", "rtol", "seconds", "n_rhs", "n_rejected", "error",
+                     "stiff"],
+                    [[p["method"], p.get("steps"), p.get("rtol"), p["seconds"], p["n_rhs"],
+                      p["n_rejected"], p["error"], p["stiff"]] for p in wp.points]))
         for o in wp.omissions:
             print(f"omitted: {o['method']}: {o['reason']}")
-        print(f"cheapest within {args.tolerance:g}: {pick}")
+        print(f"cheapest within {args.tolerance:g}: {cell(pick) if pick else 'none'}")
         print(f"wrote {args.out}")
     return 0
 
@@ -214,9 +220,11 @@ def run_dem_resolution(args) -> int:
         print(json.dumps(_finite({"figure": args.out, "tolerance": args.tolerance,
                                   "cheapest": pick, "rows": rows})))
     else:
-        for r in rows:
-            print(f"{r['setting']}: {r['seconds']:.2f} s, {r['steps']} steps, "
-                  f"error {r['error']:.3g}{' (reference)' if r['reference'] else ''}")
-        print(f"cheapest within {args.tolerance:g}: {pick and pick['setting']}")
+        from granfab.cli.tables import cell, table
+
+        print(table(["setting", "seconds", "steps", "error", "reference"],
+                    [[cell(r["setting"]), r["seconds"], r["steps"], r["error"], r["reference"]]
+                     for r in rows]))
+        print(f"cheapest within {args.tolerance:g}: {cell(pick['setting']) if pick else 'none'}")
         print(f"wrote {args.out}")
     return 0

@@ -177,6 +177,7 @@ def run_bench(args) -> int:
     if args.json:
         print(json.dumps(result, allow_nan=False))
     else:
-        for k, v in result.items():
-            print(f"{k}: {v}")
+        from granfab.cli.tables import table
+
+        print(table(["quantity", "value"], [[k, v] for k, v in result.items()]))
     return 0

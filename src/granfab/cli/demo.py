@@ -184,13 +184,14 @@ def run(args) -> int:
     from granfab_dem.atomic import atomic_write_text
 
     from granfab.cli.compare import _finite
+    from granfab.cli.tables import cell
 
     atomic_write_text(out / "summary.json", json.dumps(_finite(summary), indent=2) + "\n")
     for label, m in metrics.items():
         dz = m["change_error"]["Z"].get("0.001")
         da = m["change_error"]["a_c"].get("0.001")
         _say(f"   {label}: error of dZ {dz:+.0%}, of da_c {da:+.0%} at eps_a = 1e-3"
-             if dz == dz and da == da else f"   {label}: path errors {m['path_error']}")
+             if dz == dz and da == da else f"   {label}: path errors {cell(m['path_error'])}")
     _say(f"done in {summary['seconds']:.0f} s; results in {out}/ (summary.json, compare.png, "
          "contacts.png, work_precision.png, card.toml, run.h5, drive_*.h5)")
     return 0

@@ -2,15 +2,17 @@
 
 Each subcommand family lives in its own module with a ``register(subparsers)`` function that
 adds its parser and sets ``func`` (a callable taking the parsed arguments and returning an exit
-status). Errors are turned into exit statuses here, once (DESIGN.md §5): 2 for bad input, 3 for a
+status). Errors are turned into exit statuses here, once: 2 for bad input, 3 for a
 numerical failure, 1 for anything else; one line on standard error, the traceback only with
-``--debug``.
+``--debug`` (accepted anywhere on the line). A reader that closes standard output early
+(``granfab laws | head -1``) ends the command quietly with status 0.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import signal
 import sys
 import threading
@@ -61,15 +63,32 @@ def _terminate(signum, frame):
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
+    argv = list(sys.argv[1:] if argv is None else argv)
+    # --debug is accepted anywhere on the line (before or after the subcommand)
     debug = "--debug" in argv
+    argv = [a for a in argv if a != "--debug"]
     on_main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _terminate) if on_main else None
     try:
-        return _main(argv, debug)
+        status = _main(argv, debug)
+        sys.stdout.flush()  # a closed pipe shows here, inside the handler below
+        return status
+    except BrokenPipeError:
+        # the reader stopped reading (granfab laws | head -1): not an error of granfab
+        _silence_stdout()
+        return 0
     finally:
         if on_main and previous is not None:
             signal.signal(signal.SIGTERM, previous)
+
+
+def _silence_stdout() -> None:
+    """Point standard output at /dev/null so the interpreter's last flush cannot fail."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, sys.stdout.fileno())
+    finally:
+        os.close(devnull)
 
 
 def _main(argv: list[str], debug: bool) -> int:
@@ -90,6 +109,8 @@ def _main(argv: list[str], debug: bool) -> int:
             traceback.print_exc()
         print(f"granfab: numerical failure: {exc}", file=sys.stderr)
         return 3
+    except BrokenPipeError:
+        raise  # handled by main: the reader closed standard output
     except KeyboardInterrupt as exc:  # a run's Interrupted says where and how to resume
         print(f"granfab: interrupted: {exc}" if str(exc) else "granfab: interrupted",
               file=sys.stderr)
