@@ -292,3 +292,41 @@ def test_resume_of_a_complete_run_of_another_scene_is_refused(long_run, runs):
     _, long_ref = long_run
     proc = granfab("dem", "run", scene, "-o", long_ref, "--resume", check=False)
     assert proc.returncode == 2 and "another scene or seed" in proc.stderr
+
+
+def test_interrupted_ensemble_sample_resumes_from_its_checkpoint(long_run, tmp_path):
+    """SIGINT in an ensemble sample checkpoints it; the named --resume command continues the
+    sample from there and it ends equal, series by series, to the uninterrupted run."""
+    import shlex
+
+    scene, ref = long_run
+    out = tmp_path / "ens.h5"
+    folder = tmp_path / "ens.samples"
+    proc = granfab("ensemble", scene, "--samples", "1", "-o", out, "--no-progress",
+                   stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 240
+        while not (folder.is_dir() and list(folder.glob(".sample_3.h5.*.tmp"))):
+            assert proc.poll() is None, proc.stderr.read().decode()[-3000:]
+            assert time.monotonic() < deadline, "the sample's loading never started"
+            time.sleep(0.005)
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    err = err.decode()
+    assert proc.returncode == 130, err[-3000:]
+    sample = folder / "sample_3.h5"
+    assert checkpoint_path(sample).exists() and not out.exists()
+    line = err.strip().splitlines()[-1]
+    command = shlex.split(line.split("resume with: ", 1)[1])
+    assert command[:2] == ["granfab", "ensemble"] and command[-1] == "--resume"
+    granfab(*command[1:])
+    assert not checkpoint_path(sample).exists()
+    with open_run(sample, require_complete=True) as a, open_run(ref) as b:
+        assert a.series_names == b.series_names
+        for name in a.series_names:
+            assert np.array_equal(a.series(name), b.series(name), equal_nan=True), name
