@@ -114,3 +114,13 @@ def test_kinds_are_read_from_the_files(files, tmp_path):
     assert check_output(tmp_path / "p.txt", "packing") is True
     with pytest.raises(Exception, match="not a packing"):
         check_output(tmp_path / "notes.txt", "packing")
+
+
+def test_demo_refuses_a_folder_whose_result_names_hold_other_files(files, capsys, tmp_path):
+    folder = tmp_path / "demo"
+    folder.mkdir()
+    shutil.copyfile(files["drive"], folder / "run.h5")  # a drive file where the run goes
+    _refused(capsys, ["demo", "--quick", "--no-progress", "--out", folder],
+             "is a drive file (granfab.drive/1); refusing to replace it with a run file",
+             folder / "run.h5")
+    assert sorted(p.name for p in folder.iterdir()) == ["run.h5"]

@@ -114,17 +114,26 @@ linear_step = 2.5e-4
 """
 
 
-def test_prepare_then_run_follows_the_one_shot_run(tmp_path):
-    """Not bit for bit (docs/dem.md says why), but the same trajectory to 1e-4 of its scale."""
+def test_prepare_then_run_follows_the_one_shot_run(tmp_path, capsys):
+    """Not bit for bit (docs/dem.md says why), but the same trajectory to 1e-4 of its scale;
+    with --json each step ends with one JSON line."""
+    import json
+
     from granfab_dem.runfile import open_run
 
     scene = tmp_path / "s.toml"
     scene.write_text(TWO_STEP_SCENE)
     one, two, pk = tmp_path / "one.h5", tmp_path / "two.h5", tmp_path / "pk.h5"
     assert main(["dem", "run", str(scene), "-o", str(one), "--no-progress"]) == 0
-    assert main(["dem", "prepare", str(scene), "-o", str(pk), "--no-progress"]) == 0
+    assert main(["dem", "prepare", str(scene), "-o", str(pk), "--no-progress", "--json"]) == 0
+    prepared = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert prepared["n"] == 40 and abs(prepared["p"] - 1e5) < 1e2 and prepared["steps"] > 0
     assert main(["dem", "run", str(scene), "--packing", str(pk), "-o", str(two),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--json"]) == 0
+    ran = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert ran["status"] == "complete" and ran["strain"][0] == pytest.approx(0.004, rel=1e-3)
+    assert main(["dem", "run", str(scene), "-o", str(two), "--resume", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["status"] == "already complete"
     with open_run(one) as a, open_run(two) as b:
         assert a.n_outputs == b.n_outputs
         for name in ("strain", "stress", "Z", "a_c"):

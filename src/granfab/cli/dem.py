@@ -25,6 +25,7 @@ def register(sub) -> None:
     pp.add_argument("-o", "--out", required=True, help="output packing (.h5, .txt or LAMMPS)")
     pp.add_argument("--seed", type=int, default=None)
     pp.add_argument("--no-progress", action="store_true")
+    pp.add_argument("--json", action="store_true", help="one-line JSON summary on stdout")
     pp.set_defaults(func=run_prepare)
     pr = dsub.add_parser("run", help="run a scene and write the run file")
     pr.add_argument("scene")
@@ -35,6 +36,7 @@ def register(sub) -> None:
     pr.add_argument("--no-progress", action="store_true")
     pr.add_argument("--resume", action="store_true",
                     help="continue an interrupted run from its checkpoint OUT.ckpt")
+    pr.add_argument("--json", action="store_true", help="one-line JSON summary on stdout")
     pr.set_defaults(func=run_run)
     pb = dsub.add_parser("bench", help="throughput benchmark (one JSON line)")
     pb.add_argument("--n", type=int, default=4000)
@@ -92,8 +94,14 @@ def run_prepare(args) -> int:
                   "attrs": {"prepared": 1, "seed": scene.seed,
                             **{k: v for k, v in info.items() if k != "prepared"}}}
     write_packing(args.out, sim.packing(), **kwargs)
-    print(f"{args.out}: {sim.n} disks, p = {info.get('preparation_pressure', float('nan')):.6g} "
-          f"Pa, Z = {info.get('preparation_Z', float('nan')):.3f}")
+    summary = {"out": str(args.out), "n": sim.n, "p": info.get("preparation_pressure"),
+               "Z": info.get("preparation_Z"), "steps": info.get("preparation_steps")}
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"{args.out}: {sim.n} disks, p = "
+              f"{info.get('preparation_pressure', float('nan')):.6g} Pa, Z = "
+              f"{info.get('preparation_Z', float('nan')):.3f}")
     return 0
 
 
@@ -114,7 +122,8 @@ def run_run(args) -> int:
     if args.resume:
         check_output(args.out, "run", inputs=inputs)  # the interrupted run it continues
         if complete_run(args.out, scene):
-            print(f"{args.out}: already complete, nothing to resume")
+            print(json.dumps({"out": str(args.out), "status": "already complete"}) if args.json
+                  else f"{args.out}: already complete, nothing to resume")
             return 0
     else:
         claim_output(args.out, "run", inputs=inputs)
@@ -138,8 +147,13 @@ def run_run(args) -> int:
     finally:
         bar.close()
     last = rec.last
-    print(f"{args.out}: {rec.index} outputs, {sim.step_count} steps, eps_xx = "
-          f"{last['strain'][0]:.4g}, Z = {last['Z']:.3f}, a_c = {last['a_c']:.3f}")
+    if args.json:
+        print(json.dumps({"out": str(args.out), "status": "complete", "outputs": rec.index,
+                          "steps": sim.step_count, "strain": [float(v) for v in last["strain"]],
+                          "Z": float(last["Z"]), "a_c": float(last["a_c"])}))
+    else:
+        print(f"{args.out}: {rec.index} outputs, {sim.step_count} steps, eps_xx = "
+              f"{last['strain'][0]:.4g}, Z = {last['Z']:.3f}, a_c = {last['a_c']:.3f}")
     return 0
 
 
