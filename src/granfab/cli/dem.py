@@ -3,8 +3,11 @@
 ``prepare SCENE -o PACKING.h5`` places and compresses a packing to the scene's p0 and writes it
 (``granfab.packing/1``, with the tangential history). ``run SCENE [--packing P] [--path PATH]
 -o RUN.h5`` runs the scene's loading program (or a load-path file) and writes the run file;
-a blow-up leaves a valid file (status "unstable") and exits 3. ``bench`` prints one JSON line
-of throughput figures. ``show`` is added by the microstatistics module if it is installed.
+a blow-up leaves a valid file (status "unstable") and exits 3; Ctrl-C or SIGTERM writes a
+checkpoint first and the message gives the ``--resume`` command (``--resume`` on a complete run
+says so and exits 0). ``bench`` prints one JSON line of throughput figures. ``show`` is added by
+the microstatistics module if it is installed. Every output is checked by
+:mod:`granfab.cli.outputs` before anything runs.
 """
 
 from __future__ import annotations
