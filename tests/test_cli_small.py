@@ -142,3 +142,29 @@ def test_prepare_then_run_follows_the_one_shot_run(tmp_path, capsys):
             assert np.max(np.abs(x - y)) <= 1e-4 * scale, name
         # the step and time counters start at the end of the preparation only in one shot
         assert a.series("step")[0] > 0 and b.series("step")[0] == 0
+
+
+def test_work_precision_prints_its_points_as_a_table(tmp_path, capsys, monkeypatch):
+    """The printing only (the measurement is tested in test_compare_work_precision.py)."""
+    from granfab.compare import work_precision as wp_module
+
+    measured = wp_module.WorkPrecision(
+        points=[{"method": "rk4", "steps": 4, "seconds": 0.0123, "n_rhs": 400, "n_rejected": 0,
+                 "error": 3.2e-6, "stiff": False},
+                {"method": "adaptive", "rtol": 1e-6, "seconds": 0.5, "n_rhs": 90,
+                 "n_rejected": 2, "error": 2e-7, "stiff": False}],
+        omissions=[{"method": "heun", "steps": 1, "reason": "step 3: blew up"}],
+        reference={"method": "reference at rtol 1e-10"})
+    monkeypatch.setattr(wp_module, "work_precision", lambda *a, **k: measured)
+    monkeypatch.setattr(wp_module, "plot_work_precision", lambda *a, **k: None)
+    path = ROOT / "models" / "paths" / "benchmark_drained_eta045.toml"
+    assert main(["chart", "work-precision", str(CARD), str(path), "-o",
+                 str(tmp_path / "wp.png")]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].split() == ["method", "steps", "rtol", "seconds", "n_rhs", "n_rejected",
+                              "error", "stiff"]
+    assert out[2].split() == ["rk4", "4", "-", "0.0123", "400", "0", "3.2e-06", "no"]
+    assert out[3].split()[:3] == ["adaptive", "-", "1e-06"]
+    assert "omitted: heun: step 3: blew up" in out
+    assert "cheapest within 0.0001: method=rk4, steps=4, seconds=0.0123" in out[-2]
+    assert not any("{" in ln for ln in out)
