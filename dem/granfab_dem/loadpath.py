@@ -498,9 +498,9 @@ def _read_csv(text: str, source: str, controls: dict[str, str] | None) -> LoadPa
             raise _err("must be finite", f"line {n}", row, "finite numbers", source)
         if "steps" in header:
             k = values[header.index("steps")]
-            if not (k >= 1 and k == int(k)):
+            if not (1 <= k <= 2**53 and k == int(k)):  # 2^53: exact as a float and an int64
                 raise _err("must be a whole number of steps", f"line {n}", row,
-                           "steps: an integer >= 1", source)
+                           "steps: an integer in [1, 2^53]", source)
         data.append(values)
     arr = np.array(data, dtype=float).reshape(-1, len(header))
 
