@@ -3,8 +3,11 @@
 ``prepare SCENE -o PACKING.h5`` places and compresses a packing to the scene's p0 and writes it
 (``granfab.packing/1``, with the tangential history). ``run SCENE [--packing P] [--path PATH]
 -o RUN.h5`` runs the scene's loading program (or a load-path file) and writes the run file;
-a blow-up leaves a valid file (status "unstable") and exits 3. ``bench`` prints one JSON line
-of throughput figures. ``show`` is added by the microstatistics module if it is installed.
+a blow-up leaves a valid file (status "unstable") and exits 3; Ctrl-C or SIGTERM writes a
+checkpoint first and the message gives the ``--resume`` command (``--resume`` on a complete run
+says so and exits 0). ``bench`` prints one JSON line of throughput figures. ``show`` is added by
+the microstatistics module if it is installed. Every output is checked by
+:mod:`granfab.cli.outputs` before anything runs.
 """
 
 from __future__ import annotations
@@ -12,6 +15,8 @@ from __future__ import annotations
 import json
 import sys
 import time
+
+from granfab.cli.outputs import check_output, claim_output
 
 
 def register(sub) -> None:
@@ -23,6 +28,7 @@ def register(sub) -> None:
     pp.add_argument("-o", "--out", required=True, help="output packing (.h5, .txt or LAMMPS)")
     pp.add_argument("--seed", type=int, default=None)
     pp.add_argument("--no-progress", action="store_true")
+    pp.add_argument("--json", action="store_true", help="one-line JSON summary on stdout")
     pp.set_defaults(func=run_prepare)
     pr = dsub.add_parser("run", help="run a scene and write the run file")
     pr.add_argument("scene")
@@ -33,6 +39,7 @@ def register(sub) -> None:
     pr.add_argument("--no-progress", action="store_true")
     pr.add_argument("--resume", action="store_true",
                     help="continue an interrupted run from its checkpoint OUT.ckpt")
+    pr.add_argument("--json", action="store_true", help="one-line JSON summary on stdout")
     pr.set_defaults(func=run_run)
     pb = dsub.add_parser("bench", help="throughput benchmark (one JSON line)")
     pb.add_argument("--n", type=int, default=4000)
@@ -44,7 +51,7 @@ def register(sub) -> None:
     except ImportError:
         show = None
     if show is not None and hasattr(show, "register_show"):
-        show.register_show(dsub)
+        show.register_show(dsub).set_defaults(func=run_show)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
 
@@ -78,6 +85,7 @@ def run_prepare(args) -> int:
     from granfab_dem.scene import load_scene
 
     scene = load_scene(args.scene, seed=args.seed)
+    claim_output(args.out, "packing", inputs=(args.scene, scene.packing.file))
     bar = _Progress(not args.no_progress)
     try:
         sim, info = initial_simulation(scene, progress=bar)
@@ -89,54 +97,90 @@ def run_prepare(args) -> int:
                   "attrs": {"prepared": 1, "seed": scene.seed,
                             **{k: v for k, v in info.items() if k != "prepared"}}}
     write_packing(args.out, sim.packing(), **kwargs)
-    print(f"{args.out}: {sim.n} disks, p = {info.get('preparation_pressure', float('nan')):.6g} "
-          f"Pa, Z = {info.get('preparation_Z', float('nan')):.3f}")
+    summary = {"out": str(args.out), "n": sim.n, "p": info.get("preparation_pressure"),
+               "Z": info.get("preparation_Z"), "steps": info.get("preparation_steps")}
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"{args.out}: {sim.n} disks, p = "
+              f"{info.get('preparation_pressure', float('nan')):.6g} Pa, Z = "
+              f"{info.get('preparation_Z', float('nan')):.3f}")
     return 0
 
 
 def run_run(args) -> int:
-    from granfab_dem.runfile import RunWriter
+    from granfab_dem.interrupts import Interrupted, StopRequest
     from granfab_dem.runner import (
+        complete_run,
         loading_programs,
         loading_rate,
         programs_from_path_file,
-        run_programs,
+        resume_scene,
         run_scene,
     )
     from granfab_dem.scene import load_scene
 
     scene = load_scene(args.scene, seed=args.seed)
+    inputs = (args.scene, args.packing, args.path, scene.packing.file)
+    if args.resume:
+        check_output(args.out, "run", inputs=inputs)  # the interrupted run it continues
+        if complete_run(args.out, scene):
+            print(json.dumps({"out": str(args.out), "status": "already complete"}) if args.json
+                  else f"{args.out}: already complete, nothing to resume")
+            return 0
+    else:
+        claim_output(args.out, "run", inputs=inputs)
     if args.path:
         programs = programs_from_path_file(args.path, loading_rate(scene), scene)
     else:
         programs = loading_programs(scene)
     bar = _Progress(not args.no_progress)
     try:
-        if args.resume:
-            from granfab_dem.simulation import Simulation
-
-            w = RunWriter.resume(args.out, scene_text=scene.text, seed=scene.seed)
-            before = w.attrs.get("load_path", "")
-            if before != (args.path or ""):
-                from granfab_dem.errors import InputError
-
-                w.abandon()  # the sidecar stays for a resume with the right --path
-                raise InputError("give the same --path as the interrupted run", key="--path",
-                                 value=args.path, allowed=repr(before))
-            arrays, attrs = w.resumed_checkpoint
-            with w:
-                sim = Simulation.from_checkpoint(scene, arrays, attrs)
-                rec = run_programs(sim, scene, programs, writer=w, progress=bar,
-                                   resume=(arrays, attrs))
-        else:
-            sim, rec = run_scene(scene, args.out, programs=programs, packing_file=args.packing,
-                                 load_path=args.path or "", progress=bar)
+        with StopRequest() as stop:
+            if args.resume:
+                sim, rec = resume_scene(scene, args.out, programs=programs,
+                                        load_path=args.path or "", progress=bar, stop=stop)
+            else:
+                sim, rec = run_scene(scene, args.out, programs=programs,
+                                     packing_file=args.packing, load_path=args.path or "",
+                                     progress=bar, stop=stop)
+    except Interrupted as exc:
+        raise Interrupted(exc.where, exc.checkpoint, exc.signum,
+                          hint=_how_to_continue(args, exc.resumable)) from None
     finally:
         bar.close()
     last = rec.last
-    print(f"{args.out}: {rec.index} outputs, {sim.step_count} steps, eps_xx = "
-          f"{last['strain'][0]:.4g}, Z = {last['Z']:.3f}, a_c = {last['a_c']:.3f}")
+    if args.json:
+        print(json.dumps({"out": str(args.out), "status": "complete", "outputs": rec.index,
+                          "steps": sim.step_count, "strain": [float(v) for v in last["strain"]],
+                          "Z": float(last["Z"]), "a_c": float(last["a_c"])}))
+    else:
+        print(f"{args.out}: {rec.index} outputs, {sim.step_count} steps, eps_xx = "
+              f"{last['strain'][0]:.4g}, Z = {last['Z']:.3f}, a_c = {last['a_c']:.3f}")
     return 0
+
+
+def _how_to_continue(args, resumable: bool) -> str:
+    """The command that continues (or restarts) this ``dem run``, ready to paste."""
+    import shlex
+
+    words = ["granfab", "dem", "run", args.scene]
+    for flag, value in (("--packing", args.packing), ("--path", args.path),
+                        ("--seed", args.seed)):
+        if value is not None:
+            words += [flag, str(value)]
+    words += ["-o", args.out]
+    if resumable:
+        return "resume with: " + shlex.join([*words, "--resume"])
+    return "start again with: " + shlex.join(words)
+
+
+def run_show(args) -> int:
+    """``granfab dem show``: the engine's picture, its output checked like every command's."""
+    from granfab_dem.show import run_show as show
+
+    claim_output(args.out, "figure", inputs=(args.run,))
+    return show(args)
 
 
 def run_bench(args) -> int:
@@ -150,6 +194,7 @@ def run_bench(args) -> int:
     if args.json:
         print(json.dumps(result, allow_nan=False))
     else:
-        for k, v in result.items():
-            print(f"{k}: {v}")
+        from granfab.cli.tables import table
+
+        print(table(["quantity", "value"], [[k, v] for k, v in result.items()]))
     return 0
