@@ -41,6 +41,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 FAMILY = ROOT / "dem" / "reference" / "family"
 STRAINS = (2.0e-4, 1.0e-3, 2.0e-3, 1.0e-2)
+GRID = np.logspace(-6, -2, 81)  # axial strains of the curves kept for the figures
 QUANTITIES = ("dZ", "da_c", "eta", "eps_v")
 NAME = re.compile(r"^(dense|loose|critical)_mu([0-9.]+)_(k1e\d)_s(\d+)$")
 
@@ -58,18 +59,22 @@ def _at(eps: np.ndarray, values: np.ndarray, target: float, reached: float) -> f
     return float(values[int(np.argmin(np.abs(eps - target)))])
 
 
-def dem_values(run) -> dict:
+def dem_values(run, grid: np.ndarray) -> tuple[dict, dict]:
+    """(the DEM's values at STRAINS, its curves on ``grid``)."""
     s = run.series
     e = s["strain"] - s["strain"][0]
     ea = e[:, 0]
     top = float(ea.max())
     out = {"dZ": s["Z"] - s["Z"][0], "da_c": s["a_c"] - s["a_c"][0], "eta": s["q"] / s["p"],
            "eps_v": e[:, 0] + e[:, 1]}
-    return {q: [_at(ea, out[q], t, top) for t in STRAINS] for q in QUANTITIES}
+    curves = {q: np.where(grid <= top * (1 + 1e-9), np.interp(grid, ea, out[q]), np.nan)
+              for q in QUANTITIES}
+    return {q: [_at(ea, out[q], t, top) for t in STRAINS] for q in QUANTITIES}, curves
 
 
-def drive_values(card, run_file: str) -> tuple[dict, str]:
-    """(values at STRAINS, message) of a card driven along a run's own control."""
+def drive_values(card, run_file: str, grid: np.ndarray) -> tuple[dict, str, dict]:
+    """(values at STRAINS, message, curves on the axial strains ``grid``) of a card driven along
+    a run's own control (NaN beyond where a drive stopped)."""
     from granfab.driver import drive
 
     res = drive(card, run_file, check=False)
@@ -79,7 +84,11 @@ def drive_values(card, run_file: str) -> tuple[dict, str]:
     out = {"dZ": d["Z"] - d["Z"][0], "da_c": d["a_c"] - d["a_c"][0], "eta": d["eta"],
            "eps_v": (res.y[:, 0] - res.y[0, 0]) + (res.y[:, 1] - res.y[0, 1])}
     msg = "" if res.success else str(res.message)
-    return {q: [_at(ea, out[q], t, reached) for t in STRAINS] for q in QUANTITIES}, msg
+    order = np.argsort(ea)
+    curves = {q: np.where(grid <= reached * (1 + 1e-9),
+                          np.interp(grid, ea[order], out[q][order]), np.nan) for q in QUANTITIES}
+    return ({q: [_at(ea, out[q], t, reached) for t in STRAINS] for q in QUANTITIES}, msg,
+            curves)
 
 
 def score(errors: dict, bnd: dict) -> float:
@@ -125,6 +134,11 @@ def main() -> None:
     ap.add_argument("--no-baselines", action="store_true", help="only loss_gain_cs")
     ap.add_argument("--max-nfev", type=int, default=60, help="least-squares evaluations a fit")
     ap.add_argument("--cards", default=None, help="keep the held-out cards in this folder")
+    ap.add_argument("--curves", default=None, help="write every curve to this .npz file")
+    ap.add_argument("--outside", nargs="*", help="run files outside the family: driven with the "
+                    "--start card as it is (no fit)")
+    ap.add_argument("--start", default=str(ROOT / "models" / "cards" / "disks_family.toml"),
+                    help="card whose fitted parameters start each fit (if it exists)")
     args = ap.parse_args()
 
     from granfab_models.cs_calibration import card_toml, fit_family
@@ -136,27 +150,44 @@ def main() -> None:
     for f in runs:
         by_scene[scene_of(f)].append(f)
     held = [s for s in sorted(by_scene) if not s.startswith("critical")]
-    if args.scenes:
+    if args.scenes is not None:
         unknown = sorted(set(args.scenes) - set(held))
         if unknown:
             sys.exit(f"model_validation: unknown scene(s) {unknown}; the family has {held}")
         held = args.scenes
+    start = None
+    if Path(args.start).is_file():
+        from granfab.config import load_card
+
+        start = dict(load_card(args.start).parameters)
     card_dir = Path(args.cards or tempfile.mkdtemp(prefix="granfab_validation_"))
     card_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
     lg2_cache: dict = {}
     scenes = []
-    for name in held:
-        test = by_scene[name]
-        train = [runs[f] for f in runs if f not in test]
+    all_curves: dict = {}
+    tasks = [(name, by_scene[name], None) for name in held]
+    for f in args.outside or ():
+        r = read_run(f)
+        runs[Path(f)] = r
+        tasks.append((f"outside:{r.name}", [Path(f)], Path(args.start)))
+    for name, test, given_card in tasks:
+        train = [runs[f] for f in runs if f not in test and scene_of(f)]
         t_fit = time.time()
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            fc = fit_family(train, max_nfev=args.max_nfev)
-        card_path = card_dir / f"without_{name}.toml"
-        card_path.write_text(card_toml(fc, f"loss_gain_cs without {name}"))
+        fit_warnings: list = []
+        if given_card is None:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                fc = fit_family(train, max_nfev=args.max_nfev, start=start)
+            card_path = card_dir / f"without_{name}.toml"
+            card_path.write_text(card_toml(fc, f"loss_gain_cs without {name}"))
+            fit_warnings = fc.warnings
+        else:
+            card_path = given_card
         t_fit = time.time() - t_fit
-        dem = [dem_values(runs[f]) for f in test]
+        dem_all = [dem_values(runs[f], GRID) for f in test]
+        dem = [d[0] for d in dem_all]
+        curves = {f"dem_{q}": np.array([d[1][q] for d in dem_all]) for q in QUANTITIES}
         dem_mean = {q: np.nanmean([d[q] for d in dem], axis=0).tolist() for q in QUANTITIES}
         dem_se = {q: (np.nanstd([d[q] for d in dem], axis=0, ddof=1) / np.sqrt(len(dem))
                       ).tolist() if len(dem) > 1 else [float("nan")] * len(STRAINS)
@@ -165,8 +196,9 @@ def main() -> None:
         laws = {"loss_gain_cs": lambda f, c=card_path: str(c)}
         if not args.no_baselines:
             mu = runs[test[0]].mu
-            train_same_mu = [f for f in runs if f not in test and runs[f].mu == mu
-                             and runs[f].kind != "critical"]
+            near = min({r.mu for r in train}, key=lambda m: abs(m - mu))
+            train_same_mu = [f for f in runs if f not in test and scene_of(f)
+                             and runs[f].mu == near and runs[f].kind != "critical"]
             laws["loss_gain_2nd"] = lambda f, t=train_same_mu: second_order_card(
                 str(t[0]), runs[f], lg2_cache)
             laws["frozen"] = lambda f: frozen_card(runs[f])
@@ -174,10 +206,14 @@ def main() -> None:
         for law, make in laws.items():
             vals, msgs = [], []
             tl = time.time()
+            model_curves = []
             for f in test:
-                v, msg = drive_values(make(f), str(f))
+                v, msg, c = drive_values(make(f), str(f), GRID)
                 vals.append(v)
                 msgs.append(msg)
+                model_curves.append(c)
+            for q in QUANTITIES:
+                curves[f"{law}_{q}"] = np.array([c[q] for c in model_curves])
             costs[law] = (time.time() - tl) / len(test)
             mean = {q: np.mean([v[q] for v in vals], axis=0) for q in QUANTITIES}
             errors[law] = {q: (mean[q] - np.asarray(dem_mean[q])).tolist() for q in QUANTITIES}
@@ -193,8 +229,12 @@ def main() -> None:
                        "dem_mean": dem_mean, "dem_se": dem_se, "bounds": bnd,
                        "messages": messages, "fit_seconds": round(t_fit, 1),
                        "drive_seconds": {k: round(v, 3) for k, v in costs.items()},
-                       "fit_warnings": fc.warnings})
+                       "fit_warnings": fit_warnings})
+        all_curves[name] = curves
         print(f"{name}: ok={ok}", file=sys.stderr, flush=True)
+    if args.curves:
+        np.savez_compressed(args.curves, grid=GRID, **{f"{n}/{k}": v for n, c in
+                                                      all_curves.items() for k, v in c.items()})
     line = {"benchmark": "model_validation", "law": "loss_gain_cs", "strains": list(STRAINS),
             "quantities": list(QUANTITIES), "n_runs": len(runs), "scenes": scenes,
             "n_ok": sum(s["ok"] for s in scenes), "n_scenes": len(scenes),

@@ -47,8 +47,8 @@ from granfab_models.loss_gain_cs import LossGainCSLaw
 TABLE_COLUMNS = ("M", "phi_cs", "Z_cs", "a_cs", "omega_n")
 FITTED = ("h0", "a_h", "m_h", "k_h", "n_b", "n_p", "n_d", "n_dl", "A_d", "P0", "chi_g",
           "beta", "a_beta", "beta_a")
-FIT_BOUNDS = {"h0": (1e-3, 1e3), "a_h": (-1.0, 1.0), "m_h": (0.3, 4.0), "k_h": (0.3, 4.0),
-              "n_b": (0.0, 200.0), "n_p": (0.0, 200.0), "n_d": (0.0, 300.0), "n_dl": (0.0, 100.0),
+FIT_BOUNDS = {"h0": (1e-3, 1e3), "a_h": (-1.0, 1.0), "m_h": (0.3, 4.0), "k_h": (0.05, 4.0),
+              "n_b": (0.0, 200.0), "n_p": (0.0, 200.0), "n_d": (0.0, 1000.0), "n_dl": (0.0, 100.0),
               "A_d": (0.01, 20.0), "P0": (0.0, 3.0), "chi_g": (0.0, 30.0),
               "beta": (0.0, 1e4), "a_beta": (-1.0, 1.5), "beta_a": (0.0, 1e4)}
 
@@ -238,10 +238,10 @@ def fit_family(runs: list[FamilyRun], fitted=FITTED, start: dict | None = None,
         raise InputError("the runs hold no critical-state run", key="runs",
                          value=[r.name for r in runs],
                          allowed="at least one run to >= 1.5e-2 of axial strain")
-    guess = {"h0": 3.0, "a_h": 0.0, "m_h": 1.0, "k_h": 1.0, "n_b": 45.0, "n_p": 0.5,
-             "n_d": 60.0, "n_dl": 1.0, "A_d": 6.0, "P0": 0.45, "chi_g": 0.12, "beta": 1500.0,
-             "a_beta": 1.0, "beta_a": 70.0}
-    guess.update(start or {})
+    guess = {"h0": 5.0, "a_h": 0.0, "m_h": 1.0, "k_h": 0.2, "n_b": 46.0, "n_p": 5.0,
+             "n_d": 300.0, "n_dl": 15.0, "A_d": 2.2, "P0": 0.5, "chi_g": 0.01, "beta": 1100.0,
+             "a_beta": 1.0, "beta_a": 73.0}
+    guess.update({k: v for k, v in (start or {}).items() if k in guess})
     drained = [r for r in runs if r.kind != "critical"]
     names = list(fitted)
     if len({r.kappa for r in drained}) < 2:
