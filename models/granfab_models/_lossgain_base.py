@@ -195,6 +195,29 @@ class LossGainFamily(EvolutionLaw):
         return {"p": p, "q": q, "eta": eta, "Z": Z, "a_c": a_c, "theta_c": theta_c,
                 "omega_n": w, "a_n": a_n, "a_t": a_t, "f0": f0}
 
+    def range_limit(self, params: np.ndarray, y: np.ndarray, near: float = 0.05) -> str:
+        """The law's range, T(theta) = p + 2 n.s^n.n > 0 in every direction with contacts (the
+        normal forces carry the minor stress), when the state ``y`` is at its end (the smallest
+        T(theta)/p below ``near``), else "". Past it the contacts of the minor direction would
+        carry tension: a card meets it where its stiffness lets eta grow beyond what it
+        supports (a linear ``direct`` stiffness never softens)."""
+        y = np.asarray(y, dtype=float)
+        params = np.asarray(params, dtype=float)
+        _, a_c, theta_c = self.fabric(y)
+        p = 0.5 * (y[3] + y[4])
+        d = 0.5 * (y[3] - y[4])
+        eta = math.hypot(d, y[5]) / p if p > 0 else math.nan
+        dn, sxyn, _ = core.normal_deviator(params, p, d, y[5], float(a_c * np.cos(2 * theta_c)),
+                                           float(a_c * np.sin(2 * theta_c)))
+        t_min = 1.0 - 2.0 * math.hypot(dn, sxyn) / p if p > 0 else math.nan
+        if not t_min < near:
+            return ""
+        bound = (f"eta < 1/(2 omega_n) = {0.5 / self.unpack_parameters(params)['omega_n']:.4g}"
+                 if self.closure is Closure.OMEGA_N else "T(theta) > 0 in every direction")
+        return (f"the path reached the law's limit {bound} (the minor direction's normal force "
+                f"vanishes): eta = {eta:.4g}, min T(theta)/p = {t_min:.3g} where the drive "
+                f"stopped; the rest of the path lies outside this card's range")
+
     def explain(self, status: int, params: np.ndarray, y: np.ndarray, deps: np.ndarray) -> str:
         """Name the law, the quantity and its value for a non-zero status."""
         base = super().explain(status, params, y, deps)
@@ -206,18 +229,26 @@ class LossGainFamily(EvolutionLaw):
         p = 0.5 * (y[3] + y[4])
         eta = math.hypot(0.5 * (y[3] - y[4]), y[5]) / p if p > 0 else math.nan
         if status == LawStatus.NORMAL_FORCE_NOT_POSITIVE:
+            limit = self.range_limit(params, y)
             closure = (f"omega_n = {pr['omega_n']:.4g}" if self.closure is Closure.OMEGA_N else
                        f"closure {self.closure.name.lower()}, omega_n = "
                        f"{float(self.derived(params, y)['omega_n']):.4g}")
             return (f"{base}: T(theta) ~ p + 2 n.s^n.n <= 0 in a direction that still has "
                     f"contacts at eta = {eta:.6g} ({closure}; the normal forces can no "
-                    f"longer carry the minor stress: sliding must take over)")
+                    f"longer carry the minor stress: sliding must take over)"
+                    + (f"; {limit}" if limit else ""))
+        if status == LawStatus.NEGATIVE_CONTACT_DENSITY:
+            limit = self.range_limit(params, y)
+            return (f"{base}: a direction's contact count went below zero inside the step"
+                    + (f"; its loss rate z P0 <-d ln T(theta)>_+ is singular as T(theta) -> 0 "
+                       f"(the exact count reaches zero with T), so a stage overshot: {limit}"
+                       if limit else ""))
         if status == LawStatus.NEGATIVE_COORDINATION:
             return f"{base}: Z = {float(Z):.6g}"
         if status == LawStatus.ANISOTROPY_OUT_OF_RANGE:
             a_n = float(np.abs(self.derived(params, y)["a_n"]))
-            return (f"{base}: a_c = {float(a_c):.6g}, a_n = {a_n:.6g} (the second-order forms "
-                    f"need |a_c| < 1 and |a_n| < 1)")
+            return (f"{base}: a_c = {float(a_c):.6g}, a_n = {a_n:.6g}: the path reached the "
+                    f"law's limit (the second-order forms need |a_c| < 1 and |a_n| < 1)")
         if status == LawStatus.INVALID_STATE:
             return f"{base}: mean stress p = {p:.6g} (must be > 0)"
         if status == LawStatus.INCREMENT_BEYOND_PDF_VALIDITY:

@@ -45,9 +45,12 @@ def load_card(card: str | Path | DriveCard) -> DriveCard:
 
 
 def bind(law: Any, params: dict | np.ndarray | None = None,
-         initial: dict | np.ndarray | None = None) -> DriveCard:
-    """A :class:`DriveCard` from a law (name, class or instance), parameters and initial state."""
-    law = get_law(law)
+         initial: dict | np.ndarray | None = None,
+         law_options: dict[str, Any] | None = None) -> DriveCard:
+    """A :class:`DriveCard` from a law (name, class or instance), parameters and initial state;
+    ``law_options`` are the law's structural options (``pdf``, ``bins`` ...) for a name or a
+    class, as in a card's ``[options]``."""
+    law = get_law(law, **(law_options or {}))
     if isinstance(params, np.ndarray):
         p = np.asarray(params, float)
     else:

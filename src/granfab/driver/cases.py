@@ -28,9 +28,15 @@ from granfab.laws import get_law
 SCHEMA = "granfab.case/1"
 
 
+def control_dict(ctl: np.ndarray) -> dict[str, Any]:
+    """A failed step's packed control (``N_CTL``: E, S, row rates, stress rates, mode) by name."""
+    ctl = np.asarray(ctl, float)
+    return {"E": ctl[0:9].reshape(3, 3).tolist(), "S": ctl[9:18].reshape(3, 3).tolist(),
+            "R": ctl[18:21].tolist(), "stress_rate": ctl[21:24].tolist(), "mode": int(ctl[24])}
+
+
 def write_case(file: str | Path, card: DriveCard, lp: LoadPath, integ, result) -> Path:
     """Write the failed step of ``result`` to ``file``."""
-    ctl = np.asarray(result.failed_control, float)
     law = card.law
     params = np.asarray(result.params, float)
     if params.ndim == 2:
@@ -44,13 +50,7 @@ def write_case(file: str | Path, card: DriveCard, lp: LoadPath, integ, result) -
         "params": params.tolist(),
         "state_names": list(law.state_names),
         "state": np.asarray(result.failed_state, float).tolist(),
-        "control": {
-            "E": ctl[0:9].reshape(3, 3).tolist(),
-            "S": ctl[9:18].reshape(3, 3).tolist(),
-            "R": ctl[18:21].tolist(),
-            "stress_rate": ctl[21:24].tolist(),
-            "mode": int(ctl[24]),
-        },
+        "control": control_dict(result.failed_control),
         "integrator": {"name": integ.name,
                        **{f.name: getattr(integ, f.name) for f in dataclasses.fields(integ)}},
         "step": result.failed_step,
@@ -87,6 +87,11 @@ def read_case(file: str | Path) -> dict[str, Any]:
                          value=data.get("schema") if isinstance(data, dict) else None,
                          allowed=SCHEMA, source=source)
     return data
+
+
+def step_path(control: dict[str, Any], state: Any, step: int, name: str) -> LoadPath:
+    """The one-step path that reruns a failed step from ``state`` (its start)."""
+    return case_path({"control": control, "state": list(state), "step": step, "path": name})
 
 
 def case_path(data: dict[str, Any]) -> LoadPath:

@@ -1,10 +1,17 @@
 """The reference integrator: scipy ``solve_ivp`` (Radau or LSODA) at tight tolerance.
 
 It follows the same path as the compiled schemes (same control rows, same compiled controlled
-rate :func:`granfab.driver._kernels.controlled_rate`), one segment at a time, over the
-pseudo-time ``t`` in [0, n] (n = the segment's steps), with output at every whole step and the
-stop events located by scipy's event finder. It is slow (a Python call per rate) and only
-meant as the yardstick of convergence tests and work-precision charts.
+rate :func:`granfab.driver._kernels.controlled_rate`, same compiled stop quantity
+:func:`granfab.driver._kernels.quantity`), one segment at a time, over the pseudo-time ``t`` in
+[0, n] (n = the segment's steps), with output at every whole step and the stop events located by
+scipy's event finder. It is slow (a Python call per rate) and only meant as the yardstick of
+convergence tests and work-precision charts.
+
+A rate the law cannot give (a trial state outside its range, e.g. a Radau stage past a stop
+event or a Newton iterate with a negative density) is returned as NaN: scipy's implicit
+methods then reject the step and halve it, as the compiled schemes cut back a failed attempt.
+The drive fails only when scipy gives up (its step underflows) or the accepted state leaves the
+law's bounds.
 """
 
 from __future__ import annotations
@@ -21,12 +28,22 @@ from granfab.driver.result import COUNTER_NAMES, DriveResult, DriveStatus
 from granfab.driver.run import error_floors, state_bounds
 
 
-def _quantity(code: int, y: np.ndarray) -> float:
-    if code >= 0:
-        return float(y[code])
-    p = 0.5 * (y[3] + y[4])
-    q = float(np.hypot(0.5 * (y[3] - y[4]), y[5]))
-    return {-1: p, -2: q}.get(code, q / p if p else np.inf)
+def _control_vector(X: np.ndarray, mode: int) -> np.ndarray:
+    """A segment's step control in the case-file layout (N_CTL: E, S, Rr, gs, mode), the same
+    as the compiled ``record_failure`` writes."""
+    ctl = np.zeros(kn.N_CTL)
+    ctl[0:9] = X[kn.X_E:kn.X_E + 3].ravel()
+    ctl[9:18] = X[kn.X_S:kn.X_S + 3].ravel()
+    ctl[18:21] = X[kn.X_RR]
+    ctl[21:24] = X[kn.X_GS]
+    ctl[24] = mode
+    return ctl
+
+
+def _accepted_rows(sol, n: int) -> np.ndarray:
+    """The (n, k) states scipy reached at the requested output times (it returns a list, not
+    an array, when it reached none of them)."""
+    return sol.y if isinstance(sol.y, np.ndarray) and sol.y.size else np.zeros((n, 0))
 
 
 def drive_reference(card, lp, integ, steps) -> DriveResult:
@@ -44,6 +61,8 @@ def drive_reference(card, lp, integ, steps) -> DriveResult:
     t_start = time.perf_counter()
     nlu = njev = 0
     gstep = 0
+    qbuf = np.zeros(kn.N_OUTPUTS_MAX)
+    failed_ctl = None
     for s, seg in enumerate(lp.segments):
         E, S, R = seg.linear_form(y[0:3], y[3:6])
         nst = int(packed.seg_steps[s])
@@ -65,16 +84,18 @@ def drive_reference(card, lp, integ, steps) -> DriveResult:
         def fun(t, yy, X=X, mode=mode, W=W, aux=aux, out=out, bad=bad):
             st = mod.controlled_rate(card.params, np.ascontiguousarray(yy), X, mode, out, W, aux,
                                      cnt, opt, finfo)
-            if st != kn.OK and not bad:
-                bad["status"] = st
-            return out.copy() if st == kn.OK else np.zeros_like(out)
+            if st == kn.OK:
+                return out.copy()
+            bad["status"] = st  # the latest refusal, named if scipy gives up
+            return np.full_like(out, np.nan)
 
         events = []
         for ev in seg.stop:
             code = int(packed.stop_code[s, lp.segments[s].stop.index(ev)])
 
             def g(t, yy, code=code, ev=ev):
-                return ev.direction * (_quantity(code, yy) - ev.value)
+                value = mod.quantity(code, np.ascontiguousarray(yy), card.params, qbuf)
+                return ev.direction * (value - ev.value)
 
             g.terminal, g.direction = True, 1
             events.append(g)
@@ -88,17 +109,28 @@ def drive_reference(card, lp, integ, steps) -> DriveResult:
         cnt[kn.C_RHS] += sol.nfev
         nlu += getattr(sol, "nlu", 0)
         njev += getattr(sol, "njev", 0)
-        if bad or sol.status < 0:
+        accepted = _accepted_rows(sol, law.n_state)
+        if sol.status < 0:
+            # keep the rows scipy did accept, fail at the first step it could not finish
+            for k in range(accepted.shape[1]):
+                rows.append(accepted[:, k].copy())
+                segs.append(s)
+                nfev.append(0)
+            gstep += accepted.shape[1]
+            y = rows[-1].copy()
             status = DriveStatus(bad.get("status", kn.NON_FINITE))
+            cause = (law.explain(int(aux[kn.A_LAW_STATUS]), card.params, y, np.zeros(3))
+                     if status is DriveStatus.LAW_FAILURE else status.name.lower())
             message = (f"step {gstep} (segment {s + 1} {seg.name!r}): scipy {integ.method}: "
-                       f"{sol.message}; controlled rate status {status.name.lower()}")
+                       f"{sol.message}; the controlled rate's last refusal: {cause}")
             failed = y.copy()
+            failed_ctl = _control_vector(X, mode)
             break
-        for k in range(sol.y.shape[1]):
-            rows.append(sol.y[:, k].copy())
+        for k in range(accepted.shape[1]):
+            rows.append(accepted[:, k].copy())
             segs.append(s)
             nfev.append(0)
-        gstep += sol.y.shape[1]
+        gstep += accepted.shape[1]
         stopped = bool(events) and any(len(te) for te in sol.t_events)
         if stopped:
             yev = next(ye[0] for ye in sol.y_events if len(ye))
@@ -111,6 +143,7 @@ def drive_reference(card, lp, integ, steps) -> DriveResult:
             status = DriveStatus.OUT_OF_BOUNDS
             message = f"segment {s + 1} {seg.name!r}: the state left its bounds"
             failed = y.copy()
+            failed_ctl = _control_vector(X, mode)
             break
         if stopped and seg.on_stop == "end":
             break
@@ -125,4 +158,5 @@ def drive_reference(card, lp, integ, steps) -> DriveResult:
     if failed is not None:
         res.failed_step = gstep
         res.failed_state = failed
+        res.failed_control = failed_ctl
     return res

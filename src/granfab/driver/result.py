@@ -50,7 +50,9 @@ class DriveResult:
             end only, when ``record="final"``).
         segment, n_steps, n_rhs, err_est: per row (K,) or (P, K): the segment index, the
             substeps and rate evaluations spent on the row, the largest accepted error estimate.
-        status: :class:`DriveStatus` (one point) or (P,) int array; ``message``: one line.
+        status: :class:`DriveStatus` (one point) or (P,) int array (``statuses``, ``failed``:
+            the same as Enums and a bool mask); ``message``: one line. A sweep's failed points
+            hold NaN from their failure on, and ``final`` is NaN for them.
         counters: totals (dict of int, or of (P,) arrays).
         failed_step, failed_state: the path step that failed and the state before it.
         stiff, advice: whether an explicit scheme ran stiff, and which method to use instead.
@@ -79,14 +81,38 @@ class DriveResult:
 
     @property
     def success(self) -> bool:
+        """True when every point followed the path to its end (or to its stop event)."""
         return bool(np.all(np.asarray(self.status) == 0))
 
     @property
+    def failed(self) -> bool | np.ndarray:
+        """Which points failed: a bool for one point, a (P,) bool mask for a sweep (their rows
+        are NaN from the failure on)."""
+        bad = np.asarray(self.status) != 0
+        return bool(bad) if bad.ndim == 0 else bad
+
+    @property
+    def statuses(self) -> list[DriveStatus]:
+        """Every point's :class:`DriveStatus` (one entry for one point)."""
+        return [DriveStatus(int(v)) for v in np.atleast_1d(np.asarray(self.status))]
+
+    def write(self, path, card_text: str = "", path_text: str = ""):
+        """Write this result as a drive file (``granfab.drive/1``, atomically); returns its
+        path. ``card_text`` and ``path_text`` are stored as the ``model_card`` and ``path``
+        attributes (default: the path's own text)."""
+        from granfab.io import write_drive
+
+        return write_drive(path, self, card_text=card_text, path_text=path_text)
+
+    @property
     def final(self) -> np.ndarray:
-        """The final state, (n_state,) or (P, n_state) (each point's own last row)."""
+        """The final state, (n_state,) or (P, n_state) (each point's own last row; NaN for a
+        point that failed)."""
         rows = self.extra.get("n_rows")
         if self.y.ndim == 3 and rows is not None:
-            return self.y[np.arange(len(rows)), np.asarray(rows) - 1]
+            end = self.y[np.arange(len(rows)), np.asarray(rows) - 1]
+            end[np.asarray(self.status) != 0] = np.nan  # a failed point has no end state
+            return end
         return self.y[..., -1, :]
 
     def series(self) -> dict[str, np.ndarray]:

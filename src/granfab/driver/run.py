@@ -53,6 +53,15 @@ def error_floors(law, y0: np.ndarray) -> np.ndarray:
 
 
 def _cause(status: int, law, params, y, info, finfo, integ: Integrator, lo, hi) -> str:
+    """Why a drive failed, and where the law's range ends if ``y`` (the state the failed step
+    reached) is at that end."""
+    cause = _failure_cause(status, law, params, y, info, finfo, integ, lo, hi)
+    limit = law.range_limit(params, y)
+    return f"{cause}; {limit}" if limit and limit not in cause else cause
+
+
+def _failure_cause(status: int, law, params, y, info, finfo, integ: Integrator, lo,
+                   hi) -> str:
     st = DriveStatus(status)
     idx = int(info[kn.I_INDEX])
     if st is DriveStatus.LAW_FAILURE:
@@ -178,14 +187,17 @@ def _points_arrays(card: DriveCard, points: Any) -> tuple[np.ndarray, np.ndarray
     return Pm, Y
 
 
-def _resolve(law_or_card, params, initial) -> DriveCard:
+def _resolve(law_or_card, params, initial, law_options=None) -> DriveCard:
+    is_card = (isinstance(law_or_card, DriveCard) or hasattr(law_or_card, "__fspath__")
+               or (isinstance(law_or_card, str) and law_or_card.endswith(".toml")))
+    if is_card and law_options:
+        raise InputError("law options come from the card's [options] table", key="law_options",
+                         value=sorted(law_options), allowed="law_options with a law name or class")
     if isinstance(law_or_card, DriveCard):
         return law_or_card
-    if isinstance(law_or_card, str) and law_or_card.endswith(".toml"):
+    if is_card:
         return load_card(law_or_card)
-    if hasattr(law_or_card, "__fspath__"):
-        return load_card(law_or_card)
-    return bind(law_or_card, params, initial)
+    return bind(law_or_card, params, initial, law_options)
 
 
 def drive(
@@ -199,8 +211,9 @@ def drive(
     initial: dict | np.ndarray | None = None,
     steps: int | None = None,
     record: str | None = None,
-    check: bool = True,
+    check: bool | None = None,
     case_file: str | None = None,
+    law_options: dict[str, Any] | None = None,
     **options: Any,
 ) -> DriveResult:
     """Follow ``path`` with a law and return the states along it.
@@ -218,10 +231,16 @@ def drive(
         steps: overrides the number of steps of every segment.
         record: ``"all"`` (a row per step; default for one point) or ``"final"`` (start and end
             only; default for many points, memory O(P x n_state)).
-        check: raise :class:`UnstableError` (with ``.result``) when the drive fails.
+        check: raise :class:`UnstableError` (with ``.result``) when the drive fails; default
+            True for one point, False for a sweep (like ``solve_ivp``, a sweep returns every
+            point's status: ``result.status``, ``result.failed``, failed rows NaN).
         case_file: where to write a replayable case file when a step fails.
+        law_options: the law's structural options (``pdf``, ``closure``, ``bins`` ...) when
+            ``law_or_card`` names a law or is a law class.
     """
-    card = _resolve(law_or_card, params, initial)
+    card = _resolve(law_or_card, params, initial, law_options)
+    if check is None:
+        check = points is None
     lp = resolve_path(path)
     integ = get_integrator(integrator, rtol=rtol, **options)
     record = record or ("all" if points is None else "final")
@@ -263,7 +282,29 @@ def _stiff_advice(integ: Integrator, counters: dict) -> tuple[bool, str]:
     return False, ""
 
 
-def _drive_single(card, lp, integ, steps, record_all, rows=None) -> DriveResult:
+def state_reached(card: DriveCard, integ: Integrator, result: DriveResult, parts: int = 64,
+                  levels: int = 3) -> np.ndarray:
+    """The last state the failed step of ``result`` reached: the step followed again from its
+    start in ``parts`` equal parts up to the part that fails, and that part again, ``levels``
+    deep (a step refined to 1/parts**levels). A law's explanation names the limit there, not
+    at the step's start (a stiff card may cross its range within one step)."""
+    from granfab.driver.cases import control_dict, step_path
+
+    near = np.asarray(result.failed_state, float)
+    for _ in range(levels):
+        lp = step_path(control_dict(result.failed_control), result.failed_state,
+                       int(result.failed_step or 0), result.path.name)
+        start = DriveCard(card.law, card.params, np.asarray(result.failed_state, float))
+        again = _drive_single(start, lp, integ, parts, True, refollow=False)
+        near = again.y[-1]
+        if again.success or again.failed_state is None:
+            break
+        result = again
+    return near
+
+
+def _drive_single(card, lp, integ, steps, record_all, rows=None,
+                  refollow=True) -> DriveResult:
     law = card.law
     mod = kernels_for(law)
     n = law.n_state
@@ -288,7 +329,7 @@ def _drive_single(card, lp, integ, steps, record_all, rows=None) -> DriveResult:
                                fail_y, fail_ctl)
     run_s = time.perf_counter() - t0
     if st == kn.BUFFER_FULL:
-        return _drive_single(card, lp, integ, steps, record_all, rows=2 * K)
+        return _drive_single(card, lp, integ, steps, record_all, rows=2 * K, refollow=refollow)
     counters = {name: int(cnt[i]) for i, name in COUNTER_NAMES.items()}
     stiff, advice = _stiff_advice(integ, counters)
     res = DriveResult(law, card.params, integ, lp, out_y[:nrow], out_seg[:nrow],
@@ -299,13 +340,23 @@ def _drive_single(card, lp, integ, steps, record_all, rows=None) -> DriveResult:
         res.failed_step = int(info[kn.I_STEP])
         res.failed_state = fail_y.copy()
         res.failed_control = fail_ctl.copy()
-        cause = _cause(st, law, card.params, fail_y, info, finfo, integ, lo, hi)
+        near = state_reached(card, integ, res) if refollow else fail_y
+        cause = _cause(st, law, card.params, near, info, finfo, integ, lo, hi)
         if stiff:
             cause += f"; {advice}"
         res.message = _failure_message(res, res.failed_step, int(info[kn.I_SEGMENT]), cause)
     else:
         res.message = "the path was followed to its end" + (f"; {advice}" if stiff else "")
     return res
+
+
+def _blank_after_failure(y: np.ndarray, status: np.ndarray, nrows: np.ndarray) -> None:
+    """NaN in every row that holds no state: a failed point's rows from its failure on (with
+    two rows, its end row: the point has no end state), every point's unused rows."""
+    K = y.shape[1]
+    for k in range(y.shape[0]):
+        first = int(nrows[k]) if K > 2 else (1 if status[k] != kn.OK else 2)
+        y[k, first:] = np.nan
 
 
 def _drive_many(card, lp, integ, steps, record_all, points, rows=None) -> DriveResult:
@@ -344,6 +395,7 @@ def _drive_many(card, lp, integ, steps, record_all, points, rows=None) -> DriveR
                       out_sub[:, :kmax], out_rhs[:, :kmax], out_err[:, :kmax], status, "",
                       counters, stiff=stiff, advice=advice, compile_seconds=compile_s,
                       run_seconds=run_s, extra={"n_rows": nrows})
+    _blank_after_failure(res.y, status, nrows)
     bad = np.flatnonzero(status != kn.OK)
     if len(bad):
         k = int(bad[0])
@@ -351,7 +403,8 @@ def _drive_many(card, lp, integ, steps, record_all, points, rows=None) -> DriveR
         res.failed_state = fail_y[k].copy()
         res.failed_control = fail_ctl[k].copy()
         res.extra["failed_point"] = k
-        cause = _cause(int(status[k]), law, Pm[k], fail_y[k], info[k], finfo[k], integ, lo, hi)
+        near = state_reached(DriveCard(law, Pm[k], Y[k]), integ, res)
+        cause = _cause(int(status[k]), law, Pm[k], near, info[k], finfo[k], integ, lo, hi)
         res.message = (f"{len(bad)} of {P} points failed; first, point {k}: "
                        + _failure_message(res, res.failed_step, int(info[k, kn.I_SEGMENT]),
                                           cause))

@@ -275,6 +275,11 @@ class EvolutionLaw(ABC):
             )
         return out[name]
 
+    def range_limit(self, params: np.ndarray, y: np.ndarray) -> str:
+        """One line naming the end of the law's range when the state ``y`` is at it (the driver
+        adds it to a failure's message), else "". The base law declares no range."""
+        return ""
+
     def explain(
         self, status: int, params: np.ndarray, y: np.ndarray, deps: np.ndarray
     ) -> str:
