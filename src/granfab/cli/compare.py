@@ -119,7 +119,7 @@ def run_compare(args) -> int:
     with open_run(args.run) as run:
         dem = {k: np.asarray(run.series(k)) for k in ("strain", "stress", "Z", "a_c")}
     dem["strain"] = dem["strain"] - dem["strain"][0]
-    models, metrics = {}, {}
+    models, metrics, stopped = {}, {}, {}
     for file in args.drives:
         d = read_drive(file)
         label = f"{d.law} ({Path(file).stem})"
@@ -128,13 +128,21 @@ def run_compare(args) -> int:
             "change_error": change_errors(dem, d.series, CHECK_STRAINS),
             "path_error": path_errors(dem, d.series),
         }
-    plot_model_vs_dem(dem, models, args.out, title=Path(args.run).name)
+        if int(d.attrs.get("status", 0)) != 0:  # the drive stopped before the path's end
+            stopped[label] = str(d.attrs.get("message", ""))
+            metrics[label]["stopped"] = {
+                "message": stopped[label],
+                "axial_strain": float(np.asarray(d.series["strain"])[-1, 0])}
+    plot_model_vs_dem(dem, models, args.out, title=Path(args.run).name, stopped=stopped)
     if args.json:
         print(json.dumps(_finite({"figure": args.out, "metrics": metrics})))
     else:
         for label, m in metrics.items():
             print(f"{label}: path error (rms of the change / max DEM change) " + ", ".join(
                 f"{k} {v:.3g}" for k, v in m["path_error"].items()))
+            if "stopped" in m:
+                print(f"{label}: stopped early at axial strain "
+                      f"{m['stopped']['axial_strain']:.3g}: {m['stopped']['message']}")
         print(f"wrote {args.out}")
     return 0
 

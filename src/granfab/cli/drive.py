@@ -1,7 +1,9 @@
 """``granfab drive CARD PATH -o DRIVE.h5``: follow a load path with a model card.
 
-PATH is a path TOML, a CSV table or a DEM run file (then its measured path is followed: axial
-strain imposed, lateral stress imposed as measured). On a numerical failure the drive file is
+PATH is a path TOML, a CSV table or a DEM run file; a run's path is followed with ``--control
+run`` (default: the run's own control, measured axial strain imposed and the lateral stress held,
+as the DEM did) or ``--control measured`` (every measured strain and stress imposed, as
+calibration drives the law). On a numerical failure the drive file is
 still written up to the failed step, a replayable case file ``DRIVE.case.json`` is written
 beside it, and the exit status is 3. ``--replay CASE`` reruns the failed step of a case file.
 With ``--json`` the last line of standard output is one JSON object.
@@ -27,6 +29,9 @@ def register(sub) -> None:
     p.add_argument("--steps", type=int, default=None, help="steps per segment (overrides)")
     p.add_argument("--dense", action="store_true",
                    help="adaptive: substeps may span path steps (rows from the dense output)")
+    p.add_argument("--control", choices=("run", "measured"), default=None,
+                   help="for a DEM run file as PATH: run (default; axial strain imposed, lateral "
+                        "stress held) or measured (all measured strains and stresses imposed)")
     p.add_argument("--json", action="store_true", help="one-line JSON summary last on stdout")
     p.add_argument("--replay", metavar="CASE", help="rerun the failed step of a case file")
     p.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
@@ -84,14 +89,18 @@ def run(args) -> int:
         raise InputError("needs an output file", key="-o", value=None, allowed="-o DRIVE.h5")
     from granfab.driver import drive
     from granfab.driver.card import load_card
-    from granfab.driver.paths import resolve_path
+    from granfab.driver.paths import is_hdf5, resolve_path
     from granfab.io import write_drive
 
     if args.steps is not None and args.steps < 1:
         raise InputError("must be a whole number of steps", key="--steps", value=args.steps,
                          allowed="an integer >= 1")
     card = load_card(args.card)
-    path = resolve_path(args.path)
+    is_run = is_hdf5(Path(args.path))
+    if args.control is not None and not is_run:
+        raise InputError("only for a DEM run file as PATH", key="--control", value=args.control,
+                         allowed="a run file (.h5), or no --control")
+    path = resolve_path(args.path, control=(args.control or "run") if is_run else None)
     out = Path(args.out)
     case = out.with_name(out.name + ".case.json")
     _say(args, f"{card.law.name} along {path.name!r} with {args.integrator} (compiling on "

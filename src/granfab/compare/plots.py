@@ -49,8 +49,14 @@ def plot_model_vs_dem(
     x: str = "axial_strain",
     title: str | None = None,
     log_x: bool = False,
+    stopped: Mapping[str, str] | None = None,
 ) -> Path:
-    """One panel per quantity against ``x``; the DEM curve (if any) as points, each model a line."""
+    """One panel per quantity against ``x``; the DEM curve (if any) as points, each model a line.
+
+    ``stopped`` maps a model's label to why its drive stopped before the path's end: its curve
+    ends in a cross, the legend says "stopped early" and the reasons are noted under the axes.
+    """
+    stopped = dict(stopped or {})
     plt = _pyplot()
     fig, axes = plt.subplots(1, len(quantities), figsize=(4.2 * len(quantities), 3.6))
     axes = np.atleast_1d(axes)
@@ -61,7 +67,11 @@ def plot_model_vs_dem(
         for label, series in models.items():
             s = derived_series(series)
             if name in s:
-                ax.plot(s[x], s[name], "-", lw=1.8, label=label)
+                early = label in stopped
+                (line,) = ax.plot(s[x], s[name], "-", lw=1.8,
+                                  label=f"{label}, stopped early (x)" if early else label)
+                if early and len(s[x]):
+                    ax.plot(s[x][-1], s[name][-1], "x", ms=9, mew=2, color=line.get_color())
         ax.set_xlabel(quantity(x).axis_label)
         ax.set_ylabel(quantity(name).axis_label)
         if log_x:
@@ -69,4 +79,19 @@ def plot_model_vs_dem(
         ax.grid(alpha=0.3)
         ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 3))
     axes[0].legend(frameon=False, fontsize=8)
+    if stopped:
+        fig.text(0.01, -0.02, "\n".join(stopped_notes(models, stopped, x)), fontsize=7,
+                 va="top", family="monospace")
     return finish_figure(fig, out, title)
+
+
+def stopped_notes(models: Mapping[str, Mapping[str, np.ndarray]], stopped: Mapping[str, str],
+                  x: str = "axial_strain", width: int = 150) -> list[str]:
+    """One line per drive that stopped early: where (its last ``x``) and why (its message)."""
+    lines = []
+    for label, reason in stopped.items():
+        s = derived_series(models[label]) if label in models else {}
+        where = f" at {x} = {float(s[x][-1]):.3g}" if x in s and len(s[x]) else ""
+        text = f"x {label}: stopped{where}: {reason}"
+        lines.append(text if len(text) <= width else text[:width - 3] + "...")
+    return lines

@@ -127,23 +127,42 @@ PRESETS = {
 }
 
 
+RUN_CONTROLS = ("run", "measured")
+
+
 def path_from_run(file: str | Path, controls: dict[str, str] | str | None = None,
                   steps_per_row: int = 1, every: int = 1) -> LoadPath:
-    """The measured path of a DEM run file: by default axial strain imposed and the lateral
-    stress imposed as measured (``controls`` as in :func:`granfab_dem.loadpath.from_series`)."""
+    """The measured path of a DEM run file.
+
+    ``controls``: ``"run"``, the run's own control (the measured axial strain imposed, the
+    lateral stress held at its value at the start and the shear strain as measured: what the
+    DEM's servo did); ``"measured"``, every measured strain *and* stress imposed (the law's
+    ``stress_given`` mode, as calibration drives it); None or a mapping, as in
+    :func:`granfab_dem.loadpath.from_series` (default: the lateral stress imposed as measured,
+    with its fluctuations).
+    """
     from granfab_dem.runfile import open_run
 
+    if isinstance(controls, str) and controls not in RUN_CONTROLS:
+        raise InputError("unknown control of a run's path", key="control", value=controls,
+                         allowed=", ".join(RUN_CONTROLS))
     with open_run(file) as run:
         eps = np.asarray(run.series("strain"), float)[::every]
         sig = np.asarray(run.series("stress"), float)[::every]
     # the driver measures strain from the start of the path
     eps = eps - eps[0]
-    path = from_series(eps, sig, controls, steps_per_row, name=f"measured: {Path(file).name}",
+    label = "measured"
+    if controls == "run":
+        sig = sig.copy()
+        sig[:, 1] = sig[0, 1]
+        controls, label = None, "run control"
+    path = from_series(eps, sig, controls, steps_per_row, name=f"{label}: {Path(file).name}",
                        source=str(file))
     return path
 
 
-def _is_hdf5(p: Path) -> bool:
+def is_hdf5(p: Path) -> bool:
+    """Whether ``p`` starts with the HDF5 signature (a run file is read as a path by it)."""
     try:
         with open(p, "rb") as fh:
             return fh.read(8) == b"\x89HDF\r\n\x1a\n"
@@ -151,8 +170,9 @@ def _is_hdf5(p: Path) -> bool:
         return False
 
 
-def resolve_path(path: Any) -> LoadPath:
-    """A LoadPath from an object or a file (TOML, CSV, or HDF5 run file by signature)."""
+def resolve_path(path: Any, control: str | None = None) -> LoadPath:
+    """A LoadPath from an object or a file (TOML, CSV, or HDF5 run file by signature; for a run
+    file ``control`` is passed to :func:`path_from_run`)."""
     if isinstance(path, LoadPath):
         return path
     if isinstance(path, str | Path):
@@ -160,8 +180,8 @@ def resolve_path(path: Any) -> LoadPath:
         if not p.exists():
             raise InputError("no such load path file", key="path", value=str(p),
                              allowed="a path TOML, a CSV table or a DEM run file")
-        if _is_hdf5(p):
-            return path_from_run(p)
+        if is_hdf5(p):
+            return path_from_run(p, controls=control)
         return load_path(p)
     raise InputError("not a load path", key="path", value=type(path).__name__,
                      allowed="a LoadPath, or a TOML / CSV / run file")
