@@ -3,8 +3,9 @@
 * ``calibrate RUN.h5 [--law NAME] -o CARD.toml``: a model card from a DEM run.
 * ``compare RUN.h5 DRIVE.h5 [DRIVE2.h5 ...] -o FIG.png [--json]``: model against DEM, with the
   errors of the changes of Z, a_c and eta at a few strains.
-* ``chart work-precision CARD.toml PATH -o FIG.png [--json] [--tolerance T]``: cost against
-  error for each integrator, the failures listed, and the cheapest setting meeting ``T``.
+* ``chart work-precision CARD.toml PATH -o FIG.png [--json] [--tolerance T] [--until STRAIN]``:
+  cost against error for each integrator, the failures listed, and the cheapest setting
+  meeting ``T``; ``--until`` cuts the path short at an axial strain.
 * ``chart dem-resolution SCENE -o FIG.png [--safety ...] [--inertial ...] [--n ...]``: the same
   for the DEM (time-step safety, inertial number, particle count) against the finest setting.
 With ``--json`` the last line of standard output is one JSON object.
@@ -49,6 +50,8 @@ def register(sub) -> None:
     w.add_argument("--tolerance", type=float, default=1e-4,
                    help="report the cheapest setting with an end error below this (1e-4)")
     w.add_argument("--repeats", type=int, default=3, help="timed repeats per setting (3)")
+    w.add_argument("--until", type=float, default=None, metavar="STRAIN",
+                   help="cut the path short where the axial strain reaches STRAIN")
     w.add_argument("--json", action="store_true", help="one-line JSON summary last on stdout")
     w.set_defaults(func=run_work_precision)
     d = chart.add_parser("dem-resolution",
@@ -151,7 +154,7 @@ def run_work_precision(args) -> int:
     from granfab.compare.work_precision import cheapest, plot_work_precision, work_precision
     from granfab.config import load_card
     from granfab.driver.card import bind
-    from granfab.driver.paths import resolve_path
+    from granfab.driver.paths import resolve_path, until_axial_strain
 
     _out_folder_exists(args.out)
     if not (args.tolerance > 0 and math.isfinite(args.tolerance)):
@@ -159,7 +162,10 @@ def run_work_precision(args) -> int:
                          allowed="> 0")
     mc = load_card(args.card)
     law, params, y0 = mc.build()
-    wp = work_precision(bind(law, params, y0), resolve_path(args.path), repeats=args.repeats)
+    path = resolve_path(args.path)
+    if args.until is not None:
+        path = until_axial_strain(path, args.until)
+    wp = work_precision(bind(law, params, y0), path, repeats=args.repeats)
     plot_work_precision(wp, args.out, title=f"{mc.law} on {Path(args.path).name}")
     pick = cheapest(wp, args.tolerance)
     if args.json:

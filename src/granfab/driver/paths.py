@@ -7,6 +7,8 @@ conventions of DESIGN Â§3 (x axial, compression positive, tensor shear). The pâ€
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from pathlib import Path
 from typing import Any
 
@@ -159,6 +161,27 @@ def path_from_run(file: str | Path, controls: dict[str, str] | str | None = None
     path = from_series(eps, sig, controls, steps_per_row, name=f"{label}: {Path(file).name}",
                        source=str(file))
     return path
+
+
+def until_axial_strain(path: LoadPath, strain: float) -> LoadPath:
+    """``path`` cut short where the axial strain ``strain_xx`` (from the path's start) first
+    reaches ``strain``: a stop event that ends the path, added to every segment. A segment's own
+    stop events then end the path too, so a path that goes on after them is refused."""
+    if isinstance(strain, bool) or not (isinstance(strain, int | float) and math.isfinite(strain)
+                                        and strain != 0.0):
+        raise InputError("must be a finite non-zero axial strain", key="until", value=strain,
+                         allowed="e.g. 2e-4 (compression positive)")
+    for k, seg in enumerate(path.segments):
+        if seg.stop and seg.on_stop != "end":
+            raise InputError("a path that goes on after a stop event cannot be cut short",
+                             key=f"segment[{k + 1}] ({seg.name}).on_stop", value=seg.on_stop,
+                             allowed="paths without on_stop = 'next' stop events",
+                             source=path.source)
+    event = StopEvent("strain_xx", 1 if strain > 0 else -1, float(strain))
+    segments = tuple(dataclasses.replace(seg, stop=(*seg.stop, event), on_stop="end")
+                     for seg in path.segments)
+    return dataclasses.replace(path, name=f"{path.name} (until strain_xx = {strain:g})",
+                               segments=segments)
 
 
 def is_hdf5(p: Path) -> bool:
