@@ -3,8 +3,9 @@
 * ``calibrate RUN.h5 [--law NAME] -o CARD.toml``: a model card from a DEM run.
 * ``compare RUN.h5 DRIVE.h5 [DRIVE2.h5 ...] -o FIG.png [--json]``: model against DEM, with the
   errors of the changes of Z, a_c and eta at a few strains.
-* ``chart work-precision CARD.toml PATH -o FIG.png [--json] [--tolerance T]``: cost against
-  error for each integrator, the failures listed, and the cheapest setting meeting ``T``.
+* ``chart work-precision CARD.toml PATH -o FIG.png [--json] [--tolerance T] [--until STRAIN]``:
+  cost against error for each integrator, the failures listed, and the cheapest setting
+  meeting ``T``; ``--until`` cuts the path short at an axial strain.
 * ``chart dem-resolution SCENE -o FIG.png [--safety ...] [--inertial ...] [--n ...]``: the same
   for the DEM (time-step safety, inertial number, particle count) against the finest setting.
 With ``--json`` the last line of standard output is one JSON object.
@@ -50,6 +51,8 @@ def register(sub) -> None:
     w.add_argument("--tolerance", type=float, default=1e-4,
                    help="report the cheapest setting with an end error below this (1e-4)")
     w.add_argument("--repeats", type=int, default=3, help="timed repeats per setting (3)")
+    w.add_argument("--until", type=float, default=None, metavar="STRAIN",
+                   help="cut the path short where the axial strain reaches STRAIN")
     w.add_argument("--json", action="store_true", help="one-line JSON summary last on stdout")
     w.set_defaults(func=run_work_precision)
     d = chart.add_parser("dem-resolution",
@@ -113,7 +116,7 @@ def run_compare(args) -> int:
     with open_run(args.run) as run:
         dem = {k: np.asarray(run.series(k)) for k in ("strain", "stress", "Z", "a_c")}
     dem["strain"] = dem["strain"] - dem["strain"][0]
-    models, metrics = {}, {}
+    models, metrics, stopped = {}, {}, {}
     for file in args.drives:
         d = read_drive(file)
         label = f"{d.law} ({Path(file).stem})"
@@ -125,11 +128,20 @@ def run_compare(args) -> int:
             "change_error_of_range": {q: m["of_range"] for q, m in measures.items()},
             "path_error": path_errors(dem, d.series),
         }
-    plot_model_vs_dem(dem, models, args.out, title=Path(args.run).name)
+        if int(d.attrs.get("status", 0)) != 0:  # the drive stopped before the path's end
+            stopped[label] = str(d.attrs.get("message", ""))
+            metrics[label]["stopped"] = {
+                "message": stopped[label],
+                "axial_strain": float(np.asarray(d.series["strain"])[-1, 0])}
+    plot_model_vs_dem(dem, models, args.out, title=Path(args.run).name, stopped=stopped)
     if args.json:
         print(json.dumps(_finite({"figure": args.out, "metrics": metrics})))
     else:
         print(compare_table(metrics))
+        for label, m in metrics.items():
+            if "stopped" in m:
+                print(f"{label}: stopped early at axial strain "
+                      f"{m['stopped']['axial_strain']:.3g}: {m['stopped']['message']}")
         print(f"wrote {args.out}")
     return 0
 
@@ -152,7 +164,7 @@ def run_work_precision(args) -> int:
     from granfab.compare.work_precision import cheapest, plot_work_precision, work_precision
     from granfab.config import load_card
     from granfab.driver.card import bind
-    from granfab.driver.paths import resolve_path
+    from granfab.driver.paths import resolve_path, until_axial_strain
 
     claim_output(args.out, "figure", inputs=(args.card, args.path))
     if not (args.tolerance > 0 and math.isfinite(args.tolerance)):
@@ -160,7 +172,10 @@ def run_work_precision(args) -> int:
                          allowed="> 0")
     mc = load_card(args.card)
     law, params, y0 = mc.build()
-    wp = work_precision(bind(law, params, y0), resolve_path(args.path), repeats=args.repeats)
+    path = resolve_path(args.path)
+    if args.until is not None:
+        path = until_axial_strain(path, args.until)
+    wp = work_precision(bind(law, params, y0), path, repeats=args.repeats)
     plot_work_precision(wp, args.out, title=f"{mc.law} on {Path(args.path).name}")
     pick = cheapest(wp, args.tolerance)
     if args.json:
