@@ -9,8 +9,10 @@ import numpy as np
 from granfab_dem.runfile import RunWriter
 
 
-def write_synthetic_run(path, series, rows, truth, radii, scene_text="# synthetic"):
-    """Write rows ``rows`` of a drive's ``series`` to ``path`` (returns ``path``)."""
+def write_synthetic_run(path, series, rows, truth, radii, scene_text="# synthetic",
+                        status="complete"):
+    """Write rows ``rows`` of a drive's ``series`` to ``path`` (returns ``path``), closed with
+    ``status`` (a :class:`~granfab_dem.runfile.RunStatus` value)."""
     with RunWriter(path, scene_text=scene_text, seed=0) as w:
         w.set_hist_edges(theta_edges=np.linspace(0, np.pi, 19))
         for n, k in enumerate(rows):
@@ -25,4 +27,5 @@ def write_synthetic_run(path, series, rows, truth, radii, scene_text="# syntheti
             if n == 0:
                 w.write_snapshot(0, positions=np.zeros((len(radii), 2)), radii=radii,
                                  cell=np.eye(2) * 10)
+        w.close(status, "" if status == "complete" else "stopped by the test")
     return path

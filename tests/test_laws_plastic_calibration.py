@@ -76,3 +76,20 @@ def test_a_held_parameter_stays_and_the_others_are_still_recovered(synthetic_run
     assert cal.parameters["beta"] == pytest.approx(TRUE["beta"], rel=3e-2)
     with pytest.raises(InputError, match="hold.omega_n"):
         calibrate(path, law="loss_gain_plastic_2nd", z_cs=3.0, hold={"omega_n": 0.5})
+
+
+def test_the_command_fits_the_plastic_law_on_its_own_window_with_z_cs(synthetic_run, tmp_path,
+                                                                       capsys):
+    import json
+
+    from granfab.cli.main import main
+
+    path, _ = synthetic_run
+    card = tmp_path / "p.toml"
+    argv = ["calibrate", str(path), "--law", "loss_gain_plastic_2nd", "--z-cs", "3.0", "-o",
+            str(card), "--json"]
+    assert main(argv) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["window"] == 1e-3  # the plastic law's default, not the 2e-4 of the others
+    assert summary["Z_cs"] == 3.0 and summary["beta"] > 0.0
+    assert "Z_cs = 3.0" in card.read_text()

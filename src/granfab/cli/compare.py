@@ -1,6 +1,7 @@
 """``granfab calibrate``, ``granfab compare`` and ``granfab chart work-precision``.
 
-* ``calibrate RUN.h5 [--law NAME] -o CARD.toml``: a model card from a DEM run.
+* ``calibrate RUN.h5 [RUN2.h5 ...] [--law NAME] [--window W] [--z-cs Z] -o CARD.toml``: a model
+  card from a DEM run (or fitted jointly to several), its fit quality and warnings.
 * ``compare RUN.h5 DRIVE.h5 [DRIVE2.h5 ...] -o FIG.png [--json]``: model against DEM, with the
   errors of the changes of Z, a_c and eta at a few strains.
 * ``chart work-precision CARD.toml PATH -o FIG.png [--json] [--tolerance T]``: cost against
@@ -12,8 +13,11 @@ With ``--json`` the last line of standard output is one JSON object.
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
+import sys
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -21,14 +25,51 @@ import numpy as np
 from granfab.errors import InputError
 
 CHECK_STRAINS = (1e-4, 2e-4, 5e-4, 1e-3, 2e-3)
+LAW_LIST = "<the laws calibrate accepts>"
+
+
+class _LawListHelp(argparse.RawDescriptionHelpFormatter):
+    """Help whose epilog lists the laws calibrate accepts, from the law registry, when help is
+    shown (loading the plugins for their descriptions takes a second, so not at start-up)."""
+
+    def add_text(self, text):
+        if text == LAW_LIST:
+            text = _calibration_law_list()
+        super().add_text(text)
+
+
+def _calibration_law_list() -> str:
+    from granfab.compare.calibrate import DEFAULT_WINDOW, calibration_laws
+    from granfab.laws import available_laws
+
+    loaded = available_laws()
+    names = calibration_laws()
+    lines = ["laws (from the law registry), with their default --window:"]
+    for n in names:
+        desc = loaded[n].description if n in loaded else "(its plugin fails to load)"
+        lines.append(f"  {n} (--window {DEFAULT_WINDOW[n]:g})")
+        lines += textwrap.wrap(desc, 76, initial_indent="      ", subsequent_indent="      ")
+    return "\n".join(lines)
 
 
 def register(sub) -> None:
-    p = sub.add_parser("calibrate", help="a model card from a DEM run file")
-    p.add_argument("run", help="DEM run file (granfab.run/1)")
-    p.add_argument("--law", default="loss_gain_2nd", help="loss_gain_2nd (default) or loss_gain")
-    p.add_argument("--window", type=float, default=2e-4, help="axial strain fitted (2e-4)")
-    p.add_argument("--bins", type=int, default=72, help="angular bins of loss_gain (72)")
+    p = sub.add_parser("calibrate", help="a model card from DEM run files",
+                       description="A model card from one DEM run file, or fitted jointly to\n"
+                       "several (one set of fitted parameters, each run driven from its own\n"
+                       "initial state; the card carries the first run's). Fit quality per\n"
+                       "quantity is printed; warnings (a parameter at its bound, a fit that did\n"
+                       "not converge, a window-end miss above 20 %) go to stderr.",
+                       epilog=LAW_LIST, formatter_class=_LawListHelp)
+    p.add_argument("runs", nargs="+", metavar="RUN", help="DEM run file(s) (granfab.run/1) of "
+                   "complete biaxial tests")
+    p.add_argument("--law", default="loss_gain_2nd",
+                   help="law to calibrate, one of those listed below (loss_gain_2nd)")
+    p.add_argument("--window", type=float, default=None,
+                   help="axial strain fitted (default: the law's, listed below)")
+    p.add_argument("--bins", type=int, default=72,
+                   help="angular bins of loss_gain and loss_gain_plastic (72)")
+    p.add_argument("--z-cs", type=float, default=None, metavar="VALUE",
+                   help="critical-state Z of a plastic law (default: from the scene's friction)")
     p.add_argument("-o", "--out", required=True, help="model card to write (TOML)")
     p.add_argument("--json", action="store_true", help="one-line JSON summary last on stdout")
     p.set_defaults(func=run_calibrate)
@@ -94,18 +135,42 @@ def _out_folder_exists(path: str) -> None:
 
 
 def run_calibrate(args) -> int:
-    from granfab.compare.calibrate import calibrate
+    from granfab.compare.calibrate import calibrate, calibration_laws
 
     _out_folder_exists(args.out)
-    cal = calibrate(args.run, law=args.law, window=args.window, bins=args.bins)
+    accepted = calibration_laws()
+    if args.law not in accepted:
+        raise InputError("calibration is not defined for this law", key="--law",
+                         value=args.law, allowed=", ".join(accepted) or "no such law installed")
+    runs = args.runs[0] if len(args.runs) == 1 else args.runs
+    cal = calibrate(runs, law=args.law, window=args.window, bins=args.bins, z_cs=args.z_cs)
     cal.write(args.out)
+    for line in cal.warnings:
+        print(f"granfab calibrate: warning: {line}", file=sys.stderr)
     summary = {"card": args.out, "law": cal.law, **cal.diagnostics}
     if args.json:
         print(json.dumps(_finite(summary)))
     else:
+        per_run = cal.diagnostics.get("runs") or [{"run": args.runs[0], **cal.diagnostics}]
+        for r in per_run:
+            print(_quality_table(r))
         print(f"wrote {args.out}: P0 = {cal.parameters['P0']:.4g}, chi_g = "
               f"{cal.parameters['chi_g']:.4g}, omega_n = {cal.parameters['omega_n']:.4g}")
     return 0
+
+
+def _quality_table(r: dict) -> str:
+    """The fit quality of one run as an aligned table."""
+    lines = [f"fit on {Path(r['run']).name} up to eps_a = {r['window']:g} "
+             f"({r['outputs_in_window']} outputs):",
+             f"  {'quantity':<8}  {'DEM change':>11}  {'model change':>12}  "
+             f"{'end error':>9}  {'rms error':>9}  {'rms / max DEM change':>20}"]
+    for q, m in r["quality"].items():
+        rel = m["end_relative_error"]
+        end = f"{rel:+.1%}" if math.isfinite(rel) else "-"
+        lines.append(f"  {q:<8}  {m['dem_change']:>11.4g}  {m['model_change']:>12.4g}  "
+                     f"{end:>9}  {m['rms_error']:>9.3g}  {m['rms_relative_error']:>20.3g}")
+    return "\n".join(lines)
 
 
 def run_compare(args) -> int:

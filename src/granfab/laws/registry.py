@@ -62,6 +62,12 @@ def refresh_laws() -> None:
     _load.cache_clear()
 
 
+def registered_names() -> list[str]:
+    """Sorted names of every registered law, without loading any plugin (cheap: for choices
+    on the command line; a name whose plugin is broken is still listed)."""
+    return sorted(_entry_points())
+
+
 def available_laws() -> dict[str, type[EvolutionLaw]]:
     """Name → law class for every plugin that loads (broken ones warn and are left out)."""
     out = {}
