@@ -42,3 +42,20 @@ def test_attribute_bound_law_compiles_without_cache():
 def test_importable_law_keeps_the_cache():
     text = Path(kernels_for(get_law("frozen")).__file__).read_text()
     assert "cache=False" not in text
+
+
+def test_an_explicit_integrator_compiles_only_its_family():
+    from granfab.driver import drive
+    from granfab.driver.paths import drained_biaxial
+
+    card = {"K": 4.0e7, "G": 3.0e7}, {"stress": [1.0e5, 1.0e5, 0.0]}
+    res = drive(_FROZEN, drained_biaxial(axial_strain=1e-4, steps=5), "rk4", params=card[0],
+                initial=card[1])
+    mod = kernels_for(_FROZEN, "explicit")
+    assert "EXPLICIT_METHODS, OTHER_METHODS = True, False" in Path(mod.__file__).read_text()
+    assert mod.substep.signatures  # what rk4 needs was compiled ...
+    assert not mod.backward_euler.signatures  # ... and the other family's code never was
+    assert not mod.adaptive_segment.signatures and not mod.sloan_error.signatures
+    assert res.success and len(res.y) == 6
+    other = kernels_for(_FROZEN, "other")
+    assert other is not mod and "= False, True" in Path(other.__file__).read_text()

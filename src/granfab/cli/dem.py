@@ -13,6 +13,8 @@ import json
 import sys
 import time
 
+from granfab.compiling import engine_notice
+
 
 def register(sub) -> None:
     p = sub.add_parser("dem", help="the bundled 2D disk DEM")
@@ -78,6 +80,7 @@ def run_prepare(args) -> int:
     from granfab_dem.scene import load_scene
 
     scene = load_scene(args.scene, seed=args.seed)
+    engine_notice()
     bar = _Progress(not args.no_progress)
     try:
         sim, info = initial_simulation(scene, progress=bar)
@@ -110,6 +113,7 @@ def run_run(args) -> int:
         programs = programs_from_path_file(args.path, loading_rate(scene), scene)
     else:
         programs = loading_programs(scene)
+    engine_notice()
     bar = _Progress(not args.no_progress)
     try:
         if args.resume:
@@ -146,6 +150,7 @@ def run_bench(args) -> int:
     if args.steps < 1:
         raise InputError("must be a whole number of steps", key="--steps", value=args.steps,
                          allowed="an integer >= 1")
+    engine_notice()
     result = run_benchmark(n=args.n, steps=args.steps)
     if args.json:
         print(json.dumps(result, allow_nan=False))

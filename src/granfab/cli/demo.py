@@ -69,6 +69,7 @@ def run(args) -> int:
     from granfab.compare.metrics import change_errors, path_errors
     from granfab.compare.plots import plot_model_vs_dem
     from granfab.compare.work_precision import cheapest, plot_work_precision, work_precision
+    from granfab.compiling import engine_notice
     from granfab.driver import drive
     from granfab.driver.card import bind
     from granfab.io import write_drive
@@ -88,6 +89,7 @@ def run(args) -> int:
 
     _say(f"1/6 DEM: {scene.particles.n} disks, drained biaxial to eps_a = "
          f"{scene.loading.axial_strain:g} ({scene_file.name})")
+    engine_notice()
     bar = _Progress(not args.no_progress and sys.stderr.isatty())
     try:
         run_file = _run_dem(scene, out, bar)
@@ -119,6 +121,9 @@ def run(args) -> int:
     cal_p = calibrate(run_file, law="loss_gain_plastic_2nd")
     cal_p.write(out / "card_plastic.toml")
     summary["calibration_plastic"] = dict(cal_p.diagnostics)
+    for c in (cal, cal_p):
+        for line in c.warnings:
+            _say(f"   {c.law}: warning: {line}")
 
     _say("4/6 driving the card along the measured path")
     law = get_law(cal.law, **dict(cal.options))

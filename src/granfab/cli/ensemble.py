@@ -37,12 +37,14 @@ def _final(ens, name: str) -> tuple[float, float]:
 
 
 def run(args) -> int:
+    from granfab.compiling import engine_notice
     from granfab.ensemble import run_ensemble
 
     def say(text: str) -> None:
         if not args.no_progress:
             print(f"granfab ensemble: {text}", flush=True)
 
+    engine_notice()
     ens = run_ensemble(args.scene, args.samples, args.out, seed=args.seed,
                        scheduler=args.scheduler, resume=args.resume, progress=say)
     z, dz = _final(ens, "Z")

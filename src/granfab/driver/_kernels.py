@@ -31,6 +31,11 @@ from granfab.laws.borrow import borrowed
 # numba's reference counting in the per-stage functions; codegen turns it off for a law whose
 # rate and tangent kernels allocate nothing (EvolutionLaw.kernels_allocate, allocation_free)
 STAGE_NRT = True  # LAW-NRT
+# which integrators this copy compiles: the fixed-step explicit ones (forward Euler, Heun, RK4)
+# and the others (adaptive, backward Euler: error control, dense output, Newton with the law's
+# Jacobian). numba drops a branch on a False module constant before typing it, so a copy with
+# one family compiles about half the code; codegen writes one copy per family in use.
+EXPLICIT_METHODS, OTHER_METHODS = True, True  # LAW-METHODS
 
 # methods
 FORWARD_EULER = 0
@@ -445,7 +450,7 @@ def substep(method, params, y0, h, X, mode, y1, W, aux, cnt, opt, info, finfo, f
     if st != OK:
         return st
     hlam = 0.0
-    if method == FORWARD_EULER:
+    if EXPLICIT_METHODS and method == FORWARD_EULER:
         for i in range(n):
             y1[i] = y0[i] + h * k1[i]
         prev_k = W[W_PREV_K]
@@ -461,7 +466,7 @@ def substep(method, params, y0, h, X, mode, y1, W, aux, cnt, opt, info, finfo, f
             prev_k[i] = k1[i]
             prev_y[i] = y0[i]
         aux[A_HAS_PREV] = 1.0
-    elif method == HEUN or method == ADAPTIVE:
+    elif (EXPLICIT_METHODS and method == HEUN) or (OTHER_METHODS and method == ADAPTIVE):
         for i in range(n):
             ya[i] = y0[i] + h * k1[i]
         st = mixed_rate(params, ya, X, mode, k2, W, aux, cnt, opt, finfo)
@@ -473,9 +478,9 @@ def substep(method, params, y0, h, X, mode, y1, W, aux, cnt, opt, info, finfo, f
         nk, nd = wnorm2(k1, ya, y0, floor)
         if nk > 0.0:
             hlam = nd / nk
-        if method == ADAPTIVE:
+        if OTHER_METHODS and method == ADAPTIVE:
             aux[A_ERR] = sloan_error(k1, k2, h, y1, floor)
-    elif method == RK4:
+    elif EXPLICIT_METHODS and method == RK4:
         for i in range(n):
             ya[i] = y0[i] + 0.5 * h * k1[i]
         st = mixed_rate(params, ya, X, mode, k2, W, aux, cnt, opt, finfo)
@@ -497,7 +502,7 @@ def substep(method, params, y0, h, X, mode, y1, W, aux, cnt, opt, info, finfo, f
         nk, nd = wnorm2(k1, ya, y0, floor)
         if nk > 0.0:
             hlam = 2.0 * nd / nk
-    else:  # BACKWARD_EULER: y1 = y0 + h f(y1), Newton with the law's Jacobian or differences
+    elif OTHER_METHODS:  # BACKWARD_EULER: y1 = y0 + h f(y1), Newton with the law's Jacobian
         st = backward_euler(params, y0, h, X, mode, y1, W, aux, cnt, opt, finfo, floor, Jm)
         if st != OK:
             return st
@@ -635,7 +640,7 @@ def advance(method, params, y0, tau, X, mode, y, W, aux, cnt, opt, info, finfo, 
     ystart = W[W_YSTART]
     errmax[0] = 0.0
     T = 0.0
-    if method == ADAPTIVE:
+    if OTHER_METHODS and method == ADAPTIVE:
         rtol = opt[O_RTOL]
         dT = min(aux[A_DT], 1.0)
         last_fail = False
@@ -688,7 +693,7 @@ def advance(method, params, y0, tau, X, mode, y, W, aux, cnt, opt, info, finfo, 
                 y[i] = y1[i]
             T = T + h if T + h < tau else tau
             cnt[C_STEPS] += 1
-            if method != BACKWARD_EULER:
+            if not (OTHER_METHODS and method == BACKWARD_EULER):
                 stiff_bookkeeping(aux, cnt, opt)
             if level > 0:
                 level -= 1
@@ -749,7 +754,7 @@ def earliest_event(within_substep, method, params, y0, y1, h, ytrial, s, X, mode
                 break
             c = illinois_point(a, ga, b, gb)
             cnt[C_EVENT_ITER] += 1
-            if within_substep:
+            if OTHER_METHODS and within_substep:
                 st = substep(ADAPTIVE, params, y0, c * h, X, mode, ytrial, W, aux, cnt, opt,
                              info, finfo, floor, Jm)
             else:
@@ -1068,7 +1073,7 @@ def _follow_path(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_
                 g = quantity(stop_code[s, e], y, params, qbuf) - stop_val[s, e]
                 if stop_dir[s, e] * g >= 0.0:
                     stopped = True
-        if method == ADAPTIVE and opt[O_DENSE] > 0.0 and not stopped:
+        if OTHER_METHODS and method == ADAPTIVE and opt[O_DENSE] > 0.0 and not stopped:
             st, row, stopped, gstep = adaptive_segment(
                 params, y, nst, s, X, mode, W, aux, cnt, opt, info, finfo, floor, lo, hi, Jm,
                 stop_code, stop_dir, stop_val, qbuf, out_y, out_seg, out_sub, out_rhs, out_err,

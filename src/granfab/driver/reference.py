@@ -31,7 +31,7 @@ def _quantity(code: int, y: np.ndarray) -> float:
 
 def drive_reference(card, lp, integ, steps) -> DriveResult:
     law = card.law
-    mod = kernels_for(law)
+    mod = kernels_for(law, "explicit")  # the controlled rate only: no integrator of its own
     packed = pack_path(lp, law, card.y0, steps)
     lo, hi = state_bounds(law)
     opt = integ.options_vector()

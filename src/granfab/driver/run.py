@@ -17,9 +17,10 @@ from typing import Any
 import numpy as np
 from granfab_dem.loadpath import LoadPath
 
+from granfab.compiling import DRIVER_SECONDS, notice_if_cold
 from granfab.driver import _kernels as kn
 from granfab.driver.card import DriveCard, bind, load_card
-from granfab.driver.codegen import kernels_for
+from granfab.driver.codegen import family, kernels_for
 from granfab.driver.integrators import Integrator, Reference, get_integrator
 from granfab.driver.packing import PackedPath, pack_path
 from granfab.driver.paths import resolve_path
@@ -86,7 +87,11 @@ def _failure_message(result: DriveResult, step: int, seg: int, cause: str) -> st
 
 
 def _warm(mod, method: int, law, n_params: int, parallel: bool) -> float:
-    """Compile (or load from cache) the kernel for these argument types; return the seconds."""
+    """Compile (or load from cache) the kernel for these argument types; return the seconds.
+
+    On a cold cache it first says so on stderr (:func:`granfab.compiling.notice_if_cold`)."""
+    notice_if_cold(f"the {law.name} driver", DRIVER_SECONDS,
+                   mod.drive_points if parallel else mod.drive_point)
     t0 = time.perf_counter()
     n = law.n_state
     empty = PackedPath(np.zeros((0, 3, 3)), np.zeros((0, 3), np.int64), np.zeros((0, 3)),
@@ -265,7 +270,7 @@ def _stiff_advice(integ: Integrator, counters: dict) -> tuple[bool, str]:
 
 def _drive_single(card, lp, integ, steps, record_all, rows=None) -> DriveResult:
     law = card.law
-    mod = kernels_for(law)
+    mod = kernels_for(law, family(integ.method_id))
     n = law.n_state
     packed = pack_path(lp, law, card.y0, steps)
     K = (rows or packed.n_rows) if record_all else 2
@@ -310,7 +315,7 @@ def _drive_single(card, lp, integ, steps, record_all, rows=None) -> DriveResult:
 
 def _drive_many(card, lp, integ, steps, record_all, points, rows=None) -> DriveResult:
     law = card.law
-    mod = kernels_for(law)
+    mod = kernels_for(law, family(integ.method_id))
     n = law.n_state
     Pm, Y = _points_arrays(card, points)
     P = len(Pm)
