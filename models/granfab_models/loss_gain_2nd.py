@@ -92,15 +92,26 @@ def _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay, 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _loss_moments(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay):
-    """Integrals over phi in [0, 2 pi) of the lost-rate density times 1, cos phi, sin phi."""
+    """Integrals over phi in [0, 2 pi) of the lost-rate density times 1, cos phi, sin phi.
+
+    The common case (no scatter, a uniform P(0)) is inlined; the others are in
+    :func:`_loss_moments_quadrature`, compiled once rather than in each inlined copy."""
+    if params[I_SF] == 0.0 and params[I_P0SLOPE] == 0.0:  # the common case, in closed form
+        M1, Mc, Ms = loss_arc_moments(p, 2.0 * dn, 2.0 * sxyn, dp, 2.0 * ddn, 2.0 * dsxyn,
+                                      depsv, ax, ay)
+        return p0 * M1, p0 * Mc, p0 * Ms
+    return _loss_moments_quadrature(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax,
+                                    ay)
+
+
+@njit(cache=True, error_model="numpy")
+def _loss_moments_quadrature(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay):
+    """:func:`_loss_moments` with scatter (trapezoidal rule) or a direction-dependent P(0)
+    (Romberg on the arc)."""
     I0 = 0.0
     Ic = 0.0
     Is = 0.0
     sf = params[I_SF]
-    if sf == 0.0 and params[I_P0SLOPE] == 0.0:  # the common case, in closed form
-        M1, Mc, Ms = loss_arc_moments(p, 2.0 * dn, 2.0 * sxyn, dp, 2.0 * ddn, 2.0 * dsxyn,
-                                      depsv, ax, ay)
-        return p0 * M1, p0 * Mc, p0 * Ms
     if sf > 0.0:
         m2 = 0.0
         c = 1.0

@@ -283,11 +283,13 @@ def _quality(dem: np.ndarray, model: np.ndarray) -> dict[str, float]:
     }
 
 
-def _bound_warnings(names, x, lower, upper, scale) -> list[str]:
+def _bound_warnings(names, x, lower, upper, scale, active) -> list[str]:
+    """A warning per fitted value at a bound: within :data:`AT_BOUND` of it, or a bound
+    scipy's fit reports as active (``active``: -1 lower, +1 upper, 0 free)."""
     out = []
-    for name, v, lo, hi, sc in zip(names, x, lower, upper, scale, strict=True):
-        for bound, side in ((lo, "lower"), (hi, "upper")):
-            if abs(v - bound) <= AT_BOUND * max(abs(bound), sc):
+    for name, v, lo, hi, sc, act in zip(names, x, lower, upper, scale, active, strict=True):
+        for bound, side, sign in ((lo, "lower", -1), (hi, "upper", 1)):
+            if act == sign or abs(v - bound) <= AT_BOUND * max(abs(bound), sc):
                 out.append(
                     f"{name} = {v:.3g} is at its {side} bound {bound:g} (fit range [{lo:g}, "
                     f"{hi:g}]): the fit ran into the limit, so the card is degenerate rather "
@@ -444,7 +446,8 @@ def calibrate(
             notes.append(f"the least-squares fit did not converge (status {sol.status}: "
                          f"{sol.message}) after {sol.nfev} evaluations")
         notes += _bound_warnings(names, x0, [lower[k] for k in free],
-                                 [upper[k] for k in free], [x_scale[k] for k in free])
+                                 [upper[k] for k in free], [x_scale[k] for k in free],
+                                 sol.active_mask)
     fitted_values = {n: float(v) for n, v in zip(names, x0, strict=True)}
     per_run = []
     for r in runs:
