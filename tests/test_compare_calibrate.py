@@ -47,8 +47,6 @@ def runs(tmp_path_factory):
     loose = _series(initial={**INITIAL, "Z": 3.6})
     return {
         "dense": _run(folder, "synthetic.h5"),
-        "gains": _run(folder, "gains.h5",
-                      _series(truth={**TRUE, "P0": 0.0, "chi_g": 2 * TRUE["chi_g"]})),
         "loose": _run(folder, "loose.h5", loose),
         "isotropic": _run(folder, "isotropic.h5",
                           scene_text='[loading]\ntype = "isotropic"\n'),
@@ -82,11 +80,11 @@ def test_fit_quality_is_reported_per_quantity(runs):
 
 
 def test_a_parameter_at_its_bound_is_warned_about(runs):
-    # data with twice the gains and no losses, fitted with the gains held at the true chi_g:
-    # only a negative P0 could follow them, so the fit ends on P0's lower bound
-    cal = calibrate(runs["gains"], window=3e-4, skip=0.0, hold={"chi_g": TRUE["chi_g"]})
-    assert cal.parameters["P0"] < 1e-3
-    assert any("P0" in w and "lower bound 0" in w for w in cal.warnings)
+    # P0 held at five times the truth: the gains cannot make up for that many losses, so the
+    # fit drives chi_g onto the upper end of its range
+    cal = calibrate(runs["dense"], window=3e-4, skip=0.0, hold={"P0": 3.0})
+    assert cal.parameters["chi_g"] == pytest.approx(100.0, rel=1e-6)
+    assert any("chi_g = 100 is at its upper bound 100" in w for w in cal.warnings)
     fitted = calibrate(runs["dense"], window=3e-4, skip=0.0, hold={"chi_g": TRUE["chi_g"]})
     assert not any("bound" in w for w in fitted.warnings)
 

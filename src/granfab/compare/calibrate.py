@@ -66,6 +66,10 @@ END_MISS = 0.2
 #: A fitted value closer to a bound than this fraction of max(|bound|, the parameter's scale)
 #: is reported as "at its bound".
 AT_BOUND = 1.0e-6
+#: ... and so is one closer than this fraction whose bound value fits as well: the cost there
+#: no more than SAME_COST (relative) above the fit's.
+NEAR_BOUND = 1.0e-2
+SAME_COST = 1.0e-2
 #: Residual of every entry for a trial parameter set the driver cannot follow (a good fit has
 #: entries below 1: they are scaled by the DEM's largest change).
 PENALTY = 1.0e3
@@ -283,13 +287,21 @@ def _quality(dem: np.ndarray, model: np.ndarray) -> dict[str, float]:
     }
 
 
-def _bound_warnings(names, x, lower, upper, scale, active) -> list[str]:
-    """A warning per fitted value at a bound: within :data:`AT_BOUND` of it, or a bound
-    scipy's fit reports as active (``active``: -1 lower, +1 upper, 0 free)."""
+def _bound_warnings(names, x, lower, upper, scale, active, cost, cost_at) -> list[str]:
+    """A warning per fitted value that cannot be told from a bound of the fit range: within
+    :data:`AT_BOUND` of it, reported active by scipy (``active``: -1 lower, +1 upper), or within
+    :data:`NEAR_BOUND` of it with the cost there (``cost_at(x)``) no more than
+    :data:`SAME_COST` above the fit's ``cost``."""
     out = []
-    for name, v, lo, hi, sc, act in zip(names, x, lower, upper, scale, active, strict=True):
+    for k, (name, v, lo, hi, sc) in enumerate(zip(names, x, lower, upper, scale, strict=True)):
         for bound, side, sign in ((lo, "lower", -1), (hi, "upper", 1)):
-            if act == sign or abs(v - bound) <= AT_BOUND * max(abs(bound), sc):
+            size = max(abs(bound), sc)
+            hit = active[k] == sign or abs(v - bound) <= AT_BOUND * size
+            if not hit and abs(v - bound) <= NEAR_BOUND * size:
+                xb = np.array(x, float)
+                xb[k] = bound
+                hit = cost_at(xb) <= cost * (1.0 + SAME_COST) + 1e-30
+            if hit:
                 out.append(
                     f"{name} = {v:.3g} is at its {side} bound {bound:g} (fit range [{lo:g}, "
                     f"{hi:g}]): the fit ran into the limit, so the card is degenerate rather "
@@ -447,7 +459,8 @@ def calibrate(
                          f"{sol.message}) after {sol.nfev} evaluations")
         notes += _bound_warnings(names, x0, [lower[k] for k in free],
                                  [upper[k] for k in free], [x_scale[k] for k in free],
-                                 sol.active_mask)
+                                 sol.active_mask, float(sol.cost),
+                                 lambda xb: 0.5 * float(np.sum(residuals(xb) ** 2)))
     fitted_values = {n: float(v) for n, v in zip(names, x0, strict=True)}
     per_run = []
     for r in runs:
