@@ -17,6 +17,7 @@ import sys
 import time
 
 from granfab.cli.outputs import check_output, claim_output
+from granfab.compiling import engine_notice
 
 
 def register(sub) -> None:
@@ -86,6 +87,7 @@ def run_prepare(args) -> int:
 
     scene = load_scene(args.scene, seed=args.seed)
     claim_output(args.out, "packing", inputs=(args.scene, scene.packing.file))
+    engine_notice()
     bar = _Progress(not args.no_progress)
     try:
         sim, info = initial_simulation(scene, progress=bar)
@@ -134,6 +136,7 @@ def run_run(args) -> int:
         programs = programs_from_path_file(args.path, loading_rate(scene), scene)
     else:
         programs = loading_programs(scene)
+    engine_notice()
     bar = _Progress(not args.no_progress)
     try:
         with StopRequest() as stop:
@@ -190,6 +193,7 @@ def run_bench(args) -> int:
     if args.steps < 1:
         raise InputError("must be a whole number of steps", key="--steps", value=args.steps,
                          allowed="an integer >= 1")
+    engine_notice()
     result = run_benchmark(n=args.n, steps=args.steps)
     if args.json:
         print(json.dumps(result, allow_nan=False))

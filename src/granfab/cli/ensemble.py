@@ -42,12 +42,14 @@ def _final(ens, name: str) -> tuple[float, float]:
 def run(args) -> int:
     from granfab_dem.interrupts import Interrupted
 
+    from granfab.compiling import engine_notice
     from granfab.ensemble import run_ensemble
 
     def say(text: str) -> None:
         if not args.no_progress:
             print(f"granfab ensemble: {text}", flush=True)
 
+    engine_notice()
     claim_output(args.out, "ensemble", inputs=(args.scene,))
     try:
         ens = run_ensemble(args.scene, args.samples, args.out, seed=args.seed,

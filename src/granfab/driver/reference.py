@@ -48,7 +48,7 @@ def _accepted_rows(sol, n: int) -> np.ndarray:
 
 def drive_reference(card, lp, integ, steps) -> DriveResult:
     law = card.law
-    mod = kernels_for(law)
+    mod = kernels_for(law, "explicit")  # the controlled rate only: no integrator of its own
     packed = pack_path(lp, law, card.y0, steps)
     lo, hi = state_bounds(law)
     opt = integ.options_vector()
