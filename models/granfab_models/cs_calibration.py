@@ -168,6 +168,10 @@ def _line(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
 def measured_material(runs: list[FamilyRun]) -> tuple[dict, dict, list]:
     """(tables over mu, scalar parameters, warnings) from measurement alone (no fit)."""
     drained = [r for r in runs if r.kind != "critical"]
+    if len({round(r.initial["Z"], 6) for r in drained}) < 2:
+        raise InputError("the moduli need drained runs of at least two coordinations",
+                         key="runs", value=[r.name for r in runs],
+                         allowed="dense and loose drained biaxial runs")
     crit = {r.mu: critical_values(r) for r in runs if r.kind == "critical"}
     warnings = []
     Z0 = np.array([r.initial["Z"] for r in drained])

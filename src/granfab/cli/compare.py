@@ -132,13 +132,16 @@ def _finite(obj):
 
 
 def run_calibrate(args) -> int:
-    from granfab.compare.calibrate import calibrate, calibration_laws
+    from granfab.compare.calibrate import calibrate, calibration_laws, law_calibration
 
     claim_output(args.out, "card", inputs=tuple(args.runs))
     accepted = calibration_laws()
     if args.law not in accepted:
         raise InputError("calibration is not defined for this law", key="--law",
                          value=args.law, allowed=", ".join(accepted) or "no such law installed")
+    own = law_calibration(args.law)
+    if own is not None:
+        return _run_own_calibration(args, own)
     runs = args.runs[0] if len(args.runs) == 1 else args.runs
     cal = calibrate(runs, law=args.law, window=args.window, bins=args.bins, z_cs=args.z_cs)
     cal.write(args.out)
@@ -153,6 +156,34 @@ def run_calibrate(args) -> int:
             print(_quality_table(r))
         print(f"wrote {args.out}: P0 = {cal.parameters['P0']:.4g}, chi_g = "
               f"{cal.parameters['chi_g']:.4g}, omega_n = {cal.parameters['omega_n']:.4g}")
+    return 0
+
+
+def _run_own_calibration(args, calibrate_runs) -> int:
+    """``calibrate`` for a law with its own calibration (a material card from several runs)."""
+    from granfab_dem.atomic import atomic_write_text
+
+    from granfab.config import loads_card
+
+    for flag, value in (("--window", args.window), ("--z-cs", args.z_cs)):
+        if value is not None:
+            raise InputError(f"law {args.law!r} calibrates itself and takes no {flag}",
+                             key=flag, value=value, allowed="leave it out")
+    text, report = calibrate_runs(list(args.runs))
+    loads_card(text, source=args.out)
+    atomic_write_text(args.out, text)
+    for line in report.get("warnings", ()):
+        print(f"granfab calibrate: warning: {line}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(_finite({"card": args.out, "law": args.law, **report})))
+        return 0
+    quality = report.get("quality", {})
+    width = max([len(n) for n in quality] + [3])
+    print(f"{'run':<{width}}  quantity  error / tolerance at eps_a = 2e-4, 1e-3, 2e-3, 1e-2")
+    for name, rows in quality.items():
+        for q, row in zip(("dZ", "da_c", "eta", "eps_v"), rows):
+            print(f"{name:<{width}}  {q:<8}  " + "  ".join(f"{x:+6.2f}" for x in row))
+    print(f"wrote {args.out}")
     return 0
 
 

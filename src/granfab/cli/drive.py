@@ -33,6 +33,9 @@ def register(sub) -> None:
     p.add_argument("--control", choices=("run", "measured"), default=None,
                    help="for a DEM run file as PATH: run (default; axial strain imposed, lateral "
                         "stress held) or measured (all measured strains and stresses imposed)")
+    p.add_argument("--extrapolate", action="store_true",
+                   help="let a card's tabulated parameters leave their measured range (a run's "
+                        "friction outside the card's tables): a warning, not an error")
     p.add_argument("--json", action="store_true", help="one-line JSON summary last on stdout")
     p.add_argument("--replay", metavar="CASE", help="rerun the failed step of a case file")
     p.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
@@ -80,6 +83,17 @@ def _replay(args) -> int:
     return 0
 
 
+def _for_run(card, run_file, extrapolate, for_run):
+    """``for_run``, with a warning on stderr when extrapolating outside the card's tables."""
+    try:
+        return for_run(card, run_file)
+    except InputError as exc:
+        if not extrapolate or "outside the range" not in str(exc):
+            raise
+        print(f"granfab drive: warning: extrapolating: {exc}", file=sys.stderr)
+        return for_run(card, run_file, extrapolate=True)
+
+
 def run(args) -> int:
     if args.replay:
         return _replay(args)
@@ -89,7 +103,7 @@ def run(args) -> int:
     if not args.out:
         raise InputError("needs an output file", key="-o", value=None, allowed="-o DRIVE.h5")
     from granfab.driver import drive
-    from granfab.driver.card import load_card
+    from granfab.driver.card import for_run, load_card
     from granfab.driver.paths import is_hdf5, resolve_path
     from granfab.io import write_drive
 
@@ -103,6 +117,8 @@ def run(args) -> int:
         raise InputError("only for a DEM run file as PATH", key="--control", value=args.control,
                          allowed="a run file (.h5), or no --control")
     path = resolve_path(args.path, control=(args.control or "run") if is_run else None)
+    if is_run:  # a law that describes a material takes the run's scene and initial state
+        card = _for_run(card, args.path, args.extrapolate, for_run)
     out = Path(args.out)
     case = out.with_name(out.name + ".case.json")
     _say(args, f"{card.law.name} along {path.name!r} with {args.integrator} (compiling on "

@@ -34,9 +34,10 @@ raises.
 
 from __future__ import annotations
 
+import importlib
 import math
 import tomllib
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -49,7 +50,7 @@ from granfab_dem.scene import SPEC
 
 from granfab.config import card_text, loads_card
 from granfab.errors import InputError, UnstableError
-from granfab.laws import get_law
+from granfab.laws import available_laws, get_law
 from granfab.laws.registry import registered_names
 
 FITTED = ("P0", "chi_g")
@@ -89,9 +90,23 @@ Z_CS_BY_FRICTION = {0.5: 2.66}
 
 
 def calibration_laws() -> list[str]:
-    """The laws calibration is defined for that the law registry has, in :data:`LAWS` order."""
+    """The laws calibration is defined for that the law registry has: those of :data:`LAWS`
+    (in that order), then every law that declares its own (``EvolutionLaw.calibration``)."""
     names = set(registered_names())
-    return [n for n in LAWS if n in names]
+    own = sorted(n for n, cls in available_laws().items()
+                 if getattr(cls, "calibration", None) and n not in LAWS)
+    return [n for n in LAWS if n in names] + own
+
+
+def law_calibration(name: str) -> Callable[..., tuple[str, dict]] | None:
+    """The calibration a law declares as ``"module:function"`` (``EvolutionLaw.calibration``),
+    imported; None for a law that declares none."""
+    cls = available_laws().get(name)
+    spec = getattr(cls, "calibration", None) if cls is not None else None
+    if not spec:
+        return None
+    module, _, function = spec.partition(":")
+    return getattr(importlib.import_module(module), function)
 
 
 @dataclass(frozen=True)
