@@ -70,24 +70,10 @@ class ModelCard:
         if not self.tables:
             return values
         over = self.tables["over"]
-        xs = np.asarray(self.tables[over], float)
         x = values.get(over)
         if x is None:
             x = {p.name: p.default for p in self.make_law().parameters}[over]
-        if not extrapolate and not (xs[0] - 1e-12 <= x <= xs[-1] + 1e-12):
-            raise InputError(f"{over} lies outside the range the card's tables were measured "
-                             "over", key=f"parameters.{over}", value=x,
-                             allowed=f"[{xs[0]:g}, {xs[-1]:g}] (or extrapolate)",
-                             source=self.source)
-        for name, col in self.tables.items():
-            if name in ("over", over) or name.endswith("_sd"):
-                continue
-            ys = np.asarray(col, float)
-            if len(xs) == 1:
-                values[name] = float(ys[0])
-                continue
-            i = int(np.clip(np.searchsorted(xs, x) - 1, 0, len(xs) - 2))
-            values[name] = float(ys[i] + (ys[i + 1] - ys[i]) * (x - xs[i]) / (xs[i + 1] - xs[i]))
+        values.update(interpolate_tables(self.tables, x, extrapolate, source=self.source))
         return values
 
     def with_scene(self, parameters: Mapping[str, float], initial: Mapping[str, Any]
@@ -214,6 +200,29 @@ def card_text(law: str, options: Mapping[str, Any] | None = None,
             lines.append(f"[{name}]")
             lines.extend(f"{k} = {_toml_value(v)}" for k, v in table.items())
     return "\n".join(lines) + "\n"
+
+
+def interpolate_tables(tables: Mapping[str, Any], x: float, extrapolate: bool = False,
+                       source: str | None = None) -> dict[str, float]:
+    """The columns of a ``[tables]`` mapping at ``x`` of its ``over`` column: linear between
+    rows, the end segments continued with ``extrapolate``, else an InputError outside."""
+    over = tables["over"]
+    xs = np.asarray(tables[over], float)
+    if not extrapolate and not (xs[0] - 1e-12 <= x <= xs[-1] + 1e-12):
+        raise InputError(f"{over} lies outside the range the card's tables were measured over",
+                         key=f"parameters.{over}", value=x,
+                         allowed=f"[{xs[0]:g}, {xs[-1]:g}] (or extrapolate)", source=source)
+    out = {}
+    for name, col in tables.items():
+        if name in ("over", over) or name.endswith("_sd"):
+            continue
+        ys = np.asarray(col, float)
+        if len(xs) == 1:
+            out[name] = float(ys[0])
+            continue
+        i = int(np.clip(np.searchsorted(xs, x) - 1, 0, len(xs) - 2))
+        out[name] = float(ys[i] + (ys[i + 1] - ys[i]) * (x - xs[i]) / (xs[i + 1] - xs[i]))
+    return out
 
 
 # -- helpers ------------------------------------------------------------------------------------
