@@ -15,10 +15,11 @@ from __future__ import annotations
 import os
 import sys
 
-#: Compile seconds on a cold cache, measured with benchmarks/cold_start.py on a 2-core machine
-#: whose other core was busy: the DEM engine, one driver module.
+#: Compile CPU seconds on a cold cache, rough figures from benchmarks/cold_start.py (a cold demo
+#: spent about 250 s of CPU compiling: the engine, four driver modules and the law kernels):
+#: the DEM engine, one driver module with its law's kernels.
 ENGINE_SECONDS = 40
-DRIVER_SECONDS = 30
+DRIVER_SECONDS = 45
 
 
 def cold(dispatcher) -> bool:
