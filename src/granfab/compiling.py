@@ -15,10 +15,10 @@ from __future__ import annotations
 import os
 import sys
 
-#: Compile CPU seconds on a cold cache, rough figures from benchmarks/cold_start.py (a cold demo
-#: spent about 250 s of CPU compiling: the engine, four driver modules and the law kernels):
-#: the DEM engine, one driver module with its law's kernels.
-ENGINE_SECONDS = 40
+#: Compile CPU seconds on a cold cache, rough figures from benchmarks/cold_start.py (dem-run:
+#: 36 s of CPU cold, 5.5 s warm; a cold demo spent about 250 s of CPU compiling the engine, four
+#: driver modules and the law kernels): the DEM engine, one driver module with its law's kernels.
+ENGINE_SECONDS = 30
 DRIVER_SECONDS = 45
 
 
