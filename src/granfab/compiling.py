@@ -17,9 +17,10 @@ import sys
 
 #: Compile CPU seconds on a cold cache, rough figures from benchmarks/cold_start.py (dem-run:
 #: 36 s of CPU cold, 5.5 s warm; a cold demo spent about 250 s of CPU compiling the engine, four
-#: driver modules and the law kernels): the DEM engine, one driver module with its law's kernels.
+#: driver modules and the law kernels; calibrate: 60 s cold, 3 s warm): the DEM engine, one
+#: driver module with its law's kernels.
 ENGINE_SECONDS = 30
-DRIVER_SECONDS = 45
+DRIVER_SECONDS = 55
 
 
 def cold(dispatcher) -> bool:
