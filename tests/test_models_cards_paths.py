@@ -46,4 +46,5 @@ def test_the_command_line_exits_3_naming_the_limit(tmp_path, capsys):
     rc = main(["drive", str(ROOT / "cards" / "dem_like_2nd.toml"),
                str(ROOT / "paths" / "drained_biaxial.toml"), "-o", str(out)])
     err = capsys.readouterr().err
-    assert rc == 3 and "eta < 1/(2 omega_n) = 0.5556" in err and out.exists()
+    assert rc == 3, err
+    assert "eta < 1/(2 omega_n) = 0.5556" in err and out.exists()

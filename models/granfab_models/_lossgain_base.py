@@ -195,6 +195,11 @@ class LossGainFamily(EvolutionLaw):
         return {"p": p, "q": q, "eta": eta, "Z": Z, "a_c": a_c, "theta_c": theta_c,
                 "omega_n": w, "a_n": a_n, "a_t": a_t, "f0": f0}
 
+    def kernel_parameters(self, params: np.ndarray) -> np.ndarray:
+        """The parameter vector in the family kernels' layout (ours; a composed law that adds
+        parameters of its own returns the family's part)."""
+        return params
+
     def range_limit(self, params: np.ndarray, y: np.ndarray, near: float = 0.05) -> str:
         """The law's range, T(theta) = p + 2 n.s^n.n > 0 in every direction with contacts (the
         normal forces carry the minor stress), when the state ``y`` is at its end (the smallest
@@ -202,7 +207,7 @@ class LossGainFamily(EvolutionLaw):
         carry tension: a card meets it where its stiffness lets eta grow beyond what it
         supports (a linear ``direct`` stiffness never softens)."""
         y = np.asarray(y, dtype=float)
-        params = np.asarray(params, dtype=float)
+        params = self.kernel_parameters(np.asarray(params, dtype=float))
         _, a_c, theta_c = self.fabric(y)
         p = 0.5 * (y[3] + y[4])
         d = 0.5 * (y[3] - y[4])
@@ -212,7 +217,7 @@ class LossGainFamily(EvolutionLaw):
         t_min = 1.0 - 2.0 * math.hypot(dn, sxyn) / p if p > 0 else math.nan
         if not t_min < near:
             return ""
-        bound = (f"eta < 1/(2 omega_n) = {0.5 / self.unpack_parameters(params)['omega_n']:.4g}"
+        bound = (f"eta < 1/(2 omega_n) = {0.5 / params[core.I_OMEGA]:.4g}"
                  if self.closure is Closure.OMEGA_N else "T(theta) > 0 in every direction")
         return (f"the path reached the law's limit {bound} (the minor direction's normal force "
                 f"vanishes): eta = {eta:.4g}, min T(theta)/p = {t_min:.3g} where the drive "

@@ -180,6 +180,10 @@ class PlasticMixin:
     def unpack_parameters(self, params: np.ndarray) -> dict[str, float]:
         return {p.name: float(v) for p, v in zip(self.parameters, params[:N_HEAD], strict=True)}
 
+    def kernel_parameters(self, params: np.ndarray) -> np.ndarray:
+        """The family's layout of our vector (for the family's Python-side checks)."""
+        return family_params(np.asarray(params, dtype=float))
+
     @property
     def rate_kernel(self):
         return self.plastic_kernels["rate"]

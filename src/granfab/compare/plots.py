@@ -6,6 +6,7 @@ figures are written atomically (a killed command leaves no half-written PNG).
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -87,11 +88,16 @@ def plot_model_vs_dem(
 
 def stopped_notes(models: Mapping[str, Mapping[str, np.ndarray]], stopped: Mapping[str, str],
                   x: str = "axial_strain", width: int = 150) -> list[str]:
-    """One line per drive that stopped early: where (its last ``x``) and why (its message)."""
+    """Lines for each drive that stopped early: where (its last ``x``) and why (its message; a
+    long one keeps the clause naming the law's limit, wrapped to ``width`` on two lines)."""
     lines = []
     for label, reason in stopped.items():
         s = derived_series(models[label]) if label in models else {}
         where = f" at {x} = {float(s[x][-1]):.3g}" if x in s and len(s[x]) else ""
-        text = f"x {label}: stopped{where}: {reason}"
-        lines.append(text if len(text) <= width else text[:width - 3] + "...")
+        key = reason.find("the path reached the law's limit")
+        if key > 0 and len(reason) > width:
+            reason = "... " + reason[key:]
+        text = textwrap.wrap(f"x {label}: stopped{where}: {reason}", width,
+                             subsequent_indent="    ", max_lines=2, placeholder=" ...")
+        lines.extend(text)
     return lines
