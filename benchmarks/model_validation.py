@@ -18,10 +18,15 @@ its independent packings. For each held-out scene:
   |eps_v error| <= max(0.2 |eps_v|, 2e-4)). A drive that stops early counts as failed from
   the strain it stopped at.
 
-Usage (from the repository root; the fits take seconds each, the first drives compile)::
+``--outside RUN.h5 ...`` drives the ``--start`` card (default ``models/cards/disks_family.toml``,
+calibrated on the whole family) as it is along runs made outside the family (another N,
+preparation or unit system); ``--scenes`` with no names leaves the family out.
+
+Usage (from the repository root; a fit takes about a minute, the first drives compile)::
 
     python benchmarks/model_validation.py [--scenes dense_mu0.5_k1e4 ...] [--family DIR]
-        [--no-baselines] [--max-nfev N]
+        [--no-baselines] [--max-nfev N] [--cards DIR] [--curves FILE.npz]
+        [--outside RUN.h5 ...] [--start CARD]
 """
 
 from __future__ import annotations
@@ -81,8 +86,14 @@ def drive_values(card, run_file: str, grid: np.ndarray) -> tuple[dict, str, dict
     d = res.law.derived(res.params, res.y)
     ea = res.y[:, 0] - res.y[0, 0]
     reached = float(ea.max()) if res.success else float(ea[-1]) if len(ea) else 0.0
-    out = {"dZ": d["Z"] - d["Z"][0], "da_c": d["a_c"] - d["a_c"][0], "eta": d["eta"],
-           "eps_v": (res.y[:, 0] - res.y[0, 0]) + (res.y[:, 1] - res.y[0, 1])}
+    y = res.y
+    p = 0.5 * (y[:, 3] + y[:, 4])
+    zero = np.zeros(len(y))
+    Z = d.get("Z", zero)
+    a_c = d.get("a_c", zero)
+    out = {"dZ": Z - Z[0], "da_c": a_c - a_c[0],
+           "eta": np.hypot(0.5 * (y[:, 3] - y[:, 4]), y[:, 5]) / p,
+           "eps_v": (y[:, 0] - y[0, 0]) + (y[:, 1] - y[0, 1])}
     msg = "" if res.success else str(res.message)
     order = np.argsort(ea)
     curves = {q: np.where(grid <= reached * (1 + 1e-9),

@@ -15,7 +15,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from granfab_models import _cs_stress as cs
 from granfab_models.loss_gain_2nd import LossGain2ndLaw, second_order_rate
 from granfab_models.loss_gain_cs import LossGainCSLaw, cs_rate, cs_tangent
