@@ -1,23 +1,22 @@
 """Calibration of ``loss_gain_cs`` on a family of DEM runs of one material.
 
-What is measured, not fitted (each run file, its first outputs and its scene):
+What is measured, not fitted (:mod:`granfab_models.cs_runs` reads each run):
 
 * the scene inputs ``mu``, ``kappa`` and the initial state (stress, Z, a_c, theta_c, phi);
-* the elastic moduli ``G0``, ``K0`` (secants over the first ~3e-6 of axial strain), fitted
-  linearly in Z over the runs: ``G/k_n = gG (Z - zG)``, ``K/k_n = gK (Z - zK)``;
-* the normal share of the deviator ``omega_n`` (the runs' mean past 1e-4), the relative spread of
-  normal-force increments ``s_f`` (rms over directions of the spread of the increments of
-  persisting contacts, over the rms of their mean, in the first outputs), the gap density at
-  contact ``rho_g`` and the branch length ``lbar_d``;
-* the critical state per friction from the ``critical`` runs (their last 40 % of strain): ``M``,
-  ``Z_cs``, ``a_cs`` and ``phi_cs`` (brought to p/k_n -> 0 with ``c_phi = k_n / K_cs``).
+* the elastic moduli, fitted linearly in Z over the runs' initial secants:
+  ``G/k_n = gG (Z - zG)``, ``K/k_n = gK (Z - zK)``;
+* ``omega_n`` per friction (the mean of the runs at that friction), the median relative spread
+  of normal-force increments ``s_f`` and the median gap density at contact ``rho_g``;
+* the critical state per friction from the ``critical`` runs: ``M``, ``Z_cs``, ``a_cs`` and
+  ``phi_cs`` (brought to p/k_n -> 0 with ``c_phi = k_n / K_cs``).
 
 What is fitted (least squares over every training run at once, errors in units of the
-tolerances the validation asks for): the plastic modulus ``h0``, its stiffness exponent ``a_h``,
-the peak and dilatancy exponents ``n_b``, ``n_d``, the dilatancy ``A_d``, and the structure's
-``P0``, ``chi_g``, ``beta``, ``a_beta``, ``beta_a``. :func:`simulate` follows a run's own control
-(axial strain imposed, lateral stress as measured, no shear) with the law's kernels in a small
-compiled RK4 loop, so a fit needs no driver compilation.
+tolerances the validation asks for, :data:`FITTED`): the plastic modulus and its shape
+(``h0``, ``a_h``, ``m_h``, ``k_h``), the bounding and dilatancy exponents (``n_b``, ``n_p``,
+``n_d``, ``n_dl``), the dilatancy ``A_d``, and the structure's ``P0``, ``chi_g``, ``beta``,
+``a_beta``, ``beta_a``. :func:`simulate` follows a run's own control (axial strain imposed,
+lateral stress as measured, no shear) with the law's kernels in a small compiled RK4 loop, so a
+fit needs no driver compilation.
 """
 
 from __future__ import annotations
@@ -28,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from granfab.config import interpolate_tables
 from granfab.errors import InputError
 from granfab_models import _cs_stress as cs
 from granfab_models import loss_gain_cs as law_module
@@ -137,27 +137,6 @@ class FamilyCard:
     runs: list
 
 
-def interpolate(tables: dict, mu: float, extrapolate: bool = False) -> dict:
-    """The table columns at friction ``mu`` (linear; InputError outside the table's range)."""
-    xs = np.asarray(tables["mu"], float)
-    if not (xs.min() - 1e-12 <= mu <= xs.max() + 1e-12) and not extrapolate:
-        raise InputError("friction outside the card's measured range", key="mu", value=mu,
-                         allowed=f"[{xs.min():g}, {xs.max():g}] (or extrapolate)")
-    out = {}
-    for name, col in tables.items():
-        if name == "mu" or name.endswith("_sd"):
-            continue
-        ys = np.asarray(col, float)
-        if len(xs) == 1:
-            out[name] = float(ys[0])
-        elif extrapolate and (mu < xs.min() or mu > xs.max()):
-            i = 0 if mu < xs.min() else len(xs) - 2
-            out[name] = float(ys[i] + (ys[i + 1] - ys[i]) * (mu - xs[i]) / (xs[i + 1] - xs[i]))
-        else:
-            out[name] = float(np.interp(mu, xs, ys))
-    return out
-
-
 def _line(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     """(slope, intercept at y = 0) of a least-squares line y = slope (x - x0)."""
     A = np.vstack([x, np.ones_like(x)]).T
@@ -205,8 +184,9 @@ def measured_material(runs: list[FamilyRun]) -> tuple[dict, dict, list]:
 
 
 def _params_for(law, run: FamilyRun, tables: dict, scalars: dict, extrapolate=False):
+    """The packed parameters for ``run``: its scene, the tables at its friction, the scalars."""
     v = dict(scalars)
-    v.update(interpolate(tables, run.mu, extrapolate))
+    v.update(interpolate_tables({**tables, "over": "mu"}, run.mu, extrapolate))
     v.update(scene_parameters(run))
     return law.pack_parameters(v)
 
