@@ -78,3 +78,17 @@ def test_card_text_round_trips_tables():
                      tables={"over": "G", "G": [1.0e8, 3.0e8], "K": [2.0e8, 4.0e8]})
     card = _card(text)
     assert card.resolved_parameters()["K"] == pytest.approx(3.0e8)
+
+
+def test_ranges_refuse_a_parameter_outside_unless_extrapolated():
+    text = CARD.replace("K = 3.0e8\n", "G = 1.5e8\n") + "[ranges]\nK = [2.0e8, 2.4e8]\n"
+    with pytest.raises(InputError, match=r"parameters\.K.*outside the range.*\[2e\+08, 2\.4e\+08\]"):
+        _card(text)  # K from the table is 2.5e8
+    card = _card(text.replace("2.4e8]", "3.0e8]"))
+    with pytest.raises(InputError, match="outside the range"):
+        card.with_scene({"G": 2.9e8}, {"stress": [1e5, 1e5, 0.0]}).build()
+    law, params, _ = card.with_scene({"G": 2.9e8}, {"stress": [1e5, 1e5, 0.0]}).build(
+        extrapolate=True)
+    assert law.unpack_parameters(params)["K"] == pytest.approx(3.9e8)
+    with pytest.raises(InputError, match="two finite numbers"):
+        _card(text.replace("K = [2.0e8, 2.4e8]", "K = [3.0e8, 2.4e8]"))

@@ -131,6 +131,7 @@ class FamilyCard:
 
     tables: dict  # column name -> list over ``mu``; ``mu`` the abscissa; ``<name>_sd`` spreads
     parameters: dict  # scalar, friction-independent parameters
+    ranges: dict  # parameter -> [low, high] the runs covered (the stiffness number)
     uncertainty: dict  # parameter -> standard error of the fit
     quality: dict  # run name -> {quantity: [error / tolerance at CHECK_STRAINS]}
     warnings: list
@@ -273,7 +274,10 @@ def fit_family(runs: list[FamilyRun], fitted=FITTED, start: dict | None = None,
     quality = {r.name: run_errors(law, _params_for(law, r, tables, v), r,
                                   CHECK_STRAINS).tolist() for r in drained}
     scalars_out = {k: float(v[k]) for k in v if k not in tables}
-    return FamilyCard(tables, scalars_out, unc, quality, warnings, [r.name for r in runs])
+    kappas = [r.kappa for r in drained]
+    ranges = {"kappa": [float(min(kappas)), float(max(kappas))]}
+    return FamilyCard(tables, scalars_out, ranges, unc, quality, warnings,
+                      [r.name for r in runs])
 
 
 DEFAULT_INITIAL = {"stress": [1.0e5, 1.0e5, 0.0], "Z": 3.86, "a_c": 0.0, "theta_c": 0.0,
@@ -289,7 +293,8 @@ def card_toml(card: FamilyCard, description: str = "") -> str:
     params = {"mu": 0.5, "kappa": 1.0e4, **card.parameters}
     text = card_text("loss_gain_cs", parameters=params, initial=DEFAULT_INITIAL,
                      description=description or "loss_gain_cs calibrated on a family of runs",
-                     tables={k: v for k, v in card.tables.items()} | {"over": "mu"})
+                     tables={k: v for k, v in card.tables.items()} | {"over": "mu"},
+                     ranges=card.ranges)
     lines = ["# Calibrated with granfab_models.cs_calibration.fit_family on "
              f"{len(card.runs)} runs: " + ", ".join(card.runs),
              "# standard errors of the fitted parameters: "

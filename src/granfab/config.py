@@ -18,6 +18,8 @@ A card::
     mu = [0.1, 0.3, 0.5, 0.8]         # the rows; a value outside the table's range is an
     M = [0.24, 0.36, 0.40, 0.42]      # error unless the card is built with extrapolate)
     M_sd = [0.01, 0.01, 0.01, 0.01]   # "<name>_sd": the column's uncertainty (kept, not used)
+    [ranges]                          # optional: the range each named parameter was measured
+    kappa = [1.0e3, 1.0e5]            # over; a value outside is an error unless extrapolated
 
 Everything is checked when the card is read: unknown keys, wrong types, NaN or infinite values,
 values out of range, options and parameters the law does not accept. Every failure is an
@@ -42,7 +44,8 @@ from granfab_dem.textfiles import parse_toml, read_text_file
 from granfab.errors import InputError
 from granfab.laws import EvolutionLaw, get_law
 
-TOP_KEYS = ("law", "description", "options", "parameters", "initial", "tables")
+TOP_KEYS = ("law", "description", "options", "parameters", "initial", "tables",
+            "ranges")
 
 
 @dataclass(frozen=True)
@@ -57,6 +60,8 @@ class ModelCard:
     source: str = "<string>"
     text: str = field(default="", repr=False)
     tables: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+    ranges: Mapping[str, tuple[float, float]] = field(
+        default_factory=lambda: MappingProxyType({}))
 
     def make_law(self) -> EvolutionLaw:
         """A fresh law instance with the card's options."""
@@ -76,6 +81,18 @@ class ModelCard:
         values.update(interpolate_tables(self.tables, x, extrapolate, source=self.source))
         return values
 
+    def check_ranges(self, values: Mapping[str, float]) -> None:
+        """InputError for a parameter outside the range the card says it was measured over."""
+        for name, (lo, hi) in self.ranges.items():
+            v = values.get(name)
+            if v is None:
+                v = {p.name: p.default for p in self.make_law().parameters}.get(name)
+            if v is not None and not (lo * (1 - 1e-12) <= v <= hi * (1 + 1e-12)):
+                raise InputError(f"{name} lies outside the range the card was measured over",
+                                 key=f"parameters.{name}", value=v,
+                                 allowed=f"[{lo:g}, {hi:g}] (or extrapolate)",
+                                 source=self.source)
+
     def with_scene(self, parameters: Mapping[str, float], initial: Mapping[str, Any]
                    ) -> ModelCard:
         """The same card with some parameters set (a scene's friction, stiffness ...) and its
@@ -85,7 +102,7 @@ class ModelCard:
                          parameters=MappingProxyType(merged),
                          initial=MappingProxyType({k: _freeze(v) for k, v in initial.items()}),
                          description=self.description, source=self.source, text=self.text,
-                         tables=self.tables)
+                         tables=self.tables, ranges=self.ranges)
 
     def build(self, extrapolate: bool = False) -> tuple[EvolutionLaw, np.ndarray, np.ndarray]:
         """(law, params, y0): the law, its packed parameter vector and the initial state.
@@ -96,6 +113,8 @@ class ModelCard:
         """
         law = self.make_law()
         values = self.resolved_parameters(extrapolate)
+        if not extrapolate:
+            self.check_ranges(values)
         params = _with_source(lambda: law.pack_parameters(values, source=self.source),
                               self.source, "parameters")
         allowed = tuple(getattr(law, "initial_keys", None) or
@@ -150,7 +169,7 @@ def parse_card(raw: Mapping[str, Any], source: str = "<dict>", text: str = "") -
         raise InputError("must be a string", key="description", value=description,
                          allowed="text", source=source)
     tables = {}
-    for key in ("options", "parameters", "initial", "tables"):
+    for key in ("options", "parameters", "initial", "tables", "ranges"):
         table = raw.get(key, {})
         if not isinstance(table, Mapping):
             raise InputError("must be a table", key=key, value=table,
@@ -171,9 +190,18 @@ def parse_card(raw: Mapping[str, Any], source: str = "<dict>", text: str = "") -
     for key, value in tables["initial"].items():
         _check_initial_value(f"initial.{key}", value, source)
     param_tables = _check_tables(tables["tables"], tables["parameters"], source)
+    ranges = {}
+    for key, value in tables["ranges"].items():
+        if (not isinstance(value, list) or len(value) != 2
+                or any(isinstance(v, bool) or not isinstance(v, int | float) or not _finite(v)
+                       for v in value) or not value[0] <= value[1]):
+            raise InputError("a range is [low, high], two finite numbers", key=f"ranges.{key}",
+                             value=value, allowed="[low, high] with low <= high", source=source)
+        ranges[key] = (float(value[0]), float(value[1]))
     card = ModelCard(
         law=law,
         tables=MappingProxyType(param_tables),
+        ranges=MappingProxyType(ranges),
         options=MappingProxyType(tables["options"]),
         parameters=MappingProxyType({k: float(v) for k, v in tables["parameters"].items()}),
         initial=MappingProxyType({k: _freeze(v) for k, v in tables["initial"].items()}),
@@ -188,13 +216,14 @@ def parse_card(raw: Mapping[str, Any], source: str = "<dict>", text: str = "") -
 def card_text(law: str, options: Mapping[str, Any] | None = None,
               parameters: Mapping[str, float] | None = None,
               initial: Mapping[str, Any] | None = None, description: str = "",
-              tables: Mapping[str, Any] | None = None) -> str:
+              tables: Mapping[str, Any] | None = None,
+              ranges: Mapping[str, Any] | None = None) -> str:
     """TOML text of a card (round-trips through :func:`loads_card`)."""
     lines = [f"law = {_toml_value(law)}"]
     if description:
         lines.append(f"description = {_toml_value(description)}")
     for name, table in (("options", options), ("parameters", parameters),
-                        ("initial", initial), ("tables", tables)):
+                        ("initial", initial), ("tables", tables), ("ranges", ranges)):
         if table:
             lines.append("")
             lines.append(f"[{name}]")
