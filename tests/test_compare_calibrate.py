@@ -185,8 +185,8 @@ def test_the_command_refuses_what_it_cannot_calibrate(runs, tmp_path, capsys):
 
 
 def test_law_choices_and_help_come_from_the_registry(capsys):
-    assert calibration_laws() == [n for n in LAWS if n in registered_names()]
-    assert len(calibration_laws()) == 4  # the built-in plugins are installed
+    # the built-in plugins are installed: the four of LAWS, then the one with its own hook
+    assert calibration_laws() == [n for n in LAWS if n in registered_names()] + ["loss_gain_cs"]
     with pytest.raises(SystemExit) as exc:
         main(["calibrate", "--help"])
     assert exc.value.code == 0

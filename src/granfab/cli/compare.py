@@ -49,7 +49,9 @@ def _calibration_law_list() -> str:
     lines = ["laws (from the law registry), with their default --window:"]
     for n in names:
         desc = loaded[n].description if n in loaded else "(its plugin fails to load)"
-        lines.append(f"  {n} (--window {DEFAULT_WINDOW[n]:g})")
+        window = (f"--window {DEFAULT_WINDOW[n]:g}" if n in DEFAULT_WINDOW
+                  else "its own calibration: several runs, no --window")
+        lines.append(f"  {n} ({window})")
         lines += textwrap.wrap(desc, 76, initial_indent="      ", subsequent_indent="      ")
     return "\n".join(lines)
 
