@@ -82,7 +82,8 @@ def test_card_text_round_trips_tables():
 
 def test_ranges_refuse_a_parameter_outside_unless_extrapolated():
     text = CARD.replace("K = 3.0e8\n", "G = 1.5e8\n") + "[ranges]\nK = [2.0e8, 2.4e8]\n"
-    with pytest.raises(InputError, match=r"parameters\.K.*outside the range.*\[2e\+08, 2\.4e\+08\]"):
+    with pytest.raises(InputError,
+                       match=r"parameters\.K.*outside the range.*\[2e\+08, 2\.4e\+08\]"):
         _card(text)  # K from the table is 2.5e8
     card = _card(text.replace("2.4e8]", "3.0e8]"))
     with pytest.raises(InputError, match="outside the range"):
