@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _tiny_scene import BIAXIAL_4E3, tiny_scene
 from granfab_dem.loadpath import load_path
 
 from granfab.cli.main import main
@@ -95,23 +96,7 @@ def test_bench_prints_a_table(capsys):
     assert all(len(ln) > col and ln[col - 2:col] == "  " for ln in out[2:])
 
 
-TWO_STEP_SCENE = """\
-seed = 3
-name = "prepare then run"
-[particles]
-n = 40
-r_min = 0.8
-r_max = 1.2
-[contact]
-kappa = 1000.0
-[loading]
-axial_strain = 0.004
-[output]
-first = 1e-4
-per_decade = 4
-linear_above = 1e-3
-linear_step = 2.5e-4
-"""
+TWO_STEP_SCENE = tiny_scene(BIAXIAL_4E3, name="prepare then run")
 
 
 def test_prepare_then_run_follows_the_one_shot_run(tmp_path, capsys):

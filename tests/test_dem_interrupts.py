@@ -8,19 +8,12 @@ import os
 import signal
 
 import pytest
+from _tiny_scene import tiny_scene
 from granfab_dem.interrupts import Interrupted, StopRequest
 from granfab_dem.runner import initial_simulation
 from granfab_dem.scene import parse_scene
 
-SCENE = """\
-seed = 3
-[particles]
-n = 40
-r_min = 0.8
-r_max = 1.2
-[contact]
-kappa = 1000.0
-"""
+SCENE = tiny_scene()
 
 
 def test_signals_are_recorded_then_a_second_one_stops_at_once():

@@ -5,25 +5,18 @@ from __future__ import annotations
 
 import math
 
+from _tiny_scene import tiny_scene
 from granfab_dem.prepare import StagnationWatch
 
 from granfab.cli.main import main
 
-STUCK_SCENE = """\
-seed = 3
-name = "preparation that cannot meet its criteria"
-[particles]
-n = 40
-r_min = 0.8
-r_max = 1.2
-[contact]
-kappa = 1000.0
+STUCK_SCENE = tiny_scene(name="preparation that cannot meet its criteria", extra="""\
 [prepare]
 pressure_tolerance = 1e-12
 kinetic_ratio = 1e-30
 unbalanced_force = 1e-12
 stagnation_steps = 20000
-"""
+""")
 
 
 def test_watch_waits_for_load_then_stalls_on_flat_measures():

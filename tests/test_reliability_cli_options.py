@@ -7,20 +7,14 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from _tiny_scene import tiny_scene
 
 from granfab.cli.main import main
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 CARD = MODELS / "cards" / "benchmark_exponential_w08.toml"
 PATH = MODELS / "paths" / "benchmark_drained_eta045.toml"
-SCENE = """\
-seed = 3
-[particles]
-n = 40
-r_min = 0.8
-r_max = 1.2
-[contact]
-kappa = 1000.0
+SCENE = tiny_scene("""\
 [loading]
 axial_strain = 0.001
 [output]
@@ -29,7 +23,7 @@ per_decade = 2
 linear_above = 1e-3
 linear_step = 5e-4
 snapshots = [-1]
-"""
+""")
 
 
 @pytest.fixture(scope="module")

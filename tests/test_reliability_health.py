@@ -8,6 +8,7 @@ import warnings
 
 import numpy as np
 import pytest
+from _tiny_scene import tiny_scene
 from granfab_dem.errors import UnstableError
 from granfab_dem.health import HealthLimits, HealthMonitor, HealthWarning
 
@@ -80,9 +81,8 @@ def test_run_with_a_stuck_servo_warns_naming_the_step():
     from granfab_dem.scene import parse_scene
 
     scene = parse_scene(
-        "seed = 3\n[particles]\nn = 40\nr_min = 0.8\nr_max = 1.2\n[contact]\nkappa = 1000.0\n"
-        "[loading]\naxial_strain = 0.002\n[output]\nfirst = 1e-4\nper_decade = 4\n"
-        "linear_above = 1e-3\nlinear_step = 5e-4\n"
+        tiny_scene("[loading]\naxial_strain = 0.002\n[output]\nfirst = 1e-4\nper_decade = 4\n"
+                   "linear_above = 1e-3\nlinear_step = 5e-4\n")
     )
     sim, _ = initial_simulation(scene)
     sim.ctrl_gain[:] = (1e-9, 0.0)  # the servo can no longer hold the lateral stress

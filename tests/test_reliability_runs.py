@@ -19,28 +19,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _tiny_scene import BIAXIAL_4E3, tiny_scene
 from granfab_dem.runfile import RunStatus, checkpoint_path, open_run, run_digest
 
-TINY_SCENE = """\
-seed = 3
-name = "reliability tiny biaxial"
-[particles]
-n = 40
-r_min = 0.8
-r_max = 1.2
-[contact]
-kappa = 1000.0
-[loading]
-axial_strain = 0.004
-[output]
-first = 1e-4
-per_decade = 4
-linear_above = 1e-3
-linear_step = 2.5e-4
+TINY_SCENE = tiny_scene(name="reliability tiny biaxial", extra=BIAXIAL_4E3 + """\
 snapshots = [0, 3, -1]
 checkpoint_every = 1500
 checkpoint_seconds = 0.0
-"""
+""")
 
 
 def granfab(*args, threads=1, check=True, **popen):
