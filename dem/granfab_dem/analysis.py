@@ -269,8 +269,8 @@ def parallel_change(dphi, theta_c) -> np.ndarray:
     """Component of ``Delta(Z a_c e^{2 i theta_c})`` along the current fabric direction.
 
     ``dphi`` (K, 3) Voigt changes of ``Phi``; ``theta_c`` (K,). Returns
-    ``4 [(dPhi_xx - dPhi_yy) cos 2 theta_c + 2 dPhi_xy sin 2 theta_c]`` (THEORY.md §2.2), the
-    additive per-mechanism change of ``Z a_c`` to first order.
+    ``4 [(dPhi_xx - dPhi_yy) cos 2 theta_c + 2 dPhi_xy sin 2 theta_c]`` (docs/theory.md,
+    "Mechanisms"), the additive per-mechanism change of ``Z a_c`` to first order.
     """
     dphi = np.asarray(dphi, dtype=float)
     c, s = np.cos(2.0 * np.asarray(theta_c)), np.sin(2.0 * np.asarray(theta_c))
@@ -278,7 +278,7 @@ def parallel_change(dphi, theta_c) -> np.ndarray:
 
 
 def threshold_coordination(series: dict, *, window: int = 5, min_strain: float = 1e-5):
-    """Operational threshold of THEORY.md §6.4: the Z at which p first out-paces delta.
+    """Threshold Z (docs/theory.md, "DEM protocol"): the Z at which p first out-paces delta.
 
     Over windows of ``window`` consecutive output intervals (path series), the changes of
     ``Z a_c`` along ``theta_c`` by sliding/rolling (``fabric_p_path``) and by loss and gain

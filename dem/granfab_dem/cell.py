@@ -4,8 +4,8 @@ Particles live in reduced (fractional) coordinates ``s``; their physical positio
 ``x = H s``. A deforming cell is just a new ``H`` (STYLE pattern 4): the cell rate ``Hdot`` gives
 the velocity gradient ``L = Hdot H^-1`` of the homogeneous (affine) motion, which enters relative
 contact velocities through the branch vector (``L @ branch``); particles only carry their
-*fluctuating* velocity on top of it. Strain and stress are compression positive (DESIGN.md §3):
-the strain rate is ``D = -sym(L)``.
+*fluctuating* velocity on top of it. Strain and stress are compression positive (docs/theory.md,
+"Conventions"): the strain rate is ``D = -sym(L)``.
 
 The functions are plain numpy (called once per output or rebuild); the step kernel inlines the
 same algebra.

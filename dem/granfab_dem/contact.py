@@ -4,9 +4,10 @@ A law sees one contact at a time and returns tuples of scalars; it never allocat
 touches the contact table. The engine (:mod:`granfab_dem.table`) owns the per-contact history
 ``xi`` and calls the law from its pair loop (:mod:`granfab_dem.step`).
 
-Geometry and sign conventions (DESIGN.md §3): the normal ``n`` points from ``i`` to ``j``; the
-tangent is ``t = (-n_y, n_x)``; ``v_n`` and ``v_t`` are the normal and tangential components of
-the velocity of ``j`` relative to ``i`` at the contact point (so the overlap rate is ``-v_n``);
+Geometry and sign conventions (docs/theory.md, "Conventions"): the normal ``n`` points from ``i``
+to ``j``; the tangent is ``t = (-n_y, n_x)``; ``v_n`` and ``v_t`` are the normal and tangential
+components of the velocity of ``j`` relative to ``i`` at the contact point (so the overlap rate is
+``-v_n``);
 ``f_n > 0`` pushes ``j`` away from ``i`` and ``f_t`` is the force on ``j`` along ``t``.
 
 Parameter mixing happens once, before the run (:func:`mix_damping`): the normal dashpot

@@ -4,7 +4,8 @@ This is the one structure the engine hands to the microstatistics (:mod:`granfab
 :mod:`granfab_dem.events`) and writes into snapshots. Struct of arrays, ``float64``/``int64``,
 one row per contact, sorted by key so that two sets can be diffed with ``searchsorted``.
 
-Conventions (DESIGN.md §3): the normal points from particle ``i`` to particle ``j`` (``i < j``);
+Conventions (docs/theory.md, "Conventions"): the normal points from particle ``i`` to particle
+``j`` (``i < j``);
 ``branch`` is the centre-to-centre vector from ``i`` to ``j`` through the periodic image
 ``image``; forces are those exerted by ``i`` on ``j``, ``fn > 0`` in compression, so the force
 vector on ``j`` is ``fn*n + ft*t`` (:func:`force_vectors`) with the tangent ``t = (-n_y, n_x)``,

@@ -1,7 +1,8 @@
 """Directional histograms on ``[0, pi)`` and the near-neighbour search they need.
 
 * :func:`theta_edges` / :func:`direction_counts` / :func:`direction_mean_std`: contact (or pair)
-  directions folded into ``[0, pi)`` (DESIGN.md §3), counted or averaged in ``B`` equal bins.
+  directions folded into ``[0, pi)`` (docs/theory.md, "Conventions"), counted or averaged in
+  ``B`` equal bins.
 * :func:`near_pairs`: all non-touching pairs with gap ``0 < g < g_max`` in a periodic,
   deformable cell ``H`` (columns = cell vectors), by a cell list in fractional coordinates
   (numba). It runs at output points only, so it keeps no state between calls.

@@ -1,15 +1,16 @@
 """Force and gap distributions: normalised PDFs, P(0) from the CDF, gap density at contact.
 
-* Forces: ``xi = f_n / <f_n>`` with the elastic (spring) part of the normal force (THEORY.md
-  §2.5). ``P(0)`` is estimated from the empirical CDF, not from the first histogram bin
-  (THEORY.md §3.3): a least-squares fit through the origin, ``C(x) = P(0) x + c x^2`` (the
-  quadratic term absorbs the PDF's slope; see :func:`linear_cdf_fit`), to the empirical CDF at
-  ``n_grid`` evenly spaced points of ``(0, x_max]``. Its variance is exact for
-  the empirical CDF at fixed points, ``Cov[C_n(a), C_n(b)] = (C(min(a, b)) - C(a) C(b)) / n``,
+* Forces: ``xi = f_n / <f_n>`` with the elastic (spring) part of the normal force, without the
+  dashpot. ``P(0)`` is estimated from the empirical CDF, not from the first histogram bin
+  (docs/theory.md, "Loss law", "Which P(0)"): a least-squares fit through the origin,
+  ``C(x) = P(0) x + c x^2`` (the quadratic term absorbs the PDF's slope; see
+  :func:`linear_cdf_fit`), to the empirical CDF at ``n_grid`` evenly spaced points of
+  ``(0, x_max]``. Its variance is exact for the empirical CDF at fixed points,
+  ``Cov[C_n(a), C_n(b)] = (C(min(a, b)) - C(a) C(b)) / n``,
   evaluated with the fitted line, and the interval is ``P(0) +- z sd`` (normal approximation).
 * Gaps: ``z_g(h)`` = mean number of near neighbours per particle with gap in ``(0, h]``
-  (THEORY.md §4.1); its slope at ``h -> 0`` per mean diameter is ``gap_rho0 = d_mean rho_g(0+)``,
-  fitted the same way on ``h / d_mean in (0, h_max]``.
+  (docs/theory.md, "Gain law"); its slope at ``h -> 0`` per mean diameter is
+  ``gap_rho0 = d_mean rho_g(0+)``, fitted the same way on ``h / d_mean in (0, h_max]``.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ def linear_cdf_fit(
 ):
     """Slope at the origin of ``C(x) = (1/scale) * #(samples <= x)`` fitted on ``(0, x_max]``.
 
-    ``order=1`` fits ``C = b x`` (THEORY.md §3.3 as written); ``order=2`` fits ``C = b x + c x^2``
+    ``order=1`` fits ``C = b x`` (the plain straight line); ``order=2`` fits ``C = b x + c x^2``
     and reports ``b``, which removes the curvature bias of a non-flat PDF (for ``e^{-x}`` on
     ``[0, 0.1]`` the line alone gives 0.96 instead of 1, about one standard error at 8000
     contacts) at the price of a wider interval. ``scale`` is the normalising count: the number of
@@ -122,7 +123,8 @@ def gap_rho0(
 def force_p0_by_direction(theta, fn_elastic, n_bins: int, *, x_max: float = 0.1) -> np.ndarray:
     """``P(0 | theta)``: the CDF fit per direction bin of ``f_n / f_n(theta)`` (bin mean).
 
-    THEORY.md §2.4 and §7.2 (H2): the weak-force share, hence ``P(0)``, depends on direction.
+    H2 relaxed (docs/theory.md, "Loss law"): the weak-force share, hence ``P(0)``, depends on
+    direction.
     Empty bins give 0. The per-bin interval is not stored (about ``1 / sqrt(N_bin x_max)``).
     """
     theta = np.asarray(theta, dtype=float)

@@ -1,11 +1,12 @@
 """Contact events between two output points and the e / p / delta split of the fabric change.
 
 Two contact sets ``prev`` (output k) and ``cur`` (output k+1) are diffed on their stable keys
-(:func:`~granfab_dem.contactset.contact_key`: pair and periodic image), THEORY.md §2.2:
+(:func:`~granfab_dem.contactset.contact_key`: pair and periodic image; docs/theory.md,
+"Mechanisms"):
 
 * ``L`` (lost) = keys of ``prev`` not in ``cur``; ``G`` (gained) = keys of ``cur`` not in ``prev``;
   ``P`` (persisting) = keys in both.
-* ``P`` splits into ``P_p`` (sliding or rolling) and ``P_e`` (the rest), THEORY.md §2.3:
+* ``P`` splits into ``P_p`` (sliding or rolling) and ``P_e`` (the rest):
   *sliding* when the contact accumulated plastic slip in the interval (``cur.slip > 0``: the
   engine resets it at every output); *rolling* when its normal turned by more than a non-sliding
   contact can turn elastically, ``|dtheta| > c_r mu f_n / (k_t l)`` with ``f_n`` the larger
@@ -19,13 +20,13 @@ Two contact sets ``prev`` (output k) and ``cur`` (output k+1) are diffed on thei
   and ``dZ = 2 tr dPhi = 2 (|G| - |L|) / N_p``; e and p are traceless (unit normals), so they
   never change ``Z``.
 
-Two bookkeepings are offered (THEORY.md §2.5 "net vs gross"). :class:`NetTracker` diffs every
+Two bookkeepings are offered (docs/theory.md, "Mechanisms"). :class:`NetTracker` diffs every
 output against output 0 (net, independent of the output interval). :func:`interval_events`
 diffs consecutive outputs; summed along the path these *path* counts approach the gross event
 counts as the interval shrinks (every break and re-formation seen at an output counts). Both
 give the same ``Phi(k) - Phi(0)`` and ``N_c(k) - N_c(0)`` exactly.
 
-Chatter (THEORY.md §2.5) in the path counts is handled by the stateful
+Chatter (contacts flickering at zero overlap) in the path counts is handled by the stateful
 :class:`ChatterFilter`: a lost contact whose gap at the output where it is first missing is
 below ``h_tol`` is *pending*; if the same key is back at a later output while every gap seen in
 between stayed below ``h_tol``, the loss is taken back (its ``-nn`` returns from the loss part)

@@ -2,7 +2,7 @@
 
 Pure functions of a :class:`~granfab_dem.contactset.ContactSet` (and the particle count or the
 cell area), cheap enough for the engine to call at every output point. Conventions
-(DESIGN.md §3, THEORY.md §1):
+(docs/theory.md, "Conventions"; docs/theory.md, "Contacts, fabric and forces"):
 
 * compression positive; Voigt order ``[xx, yy, xy]`` with tensor shear;
 * angles from +x counter-clockwise, folded to ``[0, pi)``;
@@ -11,7 +11,7 @@ cell area), cheap enough for the engine to call at every output point. Conventio
   and the removal is repeated until no such particle is left; ``Z_m = 2 N_c' / N_p'`` over what
   remains. A contact is force-bearing when its elastic normal force is positive.
 * fabric ``F = (1/N_c) sum n (x) n``, ``a_c = 2 (F_1 - F_2)``, ``theta_c`` the major eigenvector;
-* force anisotropies by the tensorial estimators of THEORY.md §1.3 with fabric weights
+* force anisotropies by the tensorial estimators (same page) with fabric weights
   ``w = 1 / (1 + a_c cos 2(theta - theta_c))``: ``f0 = tr H^n``,
   ``a_n e(theta_n) = 4 dev H^n / f0``, ``a_t e(theta_t) = 4 H^t / f0``; amplitudes are reported
   non-negative with their own angles in ``[0, pi)``.
@@ -167,7 +167,7 @@ def fabric(cs: ContactSet):
 
 
 def extensive_fabric(cs: ContactSet, n_particles: int) -> np.ndarray:
-    """Voigt ``Phi = (1/N_p) sum n (x) n`` (THEORY.md §1.2): trace ``Z/2``, additive in contacts."""
+    """Voigt ``Phi = (1/N_p) sum n (x) n`` (docs/theory.md): trace ``Z/2``, additive in contacts."""
     return nn_sum(cs.normal) / float(n_particles)
 
 
@@ -230,7 +230,7 @@ def normal_share(stress, stress_n) -> float:
 
 
 def force_anisotropy(cs: ContactSet, a_c: float, theta_c: float, *, elastic: bool = False):
-    """Tensorial force-anisotropy estimators with fabric weights (THEORY.md §1.3).
+    """Tensorial force-anisotropy estimators with fabric weights (docs/theory.md).
 
     Args:
         cs: contact set.

@@ -1,6 +1,7 @@
 """Tangent moduli from small stress probes, and the homogeneous-strain (Voigt) bounds.
 
-A probe is a small strain increment applied from an equilibrium state (THEORY.md §5.4); the
+A probe is a small strain increment applied from an equilibrium state (the stiffness closure of
+docs/theory.md, "Updates"); the
 moduli follow from the stress and strain changes it produces (compression positive, Voigt
 ``[xx, yy, xy]`` with tensor shear):
 
@@ -9,7 +10,7 @@ moduli follow from the stress and strain changes it produces (compression positi
   ``ds = ((ds_xx - ds_yy)/2, ds_xy)``, ``de = ((de_xx - de_yy)/2, de_xy)``, so that
   ``dq = 2 G d eps_q`` for a coaxial probe.
 
-The homogeneous-strain moduli of a contact set (THEORY.md §1.5, isotropic fabric):
+The homogeneous-strain moduli of a contact set (docs/theory.md, "SFF relation", isotropic fabric):
 ``K_HS = m_v <l^2> k_n / 4`` and ``G_HS = m_v <l^2> (k_n + k_t) / 8`` with ``m_v = N_c / A``;
 ``beta_K = K / K_HS`` and ``beta_G = G / G_HS`` are the reduction factors the laws use.
 """

@@ -3,8 +3,9 @@
 ``MicroRecorder`` keeps what must survive from one output point to the next (the previous
 contact set, positions and cell, the cumulative mechanism parts, the chatter filter) and turns
 each new :class:`~granfab_dem.contactset.ContactSet` into the ``/series/`` and ``/hist/`` rows of
-DESIGN.md §4. Everything it computes comes from the pure functions of :mod:`granfab_dem.micro`,
-:mod:`granfab_dem.events`, :mod:`granfab_dem.distributions` and :mod:`granfab_dem.directional`.
+the run file (docs/dem.md §4). Everything it computes comes from the pure functions of
+:mod:`granfab_dem.micro`, :mod:`granfab_dem.events`, :mod:`granfab_dem.distributions` and
+:mod:`granfab_dem.directional`.
 
 Usage (the engine)::
 
@@ -13,7 +14,7 @@ Usage (the engine)::
     series, hist = rec.record(cs, positions, H)     # at each output point
     writer.append(series | engine_series, hist)
 
-Two bookkeepings of losses and gains (THEORY.md §2.5, :mod:`granfab_dem.events`):
+Two bookkeepings of losses and gains (docs/theory.md, "Mechanisms", :mod:`granfab_dem.events`):
 
 * **net** (``n_gained``, ``n_lost``, ``fabric_e``, ``fabric_p``, ``fabric_d_gain``,
   ``fabric_d_loss``, ``*_rattler``; hist ``gained_dir_net``, ``lost_dir_net``): the contact set
@@ -39,7 +40,7 @@ from granfab_dem.contactset import ContactSet
 from granfab_dem.errors import InputError
 from granfab_dem.events import ChatterFilter, NetTracker, interval_events, min_image_gaps
 
-#: Series names the recorder returns (DESIGN.md §4 plus the extras documented in docs/dem.md).
+#: Series names the recorder returns (docs/dem.md §4).
 SERIES_NAMES = (
     "stress", "stress_n", "stress_t", "p", "q", "solid_fraction", "n_contacts", "Z", "Z_m",
     "n_rattlers", "fabric", "a_c", "theta_c", "f0", "a_n", "theta_n", "a_t", "theta_t", "omega_n",
@@ -63,9 +64,9 @@ class MicroRecorder:
     Args:
         n_particles: number of particles N_p.
         radii: (N,) radii [m].
-        mu: friction coefficient (rolling bound of THEORY.md §2.3).
+        mu: friction coefficient (bound of the rolling test, docs/theory.md "Mechanisms").
         k_t: tangential stiffness [N/m]; None disables the rolling test (sliding only).
-        c_r: rolling-bound factor ``c_r`` (THEORY.md §2.3, 2-10).
+        c_r: rolling-bound factor ``c_r`` (2-10).
         n_bins: direction bins on ``[0, pi)``.
         g_max: near-neighbour gap cut-off [m]; default half the mean diameter.
         force_edges: edges of the ``f_n / <f_n>`` histograms.

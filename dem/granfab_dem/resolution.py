@@ -11,8 +11,9 @@ TOML text, so its run description stays exact. Settings that leave the particles
 preparation alone reuse one prepared packing (tangential history included), so only the loading
 differs between them.
 
-Cost estimate (NUMERICS.md §1.6): steps to reach a strain eps ≈ eps sqrt(kappa) / (alpha' I) with
-alpha' = safety sqrt(pi/4) for disks: halving the safety or the inertial number doubles the cost.
+Cost estimate (docs/dem.md §1, "Integration"): steps to reach a strain eps
+≈ eps sqrt(kappa) / (alpha' I) with alpha' = safety sqrt(pi/4) for disks: halving the safety or the
+inertial number doubles the cost.
 """
 
 from __future__ import annotations

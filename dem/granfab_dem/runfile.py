@@ -1,6 +1,6 @@
 """The run file (schema ``granfab.run/1``, HDF5): writer, reader and checkpoint sidecar.
 
-Layout (DESIGN.md §4)::
+Layout (docs/dem.md §4)::
 
     /                 attrs: schema="granfab.run/1", granfab_version, created (ISO 8601, UTC),
                              scene (TOML text), seed, numpy_version, numba_version,
