@@ -1,5 +1,5 @@
 """Model cards: TOML files that say which evolution law to use, with which options, parameters
-and initial state (DESIGN.md §4), read into frozen dataclasses and validated.
+and initial state (docs/plugins.md §3), read into frozen dataclasses and validated.
 
 A card::
 

@@ -8,7 +8,7 @@ address of a dask.distributed scheduler (the optional extra ``granfab[dask]``), 
 cluster; a task gets the scene's text, so the workers need only share the samples folder (and
 any file the scene itself names).
 
-The samples of one scene share their output strain points (DESIGN §4: outputs are placed on the
+The samples of one scene share their output strain points (docs/dem.md §4: outputs are placed on the
 loading path, not in time), so their series are stacked row by row; a sample that ended early
 (a stop event or a numerical failure, kept as its status) is padded with NaN. Why an ensemble:
 a packing of a few hundred disks is one sample of a random material, and the loss and gain

@@ -1,8 +1,8 @@
 """Canonical quantity names shared by run files, drive files, laws and plots.
 
-One entry per quantity: the series name used in both HDF5 layouts (DESIGN.md §4), its unit, its
-physical bounds, a plot label and a one-line description. Comparing a model with a DEM run is a
-join on these names; plot axes take their labels from here.
+One entry per quantity: the series name used in both HDF5 layouts (docs/dem.md §4,
+docs/driver.md), its unit, its physical bounds, a plot label and a one-line description. Comparing a
+model with a DEM run is a join on these names; plot axes take their labels from here.
 """
 
 from __future__ import annotations

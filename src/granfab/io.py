@@ -1,4 +1,4 @@
-"""Drive files (``granfab.drive/1``, HDF5; DESIGN §4) and access to run files.
+"""Drive files (``granfab.drive/1``, HDF5; docs/driver.md) and access to run files.
 
 Layout::
 

@@ -126,8 +126,8 @@ def run(args) -> int:
     cal = calibrate(run_file, law="loss_gain_2nd")
     cal.write(out / "card.toml")
     summary["calibration"] = dict(cal.diagnostics)
-    # THEORY §8.1 candidate: plus a plastic relaxation of Z (beta fitted up to 1e-3, Z_cs from
-    # the friction table of granfab.compare.calibrate, docs/plastic.md)
+    # the plastic candidate of docs/plastic.md: plus a plastic relaxation of Z (beta fitted up to
+    # 1e-3, Z_cs from the friction table of granfab.compare.calibrate, docs/plastic.md)
     cal_p = calibrate(run_file, law="loss_gain_plastic_2nd")
     cal_p.write(out / "card_plastic.toml")
     summary["calibration_plastic"] = dict(cal_p.diagnostics)
@@ -155,9 +155,9 @@ def run(args) -> int:
     }
     models, metrics, reach = {}, {}, {}
     for label, (c, path, file) in drives.items():
-        # A stress-driven loss law has a validity limit (eta = 1/(2 omega_n), THEORY §5.6: the
-        # lateral contacts can no longer carry the minor stress); past it the drive stops
-        # loudly, and the demo keeps what was computed up to there and says so.
+        # A stress-driven loss law has a validity limit (eta = 1/(2 omega_n), docs/theory.md,
+        # "Benchmark": the lateral contacts can no longer carry the minor stress); past it the drive
+        # stops loudly, and the demo keeps what was computed up to there and says so.
         res = drive(c, path, integrator="rk4", check=False)
         write_drive(file, res, card_text=(cal_p if "plastic" in label else cal).text,
                     path_text=path.text)

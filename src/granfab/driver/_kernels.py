@@ -770,7 +770,7 @@ def earliest_event(within_substep, method, params, y0, y1, h, ytrial, s, X, mode
 
 @njit(cache=True, _nrt=STAGE_NRT)
 def stiff_bookkeeping(aux, cnt, opt):
-    """Count accepted steps whose h|λ| exceeds the method's stability bound (NUMERICS §1.4)."""
+    """Count accepted steps whose h|λ| exceeds the method's stability bound (Shampine 1977)."""
     if aux[A_HLAM] > opt[O_STIFF_BOUND]:
         cnt[C_STIFF_STEPS] += 1
         aux[A_STIFF_RUN] += 1.0

@@ -12,7 +12,7 @@ contract every scheme meets (and the tests check):
    after each success (the adaptive scheme instead shrinks ΔT until ``dt_min``);
 3. it counts accepted substeps, rate evaluations, rejections, Newton iterations and Jacobian
    evaluations, and, for the explicit schemes, the steps whose ``h|λ|`` exceeds
-   ``stability_bound`` (λ estimated from two stages, Shampine 1977; NUMERICS §1.4). A run of
+   ``stability_bound`` (λ estimated from two stages, Shampine 1977; docs/driver.md). A run of
    ``stiff_run`` such steps is reported with the advice to use ``suggest_instead``.
 
 Names: ``forward_euler``, ``heun``, ``rk4``, ``adaptive`` (alias ``sloan``), ``backward_euler``,
@@ -119,7 +119,7 @@ class RK4(Integrator):
 
 @dataclass(frozen=True)
 class Adaptive(Integrator):
-    """Sloan (1987) modified-Euler substepping with the Euler error estimate (NUMERICS §1.2):
+    """Sloan (1987) modified-Euler substepping with the Euler error estimate (docs/driver.md):
     accept when the relative error R <= rtol, ``ΔT ← q ΔT`` with ``q = 0.9 sqrt(rtol/R)`` clipped
     to [0.1, 1.1] (q <= 1 right after a rejection); the second-order solution is kept.
 

@@ -1,7 +1,8 @@
 """Where a driver path comes from: files (TOML, CSV, DEM run files) and laboratory presets.
 
 Presets build :class:`~granfab_dem.loadpath.LoadPath` objects for the usual tests, in the
-conventions of DESIGN §3 (x axial, compression positive, tensor shear). The p–q variables are
+conventions of docs/theory.md, "Conventions" (x axial, compression positive, tensor shear). The
+p–q variables are
 ``p = (σxx + σyy)/2``, ``q = (σxx − σyy)/2``, ``ε_v = εxx + εyy``, ``ε_q = (εxx − εyy)/2``.
 """
 

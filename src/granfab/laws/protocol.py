@@ -5,7 +5,7 @@ Contract (read this before writing a law or an integrator):
 * **State vector.** A material point is one ``float64`` vector ``y`` of length ``law.n_state``.
   Its first six slots are the same for every law: ``y[0:3]`` the strain and ``y[3:6]`` the stress,
   both in Voigt order ``[xx, yy, xy]`` with tensor (not engineering) shear and compression
-  positive (DESIGN.md §3). The law's own variables follow, in the order of
+  positive (docs/theory.md, "Conventions"). The law's own variables follow, in the order of
   ``law.state_variables``; run-file names are used where the quantity is the same (``Z``,
   ``a_c``, ``theta_c``...).
 * **Parameters.** One ``float64`` vector ``params`` packed by :meth:`EvolutionLaw.pack_parameters`
@@ -39,9 +39,9 @@ Contract (read this before writing a law or an integrator):
   parameter ``x_max``); ``inf`` when there is no limit. A driver that honours it caps its steps.
 * **Increment kernel** (optional, ``None`` by default).
   ``increment(params, y, deps, dsig, stress_given, ds, y_out) -> int`` applies one finite step
-  ``y -> y_out`` of size ``ds`` with the law's finite-step form (the loss laws: THEORY §5.5 with
-  the finite-step C_P(x)); it returns ``INCREMENT_BEYOND_PDF_VALIDITY`` when the step is too
-  large. Integrators that work on the rate kernel never need it.
+  ``y -> y_out`` of size ``ds`` with the law's finite-step form (the loss laws: docs/theory.md,
+  "Updates", with the finite-step C_P(x)); it returns ``INCREMENT_BEYOND_PDF_VALIDITY`` when the
+  step is too large. Integrators that work on the rate kernel never need it.
 * **Compiled outputs** (optional, ``None`` by default). ``outputs(params, y, out) -> int`` writes
   ``out[k]`` for the names in ``law.output_kernel_names`` (e.g. ``Z``, ``a_c`` of a law whose
   state holds a histogram), so compiled drivers can evaluate stop events on them.

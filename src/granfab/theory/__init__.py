@@ -1,4 +1,4 @@
-"""Theory of contact loss and gain (THEORY.md §1, §3–§5): derivations and generated kernels.
+"""Theory of contact loss and gain (docs/theory.md): derivations and generated kernels.
 
 * ``derive_*.py`` — sympy derivations, used only at generation time (the only modules that
   import sympy);

@@ -1,4 +1,4 @@
-"""Force-PDF families of hypothesis H2 (THEORY §3.3), derived symbolically.
+"""Force-PDF families of hypothesis H2 (docs/theory.md), derived symbolically.
 
 H2: in every direction the normal force normalised by the directional mean, ξ = f_n/f̄_n(θ),
 follows one PDF P(ξ) with unit area and unit mean. The loss law needs, per family,
@@ -27,7 +27,7 @@ import sympy as sp
 
 from granfab.theory.derive_codegen import KernelSpec
 
-TITLE = "Force-PDF families of H2 (THEORY §3.3): PDF, CDF, mean residual, P(0)."
+TITLE = "Force-PDF families of H2 (docs/theory.md): PDF, CDF, mean residual, P(0)."
 SOURCE = "granfab.theory.derive_distributions"
 MODULE = "distributions"
 

@@ -1,4 +1,4 @@
-"""Contact-gain law of THEORY §4.2, derived symbolically.
+"""Contact-gain law (docs/theory.md), derived symbolically.
 
 Homogeneous-strain approach of a near pair along n: Δa = ℓ̄ Δε_nn, Δε_nn = n·Δε·n =
 Δε_xx cos²θ + Δε_yy sin²θ + 2Δε_xy sinθ cosθ (compression positive). The mean approach is
@@ -22,7 +22,7 @@ import sympy as sp
 from granfab.theory.derive_codegen import KernelSpec
 from granfab.theory.derive_loss import smoothed_positive_part
 
-TITLE = "Contact-gain law (THEORY §4.2): gains per particle per unit angle."
+TITLE = "Contact-gain law (docs/theory.md): gains per particle per unit angle."
 SOURCE = "granfab.theory.derive_gain"
 MODULE = "gain"
 
@@ -89,10 +89,10 @@ def kernel_specs():
                    "Normal strain along θ (homogeneous-strain approach per unit ℓ̄)."),
         KernelSpec("gain_bin", args,
                    (("gamma", g, "gains per particle per rad [1/rad]"),),
-                   "Gains per particle per unit angle with approach scatter (THEORY §4.2)."),
+                   "Gains per particle per unit angle with approach scatter (docs/theory.md)."),
         KernelSpec("gain_bin_sharp", tuple((s, DOC[s]) for s in base),
                    (("gamma", g0, "gains per particle per rad [1/rad]"),),
-                   "s_g → 0 limit: ½ E_g ρ̂_g χ_g (ℓ̄/d̄) ⟨Δε_nn⟩₊ (THEORY §4.2)."),
+                   "s_g → 0 limit: ½ E_g ρ̂_g χ_g (ℓ̄/d̄) ⟨Δε_nn⟩₊ (docs/theory.md)."),
         KernelSpec("gain_bin_capped", (*args, (avail, DOC[avail])),
                    (("gamma", sp.Min(g, avail), "gains per particle per rad [1/rad]"),),
                    "gain_bin capped by the available near neighbours in the direction."),

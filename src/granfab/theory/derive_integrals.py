@@ -1,4 +1,4 @@
-"""Closed-form integrals of positive parts (THEORY §5.2), derived symbolically.
+"""Closed-form integrals of positive parts (docs/theory.md §6), derived symbolically.
 
 For B ≥ 0 the positive part ⟨A + B cos φ⟩₊ is non-zero on |φ| < φ*, with φ* = arccos(−A/B)
 clipped to [0, π] (φ* = π if the whole circle is positive, 0 if none of it is). Then
@@ -6,8 +6,9 @@ clipped to [0, π] (φ* = π if the whole circle is positive, 0 if none of it is
     I = ∫_0^{2π} ⟨A + B cos φ⟩₊ (1 + a cos φ) dφ = ∫_{−φ*}^{φ*} (A + B cos φ)(1 + a cos φ) dφ,
     J = same with an extra factor cos φ,   K = ∫_0^{2π} ⟨A + B cos φ⟩₊ sin²φ dφ,
 
-integrated here by sympy and compared with THEORY §5.2 (I, J) at generation time. K gives the
-out-of-phase moment needed when the weight's axis is not the driver's axis (second_order).
+integrated here by sympy and compared with the hand-derived I, J of docs/theory.md §6 at
+generation time. K gives the out-of-phase moment needed when the weight's axis is not the
+driver's axis (second_order).
 
 The integrand vanishes at ±φ*, so by Leibniz' rule the derivatives of I, J, K with respect to
 A, B and a are those of the core expressions at fixed φ*: the Jacobian kernel differentiates
@@ -22,7 +23,7 @@ import sympy as sp
 
 from granfab.theory.derive_codegen import KernelSpec
 
-TITLE = "Closed-form positive-part integrals I, J, K (THEORY §5.2) at a given φ*."
+TITLE = "Closed-form positive-part integrals I, J, K (docs/theory.md §6) at a given φ*."
 SOURCE = "granfab.theory.derive_integrals"
 MODULE = "integrals"
 
@@ -72,7 +73,7 @@ def kernel_specs():
                    (("I", I_, "∫⟨A+B cos φ⟩₊(1+a cos φ) dφ [unit of A·rad]"),
                     ("J", J_, "∫⟨A+B cos φ⟩₊(1+a cos φ) cos φ dφ [unit of A·rad]"),
                     ("K", K_, "∫⟨A+B cos φ⟩₊ sin²φ dφ [unit of A·rad]")),
-                   "I, J, K of THEORY §5.2 for B ≥ 0 at the given φ*."),
+                   "I, J, K (docs/theory.md §6) for B ≥ 0 at the given φ*."),
         KernelSpec("pos_part_integrals_cs", args + (
                        (cphi, "cos φ* (= -A/B where the driver changes sign) [-]"),
                        (sphi, "sin φ* ≥ 0 [-]")),

@@ -1,14 +1,14 @@
-"""Directional driver and contact-loss fraction (THEORY §1.4, §3.2, §3.4), derived symbolically.
+"""Directional driver and contact-loss fraction (docs/theory.md), derived symbolically.
 
 Driver (H1). The total normal force per unit angle is fixed by the normal-force stress alone,
-T(θ) = A/(π ℓ̄) [p + 2 n·s^n·n], with n·s^n·n = snd cos 2θ + snxy sin 2θ (THEORY §1.4, general
+T(θ) = A/(π ℓ̄) [p + 2 n·s^n·n], with n·s^n·n = snd cos 2θ + snxy sin 2θ (docs/theory.md, general
 non-coaxial form). At constant ℓ̄ and with the cell area following the logarithmic volumetric
 strain, d ln A = −dε_v (compression positive),
 
     d ln T/ds = (ṗ + 2 n·ṡ^n·n)/(p + 2 n·s^n·n) − ε̇_v,
     ΔT/T = [(p + Δp + 2 n·(s^n+Δs^n)·n)/(p + 2 n·s^n·n)] e^{−Δε_v} − 1,
 
-whose first order is THEORY's ΔT/T = (Δp + 2Δq_n cos 2θ)/(p + 2q_n cos 2θ) − Δε_v.
+whose first order is ΔT/T = (Δp + 2Δq_n cos 2θ)/(p + 2q_n cos 2θ) − Δε_v.
 
 Losses (H2, H3). Under a uniform force shift in a direction the fraction of its contacts lost is
 λ = C_P(x), x = ⟨−ΔT/T⟩₊ to first order (the exact finite-step form uses the mean residual, see
@@ -17,7 +17,7 @@ for the exponential PDF at any step).
 
 Force fluctuations (§3.4). Increments Δf = −s + ζ, ζ ~ N(0, s_f²), give the loss fraction
 λ = P(0) S(x̄, σ_x) with x̄ = −ΔT/T (signed), σ_x = s_f/f̄_n and the Gaussian-smoothed positive
-part S(v, σ) = σ φ(v/σ) + v Φ(v/σ) (S → ⟨v⟩₊ as σ → 0; ∂S/∂v = Φ, ∂S/∂σ = φ). This is THEORY's
+part S(v, σ) = σ φ(v/σ) + v Φ(v/σ) (S → ⟨v⟩₊ as σ → 0; ∂S/∂v = Φ, ∂S/∂σ = φ). This is
 (P(0)/f̄_n)[s_f φ(m/s_f) − m Φ(−m/s_f)] with m = −s. Its rate form uses a spread rate σ̇_x
 (homogeneous of degree one when the spread grows in proportion to the increment).
 
@@ -31,7 +31,7 @@ import sympy as sp
 
 from granfab.theory.derive_codegen import KernelSpec, variant
 
-TITLE = "Directional loss driver, loss fractions and per-bin loss rates (THEORY §3)."
+TITLE = "Directional loss driver, loss fractions and per-bin loss rates (docs/theory.md)."
 SOURCE = "granfab.theory.derive_loss"
 MODULE = "loss"
 
@@ -121,7 +121,7 @@ def kernel_specs():
         KernelSpec("T_density", _args(theta, p, snd, snxy, area, ell),
                    (("T", area / (sp.pi * ell) * (p + 2 * nsn(theta, snd, snxy)),
                      "total normal force per unit angle T(θ) [N/rad per unit thickness]"),),
-                   "T(θ) = A/(π ℓ̄)[p + 2 n·s^n·n] (THEORY §1.4)."),
+                   "T(θ) = A/(π ℓ̄)[p + 2 n·s^n·n] (docs/theory.md)."),
         KernelSpec("smoothed_positive_part", _args(v, sig),
                    (("S", smoothed_positive_part(v, sig), "σ φ(v/σ) + v Φ(v/σ) [unit of v]"),
                     ("dS_dv", sp.diff(smoothed_positive_part(v, sig), v), "∂S/∂v = Φ(v/σ) [-]"),
@@ -131,7 +131,7 @@ def kernel_specs():
         KernelSpec("loss_fraction_fluct", _args(dToT, sx, P0),
                    (("lam", P0 * smoothed_positive_part(-dToT, sx),
                      "fraction of the bin's contacts lost [-]"),),
-                   "Loss fraction with Gaussian force-increment scatter (THEORY §3.4); "
+                   "Loss fraction with Gaussian force-increment scatter (docs/theory.md); "
                    "P0 ⟨−ΔT/T⟩₊ as sx → 0."),
         KernelSpec("p0_directional", _args(P0, b, theta, theta_ref),
                    (("P0_theta", P0 * (1 + b * sp.cos(2 * (theta - theta_ref))),
@@ -157,7 +157,7 @@ def kernel_specs():
         "loss_rate_bin_fluct", _args(*fl_args),
         (("dN", fl, "dN/ds of the bin, ≤ 0 [unit of N per unit s]"),),
         "Per-bin loss rate with force-increment scatter: −P0 N S(−d ln T/ds, sx), sx a spread "
-        "rate (THEORY §3.4)."))
+        "rate (docs/theory.md)."))
     specs.append(KernelSpec(
         "loss_rate_bin_fluct_jac", _args(*fl_args),
         (("jac", sp.Matrix([[fl]]).jacobian(sp.Matrix((*wrt, sx))),

@@ -1,4 +1,4 @@
-"""Homogeneous-strain (Voigt) moduli of a disk packing (THEORY §1.5), derived symbolically.
+"""Homogeneous-strain (Voigt) moduli of a disk packing (docs/theory.md), derived symbolically.
 
 Uniform strain ε (compression positive) applied to linear contacts with stiffnesses k_n, k_t
 and branch length ℓ̄ gives Δf_n = k_n ℓ̄ n·Δε·n and Δf_t = k_t ℓ̄ t·Δε·n (no particle spin
@@ -21,7 +21,7 @@ import sympy as sp
 
 from granfab.theory.derive_codegen import KernelSpec
 
-TITLE = "Homogeneous-strain moduli and tangent with reduction factors (THEORY §1.5)."
+TITLE = "Homogeneous-strain moduli and tangent with reduction factors (docs/theory.md)."
 SOURCE = "granfab.theory.derive_moduli"
 MODULE = "moduli"
 

@@ -1,11 +1,11 @@
-"""Second-order (Z, a_c, θ_c) loss/gain rates from the closed forms (THEORY §5.1–§5.2, §5.6).
+"""Second-order (Z, a_c, θ_c) loss/gain rates from the closed forms (docs/theory.md §6).
 
 State: N(θ) = (N_c/2π)[1 + a_c cos 2(θ−θ_c)], W = Z a_c e^{2iθ_c} (linear in the contact set,
-THEORY §1.2), Z = (2/N_p)∫N dθ, W = (4/N_p)∫N e^{2iθ} dθ; φ = 2θ below.
+docs/theory.md), Z = (2/N_p)∫N dθ, W = (4/N_p)∫N e^{2iθ} dθ; φ = 2θ below.
 
 Losses (H1–H3, rate form). dN(θ)/ds = −P(0) ⟨−Ṫ(θ)⟩₊ / f̄_n(θ) with Ṫ = A/(πℓ̄)[ṗ′ + 2n·ṡ′·n],
 ṗ′ = ṗ − ε̇_v p, ṡ′ = ṡ^n − ε̇_v s^n (the cell area term). The weight 1/f̄_n is taken as
-(1/f0)[1 − a_n cos 2(θ−θ_n)]: exact in a_c, first order in a_n (a_n = 0 is THEORY's "losses
+(1/f0)[1 − a_n cos 2(θ−θ_n)]: exact in a_c, first order in a_n (a_n = 0 gives the "losses
 at a_n ≈ 0"), with 1/f0 = N_c [1 + ½ a_c a_n cos 2(θ_c−θ_n)]/T_tot and T_tot = 2Ap/ℓ̄. Then
 
     Ż_L = −P0 Z c_n M0/(2π p),    Ẇ_L = −P0 Z c_n M2/(π p),    c_n = 1 + ½ a_c a_n cos 2(θ_c−θ_n),
@@ -14,7 +14,7 @@ with the moments M0 = ∫⟨A + B cos(φ−ψ)⟩₊ (1 + w cos(φ−α)) dφ an
 A = −ṗ′, B e^{iψ} = −2(ṡ′_d + i ṡ′_xy), w = −a_n, α = 2θ_n. With δ = α − ψ:
 M0 = I(A, B, w cos δ),  M2 = e^{iψ}[J(A, B, w cos δ) + i w sin δ K(A, B)]  (derive_integrals).
 
-Gains (THEORY §4.2, s_g → 0): γ/N_p = ½ E_g ρ̂_g χ_g (ℓ̄/d̄) ⟨ε̇_nn⟩₊, ε̇_nn = ε̇_v/2 + ε̇_d cos φ
+Gains (docs/theory.md, s_g → 0): γ/N_p = ½ E_g ρ̂_g χ_g (ℓ̄/d̄) ⟨ε̇_nn⟩₊, ε̇_nn = ε̇_v/2 + ε̇_d cos φ
 + ε̇_xy sin φ, E_g = [1 + a_g cos 2(θ−θ_g)]/2π:  Ż_G = ρ̂χ(ℓ̄/d̄) M0_g/(2π), Ẇ_G = ρ̂χ(ℓ̄/d̄) M2_g/π.
 
 Fabric: ȧ_c = [Re(Ẇ e^{−2iθ_c}) − a_c Ż]/Z, θ̇_c = Im(Ẇ e^{−2iθ_c})/(2 a_c Z).
@@ -22,7 +22,7 @@ Fabric: ȧ_c = [Re(Ẇ e^{−2iθ_c}) − a_c Ż]/Z, θ̇_c = Im(Ẇ e^{−2iθ_
 The half-widths φ*_L, φ*_G are inputs (computed by the hand-written wrapper in
 :mod:`granfab.theory.second_order`); by Leibniz the Jacobian at fixed φ* is exact.
 
-Benchmark (THEORY §5.6): exponential PDF, no gains, isotropic start, drained biaxial (σ₂ fixed,
+Benchmark (docs/theory.md): exponential PDF, no gains, isotropic start, drained biaxial (σ₂ fixed,
 p = p0/(1−η)), constant ω_n > 1/2: in the fixed sector cos φ < −1/(2ω_n) N/N0 = T/T0 =
 (1 + 2ω_n η cos φ)/(1−η); Z/Z0 and a_c are integrated here symbolically.
 """
@@ -63,7 +63,7 @@ INPUTS = (
     (de_d, "deviatoric strain rate (ε̇_xx−ε̇_yy)/2 [per unit s]"),
     (de_xy, "shear strain rate ε̇_xy (tensor) [per unit s]"),
     (P0, "P(0) of the force PDF [-]"),
-    (a_n, "normal-force anisotropy for the 1/f̄_n weight (0: THEORY's a_n ≈ 0) [-]"),
+    (a_n, "normal-force anisotropy for the 1/f̄_n weight (0: losses at a_n ≈ 0) [-]"),
     (theta_n, "normal-force direction θ_n [rad]"),
     (rho_hat, "gap density at contact ρ̂_g = d̄ ρ_g(0⁺) per particle [-]"),
     (a_g, "near-pair anisotropy a_g [-]"),
@@ -129,7 +129,7 @@ def rates(cartesian=False):
 
 
 def benchmark():
-    """(Z/Z0, a_c) of THEORY §5.6, integrated over the loss sector."""
+    """(Z/Z0, a_c) of the drained-biaxial benchmark, integrated over the loss sector."""
     f = sp.Symbol("f", real=True)
     ps = sp.acos(-1 / (2 * omega_n))
     drop = (1 + 2 * omega_n * eta * sp.cos(f)) / (1 - eta) - 1
@@ -177,7 +177,7 @@ def kernel_specs():
         KernelSpec("second_order_rates_core", args,
                    tuple((n, e, d) for n, e, d in zip(OUT_NAMES, outs, docs)),
                    "Closed-form (Z, a_c, θ_c) rates of the second-order representation "
-                   "(THEORY §5.1–5.2) at given half-widths."),
+                   "(docs/theory.md §6) at given half-widths."),
         KernelSpec("second_order_rates_core_jac", args,
                    (("jac", jac, "rows (dZ, da_c, dθ_c, dWx, dWy), columns d/d(the 20 inputs "
                      "before phis_L, in order)"),),
@@ -187,6 +187,6 @@ def kernel_specs():
                    ((eta, "stress ratio η = q/p, 0 ≤ η ≤ 1/(2ω_n) [-]"),
                     (omega_n, "normal share of the deviator, 1/2 < ω_n ≤ 1 [-]")),
                    (("Z_ratio", zr, "Z/Z0 [-]"), ("a_c", ac, "fabric anisotropy [-]")),
-                   "Analytic benchmark of THEORY §5.6 (exponential PDF, no gains, isotropic "
+                   "Analytic benchmark of docs/theory.md (exponential PDF, no gains, isotropic "
                    "start, drained biaxial, constant ω_n)."),
     ]

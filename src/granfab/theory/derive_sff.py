@@ -1,4 +1,4 @@
-"""Stress–force–fabric (SFF) relation of THEORY §1.4: inversions and tangential closures.
+"""Stress–force–fabric (SFF) relation (docs/theory.md): inversions and tangential closures.
 
 With the second-order forms E(θ) = [1 + a_c cos 2(θ−θ_c)]/2π, f̄_n = f0[1 + a_n cos 2(θ−θ_n)],
 f̄_t = −f0 a_t sin 2(θ−θ_t) and a direction-independent branch length ℓ̄ (Rothenburg & Bathurst
@@ -19,9 +19,10 @@ and the force parameters follow in closed form. Let r = s^n/p (ω_n closure) or 
   f0 N = f0 T = dev sym M with M = σ F⁻¹/(m_v ℓ̄), plus a uniform tangential force f_t0 from the
   skew part of M when σ and F are not coaxial; s^n is the exact normal-force stress.
 
-In the coaxial case these reduce to THEORY §1.4 (a_n = (2r − a_c)/(1 − r a_c) etc.; checked
-below at generation time). Outputs are Cartesian components (a_n cos 2θ_n, a_n sin 2θ_n), which
-are smooth and signed; ``asym`` is the skew stress −g Im(C T̄) that equilibrium requires to vanish
+In the coaxial case these reduce to the coaxial inversions of docs/theory.md
+(a_n = (2r − a_c)/(1 − r a_c) etc.; checked below at generation time). Outputs are Cartesian
+components (a_n cos 2θ_n, a_n sin 2θ_n), which are smooth and signed; ``asym`` is the skew stress −g
+Im(C T̄) that equilibrium requires to vanish
 (non-zero only for non-coaxial states).
 
 Stress arguments are compression positive: p = (σ_xx+σ_yy)/2, sd = (σ_xx−σ_yy)/2, sxy = σ_xy.
@@ -33,7 +34,7 @@ import sympy as sp
 
 from granfab.theory.derive_codegen import KernelSpec
 
-TITLE = "SFF inversions and tangential closures (THEORY §1.4): force parameters and s^n."
+TITLE = "SFF inversions and tangential closures (docs/theory.md): force parameters and s^n."
 SOURCE = "granfab.theory.derive_sff"
 MODULE = "sff"
 
@@ -123,7 +124,7 @@ def general_best_fit():
 
 
 def coaxial(closure: str):
-    """(f0, a_n, a_t) of THEORY §1.4, coaxial, from (p, q, Z, φ, ⟨R²⟩, ℓ̄, a_c, closure)."""
+    """(f0, a_n, a_t), coaxial (docs/theory.md), from (p, q, Z, φ, ⟨R²⟩, ℓ̄, a_c, closure)."""
     eta = q / p
     if closure == "omega":
         r = omega_n * eta
@@ -216,5 +217,5 @@ def kernel_specs():
             (("f0", f0, "direction-average normal force [N/m]"),
              ("a_n", an, "normal-force anisotropy (signed, along the common axis) [-]"),
              ("a_t", at, "tangential-force anisotropy (signed) [-]")),
-            f"Coaxial SFF inversion (THEORY §1.4) with the {name} closure."))
+            f"Coaxial SFF inversion (docs/theory.md) with the {name} closure."))
     return specs

@@ -1,4 +1,4 @@
-"""Stable public names of the theory kernels (THEORY §1.4, §1.5, §3, §4, §5).
+"""Stable public names of the theory kernels (docs/theory.md).
 
 Everything here is an ``@njit(cache=True)`` function usable inside other numba code. The
 generated kernels (``_generated/*``, derived in ``derive_*.py``) are re-exported under their own
@@ -110,7 +110,7 @@ __all__ = [
 
 
 class ForceFamily(IntEnum):
-    """Force-PDF family of H2 (THEORY §3.3); ``par`` is α (RADJAI) or the shape k (GAMMA)."""
+    """Force-PDF family of H2 (docs/theory.md); ``par`` is α (RADJAI) or the shape k (GAMMA)."""
 
     EXPONENTIAL = 0
     RADJAI = 1
@@ -191,7 +191,7 @@ def force_x_limit(family, par):
 
 @njit(cache=True, error_model="numpy")
 def loss_fraction_first_order(family, x, par):
-    """First-order loss fraction λ = C_P(⟨x⟩₊), x = −ΔT/T (THEORY §3.2) [-]."""
+    """First-order loss fraction λ = C_P(⟨x⟩₊), x = −ΔT/T (docs/theory.md) [-]."""
     return force_cdf(family, max(x, 0.0), par)
 
 
@@ -293,7 +293,7 @@ def empirical_table_from_histogram(edges, counts):
 
 @njit(cache=True, error_model="numpy")
 def empirical_p0(xs, cs, x_fit):
-    """P(0) as the least-squares slope through the origin of C(x) on (0, x_fit] (THEORY §3.3).
+    """P(0) as the least-squares slope through the origin of C(x) on (0, x_fit] (docs/theory.md).
 
     Returns NaN if the table has no point in (0, x_fit].
     """

@@ -5,15 +5,15 @@ Hand-written njit wrappers around the generated kernels of ``_generated/integral
 the equations are in their module docstrings and in docs/theory.md):
 
 * :func:`positive_half_width` and :func:`pos_part_integrals` — the closed forms I, J of
-  THEORY §5.2 for every sign case of B (B < 0, B = 0, c = −A/B ≤ −1, c ≥ 1);
+  docs/theory.md §6 for every sign case of B (B < 0, B = 0, c = −A/B ≤ −1, c ≥ 1);
 * :func:`second_order_rates` — (dZ, da_c, dθ_c, dWx, dWy, dZ_loss, dZ_gain) per unit
   pseudo-time for the state (Z, a_c, θ_c) (losses H1–H3 with a first-order a_n weight, gains
   §4.2 with s_g → 0), and :func:`second_order_rates_jac`, its exact Jacobian (5 × 20);
 * :func:`second_order_rates_xy` and :func:`second_order_rates_xy_jac` — the same for the
   Cartesian state (Z, a_c cos 2θ_c, a_c sin 2θ_c), with a_n and a_g also Cartesian: regular at
   a_c = 0 (the state of the ``loss_gain_2nd`` law);
-* :func:`initial_loss_rates` — the isotropic-start drained-biaxial table of THEORY §3.2;
-* :func:`benchmark_drained_biaxial` — the analytic (Z/Z0, a_c) of THEORY §5.6.
+* :func:`initial_loss_rates` — the isotropic-start drained-biaxial table (docs/theory.md);
+* :func:`benchmark_drained_biaxial` — the analytic (Z/Z0, a_c) (docs/theory.md, "Benchmark").
 
 Degenerate inputs: if the deviatoric part of a driver vanishes (B = 0) its direction is
 arbitrary; the wrappers give it a tiny amplitude 1e-13 |A| along x, which reproduces the exact
@@ -70,7 +70,7 @@ def positive_half_width(A, B):
 
 @njit(cache=True, error_model="numpy")
 def pos_part_integrals(A, B, a):
-    """(I, J) of THEORY §5.2 for any real A, B, a.
+    """(I, J) (docs/theory.md §6) for any real A, B, a.
 
     I = ∫_0^{2π} ⟨A + B cos φ⟩₊ (1 + a cos φ) dφ,  J = the same with an extra cos φ.
     """
@@ -110,7 +110,7 @@ def second_order_rates(Z, a_c, theta_c, p, snd, snxy, dp, dsnd, dsnxy, depsv, de
 
     Arguments as in the generated ``second_order_rates_core`` (units there): state (Z, a_c,
     θ_c), stress (p, snd, snxy) with snd/snxy the normal-force deviator s^n, their rates, the
-    strain rates (ε̇_v, ε̇_d, ε̇_xy), the loss parameters (P0, a_n, θ_n; a_n = 0 is THEORY's
+    strain rates (ε̇_v, ε̇_d, ε̇_xy), the loss parameters (P0, a_n, θ_n; a_n = 0 gives the
     "a_n ≈ 0") and the gain parameters (ρ̂_g, a_g, θ_g, χ_g, ℓ̄/d̄). Rate independent: degree
     one in the rates.
     """
@@ -169,7 +169,7 @@ def second_order_rates_xy_jac(Z, acx, acy, p, snd, snxy, dp, dsnd, dsnxy, depsv,
 
 @njit(cache=True, error_model="numpy")
 def initial_loss_rates(omega_n):
-    """THEORY §3.2 table: isotropic start, drained biaxial (σ_yy fixed), rigid limit.
+    """Initial-rate table (docs/theory.md): isotropic start, drained biaxial (σ_yy fixed), rigid.
 
     Returns (half-width of the loss sector about the minor axis [rad],
     ΔZ_L/(Z P(0) Δη) [-] (positive = number lost), Δa_c/(P(0) Δη) [-]), computed with

@@ -1,7 +1,7 @@
 """Hand-written numba special functions the generated kernels call.
 
 numba's ``math`` module has ``erf``, ``erfc``, ``gamma`` and ``lgamma`` but no incomplete gamma
-function, which the gamma force-PDF family (THEORY §3.3) needs for its CDF. The regularised lower
+function, which the gamma force-PDF family (docs/theory.md) needs for its CDF. The regularised lower
 incomplete gamma function is computed here by its power series for ``y < a + 1`` and by the
 Lentz continued fraction of the upper function otherwise (Numerical Recipes, Press et al. 2007,
 §6.2), to about 1e-15 relative accuracy.

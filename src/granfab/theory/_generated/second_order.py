@@ -521,7 +521,7 @@ def second_order_rates_xy_core_jac(Z, acx, acy, p, snd, snxy, dp, dsnd, dsnxy, d
 
 @njit(cache=True, error_model="numpy")
 def second_order_rates_core(Z, a_c, theta_c, p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy, P0, a_n, theta_n, rho_hat, a_g, theta_g, chi_g, ell_over_d, phis_L, phis_G):
-    """Closed-form (Z, a_c, θ_c) rates of the second-order representation (THEORY §5.1–5.2) at given half-widths.
+    """Closed-form (Z, a_c, θ_c) rates of the second-order representation (docs/theory.md §6) at given half-widths.
 
     Args (in this order):
         Z: coordination number Z [-]
@@ -537,7 +537,7 @@ def second_order_rates_core(Z, a_c, theta_c, p, snd, snxy, dp, dsnd, dsnxy, deps
         de_d: deviatoric strain rate (ε̇_xx−ε̇_yy)/2 [per unit s]
         de_xy: shear strain rate ε̇_xy (tensor) [per unit s]
         P0: P(0) of the force PDF [-]
-        a_n: normal-force anisotropy for the 1/f̄_n weight (0: THEORY's a_n ≈ 0) [-]
+        a_n: normal-force anisotropy for the 1/f̄_n weight (0: losses at a_n ≈ 0) [-]
         theta_n: normal-force direction θ_n [rad]
         rho_hat: gap density at contact ρ̂_g = d̄ ρ_g(0⁺) per particle [-]
         a_g: near-pair anisotropy a_g [-]
@@ -630,7 +630,7 @@ def second_order_rates_core_jac(Z, a_c, theta_c, p, snd, snxy, dp, dsnd, dsnxy, 
         de_d: deviatoric strain rate (ε̇_xx−ε̇_yy)/2 [per unit s]
         de_xy: shear strain rate ε̇_xy (tensor) [per unit s]
         P0: P(0) of the force PDF [-]
-        a_n: normal-force anisotropy for the 1/f̄_n weight (0: THEORY's a_n ≈ 0) [-]
+        a_n: normal-force anisotropy for the 1/f̄_n weight (0: losses at a_n ≈ 0) [-]
         theta_n: normal-force direction θ_n [rad]
         rho_hat: gap density at contact ρ̂_g = d̄ ρ_g(0⁺) per particle [-]
         a_g: near-pair anisotropy a_g [-]
@@ -1067,7 +1067,7 @@ def second_order_rates_core_jac(Z, a_c, theta_c, p, snd, snxy, dp, dsnd, dsnxy, 
 
 @njit(cache=True, error_model="numpy")
 def benchmark_drained_biaxial(eta, omega_n):
-    """Analytic benchmark of THEORY §5.6 (exponential PDF, no gains, isotropic start, drained biaxial, constant ω_n).
+    """Analytic benchmark of docs/theory.md (exponential PDF, no gains, isotropic start, drained biaxial, constant ω_n).
 
     Args (in this order):
         eta: stress ratio η = q/p, 0 ≤ η ≤ 1/(2ω_n) [-]
