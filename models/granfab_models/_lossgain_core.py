@@ -1,4 +1,4 @@
-"""Shared pieces of the contact loss/gain law family (THEORY §3-§5): layout, options, kernels.
+"""Shared pieces of the contact loss/gain law family (docs/theory.md): layout, options, kernels.
 
 Every law of the family (``loss_gain``, ``loss_gain_2nd``, ``loss_only``, ``gain_only``) packs its
 parameters the same way, so the njit kernels below serve them all:
@@ -12,7 +12,7 @@ parameters the same way, so the njit kernels below serve them all:
 Physics (compression positive, Voigt ``[xx, yy, xy]``, tensor shear, phi = 2 theta):
 
 * normal part of the deviator ``s^n`` from the closure: ``omega_n`` (``s^n = omega_n s``) or
-  ``kappa`` / ``best_fit`` (``a_t = kappa a_n``; tensor form of THEORY §1.4, ``s^n = (s +
+  ``kappa`` / ``best_fit`` (``a_t = kappa a_n``; tensor form of the SFF relation, ``s^n = (s +
   kappa c0 a_c e(theta_c)) / (1 + kappa)`` with ``c0 = ((1+kappa) p - a_c e(theta_c):s/2) /
   (2(1+kappa) - a_c^2)``, which reduces to the coaxial inversion of §1.4);
 * directional driver ``g(theta) = p + 2 n.s^n.n`` (``T = A g / (pi lbar)``), so
@@ -88,7 +88,7 @@ assert N_PARAMETERS + len(TAIL) == 30, "param_tuple spells out 30 slots"
 
 
 class Pdf(IntEnum):
-    """Force-PDF family of H2 (THEORY §3.3)."""
+    """Force-PDF family of H2 (docs/theory.md)."""
 
     EXPONENTIAL = 0
     LINEAR = 1  # C_P(x) = P0 x: a first-order law with a given (measured, effective) P(0)
@@ -98,7 +98,7 @@ class Pdf(IntEnum):
 
 
 class Closure(IntEnum):
-    """Tangential closure of the SFF inversion (THEORY §1.4)."""
+    """Tangential closure of the SFF inversion (docs/theory.md)."""
 
     OMEGA_N = 0
     KAPPA = 1
@@ -106,7 +106,7 @@ class Closure(IntEnum):
 
 
 class Stiffness(IntEnum):
-    """Where the stress rate comes from when the driver does not give it (THEORY §5.4)."""
+    """Where the stress rate comes from when the driver does not give it (docs/theory.md)."""
 
     DIRECT = 0  # K, G given
     HS = 1  # beta_K K_HS(Z), beta_G G_HS(Z): isotropic
@@ -215,7 +215,7 @@ def _family(params):
 
 @njit(cache=True, error_model="numpy")
 def pdf_cdf(params, x):
-    """C_P(x) of the selected family [-] (the first-order loss fraction, THEORY §3.2)."""
+    """C_P(x) of the selected family [-] (the first-order loss fraction)."""
     f, par = _family(params)
     if f < 0:
         return par * x
@@ -289,7 +289,7 @@ def gain_bracket(v, spread):
 def moduli(params, Z):
     """(K, G) [Pa] and their derivatives with respect to Z: direct, or HS with beta factors.
 
-    HS (THEORY §1.5, theory ``hs_moduli``): both are proportional to Z.
+    HS (docs/theory.md, theory ``hs_moduli``): both are proportional to Z.
     """
     if int(params[T_STIFF]) == 0:
         return params[I_K], params[I_G], 0.0, 0.0
@@ -488,7 +488,8 @@ def p0_direction(params, p0, p, d, sxy, c, s):
 def gain_weights(params):
     """Gap-fabric weight coefficients: dZ_gain(theta) ~ amp (1 + wc cos phi + ws sin phi) E<v>_+.
 
-    amp = rho_g lbar / dbar with dbar = 2 <R> (THEORY §4.2); (wc, ws) = a_g (cos, sin) 2 theta_g.
+    amp = rho_g lbar / dbar with dbar = 2 <R> (docs/theory.md, "Gain law");
+    (wc, ws) = a_g (cos, sin) 2 theta_g.
     """
     amp = params[I_RHOG] * params[I_LBAR] / (2.0 * params[I_RMEAN])
     ag = params[I_AG]

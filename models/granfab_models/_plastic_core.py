@@ -1,7 +1,8 @@
-"""Shared pieces of the plastic loss laws (THEORY §8.1): parameters, layout, kernels, options.
+"""Shared pieces of the plastic loss laws (docs/plastic.md): parameters, layout, kernels, options.
 
-THEORY §8.1 adds to the stress-driven loss/gain laws one loss term paced by the plastic shear
-strain, the part of the deviatoric strain the stress increment does not explain elastically:
+The candidate of docs/plastic.md adds to the stress-driven loss/gain laws one loss term paced by
+the plastic shear strain, the part of the deviatoric strain the stress increment does not explain
+elastically:
 
     dN^p(theta) = -N(theta) w(theta) beta F(Z - Z_cs) / Z * d eps_q^p,
     d eps_q^p   = < n.d e - n.d s / (2 G0) >_+ ,
@@ -43,7 +44,7 @@ PLASTIC_PARAMETERS = (
               "(dZ^p = -beta F(Z - Z_cs) d eps_q^p; 0 switches it off)"),
     Parameter("Z_cs", 3.0, "-", 0.0, 10.0,
               "critical-state coordination number (from a separate critical-state test; "
-              "THEORY §8.1: it cannot be measured in the early window)"),
+              "it cannot be measured in the early window)"),
     Parameter("G0", 1.0e8, "Pa", 1e-12, math.inf,
               "initial tangent shear modulus, q = 2 G0 eps_q elastically"),
 )
@@ -150,7 +151,7 @@ class PlasticMixin:
     # option tail) outputs
     plastic_kernels: ClassVar[dict[str, Any]] = {}
     plastic_option_doc = {
-        "plastic_form": "square (default: beta (Z - Z_cs)|Z - Z_cs|, THEORY §8.1) | linear",
+        "plastic_form": "square (default: beta (Z - Z_cs)|Z - Z_cs|) | linear",
         "plastic_weight": "force (default: w = (1/f_n)/<1/f_n>_N) | uniform (w = 1)",
     }
 

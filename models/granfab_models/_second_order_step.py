@@ -1,4 +1,4 @@
-"""Finite step (THEORY §5.5) of ``loss_gain_2nd``: the grid's increment, projected on (Z, a_c).
+"""Finite step (docs/theory.md) of ``loss_gain_2nd``: the grid's increment, projected on (Z, a_c).
 
 Over a step ``ds`` the directional driver goes from ``g0(phi)`` to ``g1(phi)`` (``g = p + 2
 n.s^n.n`` from the closure; the end value uses the end fabric, which the closure feeds back, so

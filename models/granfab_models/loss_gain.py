@@ -1,4 +1,4 @@
-"""``loss_gain``: contact loss and gain on an angular grid (THEORY §3-§5, scheme of §5.5).
+"""``loss_gain``: contact loss and gain on an angular grid (docs/theory.md, its finite step).
 
 State (after the six kinematic slots): ``z_0 .. z_{K-1}``, the partial coordination numbers of
 K bins of width ``h = pi/K`` covering [0, pi) (pi-periodicity: each contact counted once, by its
@@ -357,7 +357,7 @@ def _end_fabric_map(params, y, K, flags, p1, d1, sxy1, ax1, ay1, p0, de, y_out, 
 
 @njit(cache=True, error_model="numpy")
 def grid_increment(params, y, deps, dsig, stress_given, ds, y_out):
-    """One finite step of size ds (THEORY §5.5 with lambda = C_P(R^-1(T'/T)))."""
+    """One finite step of size ds (docs/theory.md "Updates", with lambda = C_P(R^-1(T'/T)))."""
     K = int(params[T_BINS])
     flags = int(params[T_FLAGS])
     n = y.shape[0]
@@ -436,7 +436,7 @@ def _project_increment(y, y_out, K):
 
 
 class LossGainLaw(LossGainFamily):
-    """Contact loss and gain on an angular grid of K bins (THEORY §5.5)."""
+    """Contact loss and gain on an angular grid of K bins (docs/theory.md)."""
 
     name = "loss_gain"
     description = ("contact loss (force PDF, SFF closure) and gain (gap statistics) on an "

@@ -7,19 +7,19 @@ the isotropic start every test begins from; ``derived`` reports ``a_c`` and ``th
 The contact density is always the second-order form ``N(theta) ~ Z (1 + a_c cos 2(theta -
 theta_c))``; the same rate-form loss and gain laws as ``loss_gain`` (see its docstring and
 :mod:`granfab_models._lossgain_core`) are integrated over direction, and the harmonics 0 and 2 of
-the result give ``dZ`` and ``d(Z a_c e^{2i theta_c})`` (THEORY §5.1). The loss sector is the arc
+the result give ``dZ`` and ``d(Z a_c e^{2i theta_c})`` (docs/theory.md). The loss sector is the arc
 where ``dg - d eps_v g < 0`` (a single harmonic, so its ends are exact). There the integrand is a
 ratio of first harmonics times the fabric weight, integrated in closed form
 (:mod:`granfab_models._arc_moments`); only a direction-dependent P(0|theta) falls back to
 Romberg's rule on 32 equal steps. The gains (a first-harmonic driver with a first-harmonic
-weight) use the closed forms I, J, K of THEORY §5.2 (``granfab.theory.second_order``).
+weight) use the closed forms I, J, K of docs/theory.md §6 (``granfab.theory.second_order``).
 With scatter (``s_f > 0`` or ``s_g > 0``) the integrand is smooth on the whole circle and the
 periodic trapezoidal rule (48 nodes) is used. Option ``integration = "closed_form"`` uses instead
 the theory engineer's closed forms (:func:`granfab.theory.second_order.second_order_rates_xy`,
 the §5.2 integrals), which weight the losses by ``1/f_n(theta)`` to first order in ``a_n``: faster,
 exact at ``a_n = 0``, about 8 % off in the loss rate at ``a_n ~ 0.3`` (no scatter, no
 P(0|theta)). What the projection loses (the cos 4 theta content
-that sector-shaped losses create, THEORY §7.2) is the price of the two variables; the tests
+that sector-shaped losses create) is the price of the two variables; the tests
 report the difference to the grid law.
 """
 
@@ -171,7 +171,7 @@ def _gain_moments(params, de0, de1, de2):
     spread = params[I_SG] * chi * math.sqrt(de0 * de0 + de1 * de1 + 2.0 * de2 * de2)
     if spread <= 0.0:
         # d eps_nn = A + B cos(phi - phi_e) and the weight is a first harmonic: the closed forms
-        # I, J, K of THEORY §5.2 (theory's pos_part_integrals_cs), rotated to the strain frame
+        # I, J, K (docs/theory.md §6; theory's pos_part_integrals_cs), rotated to the strain frame
         A = 0.5 * depsv
         B = math.sqrt(ded * ded + dexy * dexy)
         iB = 1.0 / B if B > 0.0 else 0.0
@@ -535,7 +535,7 @@ class LossGain2ndLaw(LossGainFamily):
 
     @property
     def increment_kernel(self):
-        """The finite step of THEORY §5.5 projected on (Z, a_c) (quadrature integration only)."""
+        """The finite step (docs/theory.md) projected on (Z, a_c) (quadrature integration only)."""
         if self.closed_form:
             return None
         from granfab_models._second_order_step import second_order_increment

@@ -1,4 +1,4 @@
-"""``loss_gain_plastic``: ``loss_gain`` plus the plastic relaxation of Z of THEORY §8.1 (grid form).
+"""``loss_gain_plastic``: ``loss_gain`` plus a plastic relaxation of Z (docs/plastic.md), on a grid.
 
 The stress-driven losses and the strain-driven gains are exactly those of ``loss_gain`` (its
 kernel runs first, on the family's parameter layout); then, per bin of the angular grid,
@@ -133,11 +133,11 @@ def plastic_grid_max_step(params, y, deps, dsig, stress_given):
 
 
 class LossGainPlasticLaw(PlasticMixin, LossGainLaw):
-    """``loss_gain`` plus the THEORY §8.1 plastic relaxation of Z, on the angular grid."""
+    """``loss_gain`` plus the plastic relaxation (docs/plastic.md) of Z, on the angular grid."""
 
     name = "loss_gain_plastic"
     description = ("loss_gain on an angular grid plus a plastic relaxation of Z towards Z_cs "
-                   "paced by the plastic shear strain (THEORY §8.1, a candidate)")
+                   "paced by the plastic shear strain (docs/plastic.md, a candidate)")
     option_doc = {**LossGainLaw.option_doc, **PlasticMixin.plastic_option_doc}
 
     plastic_kernels = {"rate": plastic_grid_rate, "tangent": plastic_grid_tangent,

@@ -1,4 +1,4 @@
-"""``loss_gain_plastic_2nd``: ``loss_gain_2nd`` plus the plastic relaxation of THEORY §8.1.
+"""``loss_gain_plastic_2nd``: ``loss_gain_2nd`` plus the plastic relaxation of Z (docs/plastic.md).
 
 State and stress-driven/gain rates as ``loss_gain_2nd`` (its kernel runs first, on the family's
 parameter layout). The plastic term (see :mod:`granfab_models._plastic_core`) removes contacts
@@ -120,11 +120,11 @@ def plastic_2nd_max_step(params, y, deps, dsig, stress_given):
 
 
 class LossGainPlastic2ndLaw(PlasticMixin, LossGain2ndLaw):
-    """``loss_gain_2nd`` plus the THEORY §8.1 plastic relaxation of Z (second-order fabric)."""
+    """``loss_gain_2nd`` plus the plastic relaxation of Z (docs/plastic.md), second-order fabric."""
 
     name = "loss_gain_plastic_2nd"
     description = ("loss_gain_2nd (second-order fabric) plus a plastic relaxation of Z towards "
-                   "Z_cs paced by the plastic shear strain (THEORY §8.1, a candidate)")
+                   "Z_cs paced by the plastic shear strain (docs/plastic.md, a candidate)")
     option_doc = {**LossGain2ndLaw.option_doc, **PlasticMixin.plastic_option_doc}
 
     plastic_kernels = {"rate": plastic_2nd_rate, "tangent": plastic_2nd_tangent,
