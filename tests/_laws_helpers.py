@@ -1,4 +1,4 @@
-"""Helpers for the laws tests: independent oracles (THEORY §5.2, §5.6) and a fixed-step RK4."""
+"""Helpers for the laws tests: independent oracles (I, J, the benchmark) and a fixed-step RK4."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 
 
 def pos_part_integrals(A: float, B: float, a: float) -> tuple[float, float]:
-    """I, J of THEORY §5.2: integrals over phi in [0, 2pi) of <A + B cos phi>_+ (1 + a cos phi)
+    """I, J (docs/theory.md §6): integrals over phi in [0, 2pi) of <A + B cos phi>_+ (1 + a cos phi)
     (times cos phi for J), in the closed form of the appendix (an oracle independent of the law
     code)."""
     if B == 0.0:
@@ -25,7 +25,7 @@ def pos_part_integrals(A: float, B: float, a: float) -> tuple[float, float]:
 
 
 def benchmark_exponential(eta: float, omega: float) -> tuple[float, float]:
-    """(Z/Z0, a_c) of THEORY §5.6 (exponential PDF, no gains, drained biaxial, isotropic start)."""
+    """(Z/Z0, a_c) of the docs/theory.md benchmark (exponential PDF, no gains, isotropic start)."""
     ps = np.arccos(-1.0 / (2.0 * omega))
     r = eta / (1.0 - eta)
     z = 1.0 - r * (2.0 * omega * np.sin(ps) - (np.pi - ps)) / np.pi

@@ -1,8 +1,8 @@
 """Synthetic contact sets for the microstatistics tests (not a test module itself).
 
-Contacts are sampled from the second-order Fourier forms of THEORY.md §1.2-1.3: normals from
-E(theta) = [1 + a_c cos 2(theta - theta_c)] / 2pi by rejection, normal forces from
-f0 [1 + a_n cos 2(theta - theta_n)] times a unit-mean random factor, tangential forces
+Contacts are sampled from the second-order Fourier forms of docs/theory.md, "Contacts, fabric and
+forces": normals from E(theta) = [1 + a_c cos 2(theta - theta_c)] / 2pi by rejection, normal forces
+from f0 [1 + a_n cos 2(theta - theta_n)] times a unit-mean random factor, tangential forces
 -f0 a_t sin 2(theta - theta_t) times an independent unit-mean factor, branch vectors of random
 length along the normal. Pairs (i < j) are distinct, images zero, rows sorted by key.
 """

@@ -22,7 +22,7 @@ def test_quick_demo_writes_every_result_and_sees_the_small_strain_regime(tmp_pat
     assert m["frozen baseline"]["change_error"]["Z"]["0.001"] == -1.0
     assert -1.0 < m["loss_gain_2nd, measured stress"]["change_error"]["Z"]["0.0002"] < 1.0
     assert summary["work_precision"]["cheapest_1e-4"] is not None
-    # THEORY §8.1: past the threshold the plastic term recovers the losses the stress misses
+    # docs/plastic.md: past the threshold the plastic term recovers the losses the stress misses
     plastic = m["loss_gain_plastic_2nd, measured stress"]["change_error"]["Z"]["0.001"]
     assert abs(plastic) < abs(m["loss_gain_2nd, measured stress"]["change_error"]["Z"]["0.001"])
     assert "done in" in capsys.readouterr().out

@@ -1,5 +1,6 @@
-"""THEORY §5.6 end to end: ``granfab drive`` on the benchmark card and path ends at
-Z/Z0 = 0.9080 and a_c = 0.1871 (4 significant figures), with the stop located on eta = 0.45."""
+"""The drained-biaxial benchmark (docs/theory.md) end to end: ``granfab drive`` on the benchmark
+card and path ends at Z/Z0 = 0.9080 and a_c = 0.1871 (4 significant figures), with the stop
+located on eta = 0.45."""
 
 import json
 from pathlib import Path
@@ -26,7 +27,7 @@ def test_benchmark_end_to_end(tmp_path, capsys):
     assert f"{Z[-1] / Z[0]:.4f}" == "0.9080"
     assert f"{a_c[-1]:.4f}" == "0.1871"
     assert summary["final"]["a_c"] == pytest.approx(a_c[-1])
-    # the closed form of THEORY §5.6 (theory engineer's kernel) to better than 4 figures
+    # the closed form (granfab.theory's kernel) to better than 4 figures
     from granfab.theory.second_order import benchmark_drained_biaxial
 
     z_exact, a_exact = benchmark_drained_biaxial(0.45, 0.8)

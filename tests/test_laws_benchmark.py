@@ -1,4 +1,4 @@
-"""The grid law against the analytic benchmark of THEORY §5.6 and the initial rates of §3.2."""
+"""The grid law against the analytic benchmark and the initial rates of docs/theory.md."""
 
 import numpy as np
 import pytest
@@ -109,9 +109,10 @@ def test_initial_loss_rates_match_the_table_and_the_closed_forms(name, omega, ha
                                                       (0.4, "3.912", "0.043"),
                                                       (None, "4.002", "0.0006")])
 def test_section_55_prototype_numbers_from_the_hand_filled_card(kappa, Z_ref, a_ref):
-    """THEORY §5.5: P(0) = 0.8, rho_g = 5, drained biaxial to eta = 0.25 at eps_q = 1e-3 (the
-    losses depend only on the eta path and the gains only on the strain path, so a linear
-    eta(eps_q) gives the prototype's hyperbolic-path numbers); kappa = 1 is 'gains only'."""
+    """The illustrative prototype (docs/theory.md, "Updates"): P(0) = 0.8, rho_g = 5, drained
+    biaxial to eta = 0.25 at eps_q = 1e-3 (the losses depend only on the eta path and the gains only
+    on the strain path, so a linear eta(eps_q) gives the prototype's hyperbolic-path numbers); kappa
+    = 1 is 'gains only'."""
     card = load_card("models/cards/section55_kappa04.toml")
     law, params, y0 = card.build()
     if kappa is None:

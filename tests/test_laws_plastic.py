@@ -1,4 +1,4 @@
-"""The plastic relaxation laws of THEORY §8.1 (``loss_gain_plastic``, ``loss_gain_plastic_2nd``).
+"""The plastic relaxation laws (docs/plastic.md): ``loss_gain_plastic``, ``loss_gain_plastic_2nd``.
 
 Each test drives the rate kernels directly and compares with an independent formula: the plastic
 term vanishes for elastic increments and at Z = Z_cs, integrates to the closed forms of
@@ -217,7 +217,7 @@ def test_options_and_parameters_are_checked_and_documented():
 
 
 def test_peer_card_holds_the_theory_magnitudes():
-    """models/cards/peer_plastic_2nd.toml carries THEORY §8.1's peer-run values."""
+    """models/cards/peer_plastic_2nd.toml carries the peer-run values of docs/plastic.md."""
     from granfab.config import load_card
 
     law, params, y0 = load_card("models/cards/peer_plastic_2nd.toml").build()

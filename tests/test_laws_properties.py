@@ -1,4 +1,4 @@
-"""THEORY §7.1 items 3-7 as property tests of the loss/gain laws (hypothesis)."""
+"""Identities 3-7 of docs/theory.md as property tests of the loss/gain laws (hypothesis)."""
 
 import math
 

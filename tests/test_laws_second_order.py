@@ -2,8 +2,8 @@
 
 Both start from the same second-order fabric, so their rates agree exactly at the start and the
 difference of the changes grows like the square of the loading (relative difference ~ eta).
-The difference at larger loading (the cos 4theta content the projection throws away, THEORY
-§7.2) is printed and recorded in the test report, not asserted away.
+The difference at larger loading (the cos 4theta content the projection throws away,
+docs/theory.md, "Updates") is printed and recorded in the test report, not asserted away.
 """
 
 import numpy as np

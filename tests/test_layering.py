@@ -1,4 +1,4 @@
-"""The dependency rules of DESIGN.md §2, checked by walking the import statements.
+"""The three floors (engine, core, plugins), checked by walking the import statements.
 
 * the engine (granfab_dem) imports nothing of granfab or granfab_models;
 * the core (granfab) imports nothing of granfab_models (plugins are found by entry point);

@@ -81,10 +81,11 @@ def test_split_detects_a_wrong_class():
 
 @pytest.mark.parametrize("a_c", [0.0, 0.4])
 def test_affine_convection_of_persisting_contacts(a_c):
-    """Under eps = diag(e1, e2) (compression +, x axial), Delta a_c = -2 Delta eps_q (THEORY §2.3).
+    """Under eps = diag(e1, e2) (compression +, x axial), Delta a_c = -2 Delta eps_q.
 
-    The change is read from the e part of the split alone: Z a_c changes by
-    4 (dPhi_xx - dPhi_yy) along theta_c = 0 and Z is constant (no events).
+    Affine convection (docs/theory.md, "Mechanisms"). The change is read from the e part of the
+    split alone: Z a_c changes by 4 (dPhi_xx - dPhi_yy) along theta_c = 0 and Z is constant (no
+    events).
     """
     rng = np.random.Generator(np.random.PCG64(11))
     m = 40000

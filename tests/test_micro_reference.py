@@ -2,8 +2,8 @@
 
 They are the data later calibration starts from, so the checks are the ones a user relies on:
 the run-file identities, losses around the lateral and gains around the axial direction below
-eps_a = 1e-3 in the dense run, the stress-force-fabric relation (THEORY §7.1 item 2) against the
-Love-Weber stress, and the e-part's affine convection Delta(Z a_c)^e ~ -2 Z Delta eps_q.
+eps_a = 1e-3 in the dense run, the stress-force-fabric relation (identity 2 of docs/theory.md)
+against the Love-Weber stress, and the e-part's affine convection Delta(Z a_c)^e ~ -2 Z Delta eps_q.
 """
 
 from __future__ import annotations
@@ -75,7 +75,7 @@ def test_dense_reference_loses_laterally_and_gains_axially():
 
 
 def test_dense_reference_e_part_is_affine_convection():
-    """Delta (Z a_c)^e along x ~ -2 Z Delta eps_q (THEORY §2.3), delta dominating.
+    """Delta (Z a_c)^e along x ~ -2 Z Delta eps_q (docs/theory.md), delta dominating.
 
     Net bookkeeping moves a contact to p once it has slid in any interval, so by 1e-3 most
     persisting contacts are p; per interval (path) e keeps the affine value. Both are checked

@@ -1,4 +1,4 @@
-"""Force-PDF families (THEORY §3.3): normalisation, CDF/PDF/residual consistency, P(0), the
+"""Force-PDF families (docs/theory.md): normalisation, CDF/PDF/residual consistency, P(0), the
 exact finite-step loss fraction and the empirical-table CDF."""
 
 import math
@@ -49,7 +49,7 @@ def test_cdf_is_the_integral_of_the_pdf_and_residual_the_mean_excess(fam, par):
 
 
 def test_radjai_constants_match_theory_table():
-    # THEORY §3.3: alpha = 0.1, 0.2, 0.3 -> beta = 1.308, 1.200, 1.091; k = 0.533, 0.480, 0.426
+    # Radjai family: alpha = 0.1, 0.2, 0.3 -> beta = 1.308, 1.200, 1.091; k = 0.533, 0.480, 0.426
     for a, beta, kk in ((0.1, 1.308, 0.533), (0.2, 1.200, 0.480), (0.3, 1.091, 0.426)):
         b, kk2 = k.radjai_constants(a)
         assert b == pytest.approx(beta, abs=6e-4) and kk2 == pytest.approx(kk, abs=6e-4)

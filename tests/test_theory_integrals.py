@@ -1,4 +1,4 @@
-"""Closed forms I, J of THEORY §5.2 (all sign cases) against adaptive quadrature, and their
+"""Closed forms I, J of docs/theory.md §6 (all sign cases) against adaptive quadrature, and their
 Jacobian against central differences."""
 
 import math

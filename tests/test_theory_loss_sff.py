@@ -1,5 +1,5 @@
 """SFF inversions and closures, the loss driver and loss fractions, gains and HS moduli
-(THEORY §1.4, §1.5, §3.2, §3.4, §4.2): round trips through the SFF integral, limits, and
+(docs/theory.md): round trips through the SFF integral, limits, and
 Jacobians against central differences."""
 
 import math
@@ -146,7 +146,7 @@ def test_loss_driver_and_loss_rate():
 def test_fluctuation_variant_is_theory_3_4_and_recovers_3_2():
     for dToT in (-0.05, -0.01, 0.0, 0.02):
         for sx in (0.003, 0.02, 0.1):
-            m = dToT  # mean relative force change; THEORY: (P0/f)[s φ(m/s) - m Φ(-m/s)]
+            m = dToT  # mean relative force change; the formula: (P0/f)[s φ(m/s) - m Φ(-m/s)]
             theirs = 0.6 * (sx * stats.norm.pdf(m / sx) - m * stats.norm.cdf(-m / sx))
             assert k.loss_fraction_fluct(dToT, sx, 0.6) == pytest.approx(theirs, rel=1e-12)
             mc = integrate.quad(lambda z, d=dToT, s=sx: max(-d - z, 0) * stats.norm.pdf(z, 0, s),
@@ -209,7 +209,7 @@ def test_hs_tangent_against_quadrature_and_isotropic_moduli():
     assert 0.5 * (Di[0, 0] + Di[0, 1]) == pytest.approx(K_, rel=1e-13)  # dp per d eps_v
     assert 0.5 * Di[2, 2] == pytest.approx(G_, rel=1e-13)  # d sxy = 2 G d eps_xy
     assert 0.5 * (Di[0, 0] - Di[0, 1]) == pytest.approx(G_, rel=1e-13)  # dq = 2G deps_q
-    # THEORY §1.5 magnitude: G_HS/p ≈ Z φ κ_s (1 + kt/kn)/(4π) ≈ 400 for monodisperse l = 2R
+    # magnitude (docs/theory.md): G_HS/p ≈ Z φ κ_s (1 + kt/kn)/(4π) ≈ 400 for monodisperse l = 2R
     R = 1.0
     p = Z * phi * 2 * R / (4 * np.pi * R**2) * 1.0  # p for f0 = 1
     _, G1 = k.hs_moduli(Z, phi, R**2, 2 * R, 1e3 * p, 0.5e3 * p, 1.0, 1.0)
@@ -248,7 +248,7 @@ def test_angle_variants_equal_the_theta_kernels():
 
 
 def test_exponential_rate_law_integrates_to_n_following_t():
-    """THEORY §3.2: with P(0) = 1 the rate law gives N'/N = T'/T wherever T falls (RK4 in s)."""
+    """Loss law: with P(0) = 1 the rate law gives N'/N = T'/T wherever T falls (RK4 in s)."""
     th = 1.45  # near the lateral direction
     p0, d0, x0 = 1.0, 0.3, 0.05
     dp, dd, dx, dv = 0.4, 0.25, -0.1, 0.02  # p and s^n grow linearly in s; T(th) falls

@@ -1,5 +1,5 @@
-"""Second-order rates, the §3.2 table and the §5.6 benchmark (THEORY), against the documented
-numbers, a numpy reference integrator on a fine angular grid and direct quadrature."""
+"""Second-order rates, the initial-rate table and the benchmark (docs/theory.md), against the
+documented numbers, a numpy reference integrator on a fine angular grid and direct quadrature."""
 
 import math
 
@@ -52,7 +52,7 @@ def test_benchmark_against_a_grid_integration(omega):
     assert ag == pytest.approx(ac, abs=2e-6)
 
 
-TABLE = [  # kappa, half-width [deg], dZ_L/(Z P0 deta), da_c/(P0 deta)  (THEORY §3.2)
+TABLE = [  # kappa, half-width [deg], dZ_L/(Z P0 deta), da_c/(P0 deta)  (docs/theory.md)
     (0.0, 30.0, 0.2180, 0.3910),
     (0.25, 25.7, 0.1125, 0.2077),
     (0.5, 20.7, 0.0507, 0.0962),
@@ -136,7 +136,7 @@ def test_rates_are_positively_homogeneous_and_not_odd():
 
 
 def test_rotating_the_loading_rotates_the_fabric_rate():
-    """THEORY §7.1 (4): rotate every direction by alpha; dZ and da_c unchanged, dW rotates."""
+    """Identity 4 (docs/theory.md): rotate every direction; dZ and da_c unchanged, dW rotates."""
     rng = np.random.Generator(np.random.PCG64(23))
     x = np.array(_random_inputs(rng))
     alpha = 0.37
@@ -153,7 +153,7 @@ def test_rotating_the_loading_rotates_the_fabric_rate():
 
 
 def test_isotropic_change_keeps_the_fabric():
-    """THEORY §7.1 (3): a pure isotropic unloading loses the same fraction in every direction."""
+    """Identity 3 (docs/theory.md): isotropic unloading loses one fraction in every direction."""
     x = [4.0, 0.0, 0.0, 1.0, 0.0, 0.0, -0.2, 0.0, 0.0, 0.0, 0.0, 0.0,
          0.7, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0]
     dZ, da_c, _, dWx, dWy, dZL, dZG = so.second_order_rates(*x)
