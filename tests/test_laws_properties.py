@@ -101,7 +101,7 @@ def test_incremental_nonlinearity(which, fab, sts):
 @PROPS
 @given(st.sampled_from([0, 3]), fabric, st.floats(-0.2, 0.2))
 def test_isotropic_stress_change_is_isotropic(which, fab, dp):
-    """§7.1.3: equal loss fraction everywhere, a_c and theta_c unchanged, dZ/Z = -P0 <-dlnp>_+.
+    """Identity 3: equal loss fraction everywhere, a_c and theta_c unchanged, dZ/Z = -P0 <-dlnp>_+.
 
     Not for ``integration = "closed_form"``: its 1/f_n weight is first order in a_n, and an
     isotropic stress on an anisotropic fabric has a_n = -a_c (error O(a_c^2), 12 % at 0.5)."""
@@ -170,7 +170,7 @@ def test_rotation_covariance(which, fab, sts, v, m):
 @PROPS
 @given(law_choice, st.floats(3.0, 5.0), st.floats(0.0, 0.5), st.floats(0.0, 0.35), unit, unit)
 def test_coaxial_loading_is_mirror_symmetric(which, Z, a_c, eta, e1, s1):
-    """§7.1.4: no sin 2theta is created; histograms mirror about the x axis."""
+    """Identity 4: no sin 2theta is created; histograms mirror about the x axis."""
     law, params = make(which)
     y = law.initial_state(params, {"stress": [1 + eta, 1 - eta, 0.0], "Z": Z, "a_c": a_c})
     dy = rate(law, params, y, [1e-3 * e1, -5e-4, 0.0], [0.1 * s1, -0.02, 0.0])
@@ -194,7 +194,7 @@ def test_pi_periodicity_of_the_representation():
 @given(fabric, stress, vec3, st.floats(1e-3, 0.3), st.booleans())
 def test_finite_steps_keep_lambda_in_0_1_and_gains_within_the_reservoir(fab, sts, v, size,
                                                                         reservoir):
-    """§7.1.5 on the finite-step form: 0 <= lambda <= 1, N' >= 0, regained <= reservoir."""
+    """Identity 5 on the finite-step form: 0 <= lambda <= 1, N' >= 0, regained <= reservoir."""
     law = get_law("loss_gain", bins=K, reservoir=reservoir, pdf="power_exp")
     params = law.pack_parameters({"omega_n": 0.9, "rho_g": 2.0, "pdf_alpha": 0.2,
                                   "x_max": 1.0})
@@ -234,7 +234,7 @@ def test_finite_steps_keep_lambda_in_0_1_and_gains_within_the_reservoir(fab, sts
     [("delta", {}), ("gamma", {"pdf_k": 2.5})],
 )
 def test_pdfs_without_small_forces_lose_nothing_at_first_order(pdf, values):
-    """§7.1.7: delta and gamma (k > 1) PDFs: no loss in the rate form; the delta PDF loses a
+    """Identity 7: delta and gamma (k > 1) PDFs: no loss in the rate form; the delta PDF loses a
     direction only when its normal force drops by 100 %."""
     law = get_law("loss_gain", bins=K, pdf=pdf)
     params = law.pack_parameters({"omega_n": 1.0, **values, "x_max": 1.0})

@@ -1,4 +1,4 @@
-"""The laws' fast bin loops equal the theory engineer's symbolic kernels, bin by bin.
+"""The laws' fast bin loops equal granfab.theory's symbolic kernels, bin by bin.
 
 The grid kernels evaluate cos 2theta_k, sin 2theta_k by rotation recurrences for speed; the
 formulas themselves are those of :mod:`granfab.theory.kernels` (derived once with sympy). This

@@ -14,13 +14,13 @@ Physics (compression positive, Voigt ``[xx, yy, xy]``, tensor shear, phi = 2 the
 * normal part of the deviator ``s^n`` from the closure: ``omega_n`` (``s^n = omega_n s``) or
   ``kappa`` / ``best_fit`` (``a_t = kappa a_n``; tensor form of the SFF relation, ``s^n = (s +
   kappa c0 a_c e(theta_c)) / (1 + kappa)`` with ``c0 = ((1+kappa) p - a_c e(theta_c):s/2) /
-  (2(1+kappa) - a_c^2)``, which reduces to the coaxial inversion of §1.4);
+  (2(1+kappa) - a_c^2)``, which reduces to the coaxial inversion);
 * directional driver ``g(theta) = p + 2 n.s^n.n`` (``T = A g / (pi lbar)``), so
-  ``d ln T = dg/g - d eps_v`` (§3.2 with the area term);
+  ``d ln T = dg/g - d eps_v`` (the loss law's driver with the area term);
 * rate-form loss (the H2 continuum limit of ``lambda = C_P(x)``): ``dN/N = -P0(theta) <-d ln
-  T>_+``, exact (``N ~ T``) for the exponential PDF; with fluctuations (§3.4) the bracket is
+  T>_+``, exact (``N ~ T``) for the exponential PDF; with fluctuations the bracket is
   ``s phi(m/s) - m Phi(-m/s)`` with ``m = d ln T`` and ``s = s_f rms_theta(d ln T)``;
-* gains (§4.2): ``dZ(theta) ~ rho_g (lbar/dbar) chi_g E<d eps_nn>_+`` with pair scatter
+* gains: ``dZ(theta) ~ rho_g (lbar/dbar) chi_g E<d eps_nn>_+`` with pair scatter
   ``s_g chi_g |d eps|``, weighted by the gap fabric ``1 + a_g cos 2(theta - theta_g)``.
 """
 
@@ -53,7 +53,7 @@ PARAMETERS = (
     Parameter("P0_slope", 0.0, "-", -50.0, 50.0,
               "P(0|theta) = P(0) max(0, 1 - P0_slope n.s.n/p): larger in the minor direction"),
     Parameter("s_f", 0.0, "-", 0.0, 100.0,
-              "spread of force increments / rms directional d ln T (§3.4; 0 = uniform shift)"),
+              "spread of force increments / rms directional d ln T (0 = uniform shift)"),
     Parameter("omega_n", 0.8, "-", 0.0, 1.0, "normal share of the deviator (closure 'omega_n')"),
     Parameter("kappa", 0.25, "-", 0.0, 100.0, "a_t / a_n (closure 'kappa')"),
     Parameter("rho_g", 0.0, "-", 0.0, 1.0e4, "gap density at contact per particle x mean diameter"),
@@ -256,7 +256,7 @@ def finite_step_loss(params, ratio):
 # -- loss and gain brackets ---------------------------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
 def loss_bracket(m, spread):
-    """Lost fraction per unit rate for a mean relative force change m with scatter (§3.4) [-].
+    """Lost fraction per unit rate for a mean relative force change m with scatter [-].
 
     ``<-m>_+`` without scatter, ``s phi(m/s) - m Phi(-m/s)`` with scatter ``s``.
     Returns (value, d value/d m, d value/d s).
@@ -273,7 +273,7 @@ def loss_bracket(m, spread):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def gain_bracket(v, spread):
-    """Mean positive approach E<v>_+ for mean v and scatter (§4.2); (value, d/dv, d/ds)."""
+    """Mean positive approach E<v>_+ for mean v and scatter; (value, d/dv, d/ds)."""
     if spread <= 0.0:
         if v > 0.0:
             return v, 1.0, 0.0

@@ -13,10 +13,10 @@ the strain and stress deviators as 2-vectors ``((xx - yy)/2, xy)`` (tensor shear
 positive), ``n`` is the unit direction of the stress deviator (of the deviatoric strain rate
 while the stress is isotropic), so ``n.d e = d eps_q`` and ``n.d s = d q`` on a coaxial path,
 and ``2 G0`` is the initial tangent of ``q`` against ``eps_q``. ``F(x) = x |x|`` (option
-``plastic_form = "square"``, the §8.1 form, signed so that Z relaxes towards Z_cs from either
+``plastic_form = "square"``, the proposed form, signed so that Z relaxes towards Z_cs from either
 side) or ``F(x) = x`` (``"linear"``). ``f_n(theta) = T(theta)/N(theta)`` with ``T ~ p + 2
 n.s^n.n`` from the law's closure; option ``plastic_weight = "uniform"`` sets ``w = 1`` (the
-§8.1 ablation). The term is positively homogeneous of degree one in (d eps, d sigma) and, through
+ablation of docs/plastic.md). The term is positively homogeneous of degree one in (d eps, d sigma) and, through
 ``< >_+``, incrementally nonlinear; it never changes the stress.
 
 Parameter layout (what ``pack_parameters`` builds for these laws): the 25 numeric parameters of

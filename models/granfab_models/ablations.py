@@ -11,7 +11,7 @@ from granfab_models.loss_gain import LossGainLaw
 
 
 class LossOnlyLaw(LossGainLaw):
-    """Contact losses only (no gains): the §5.6 benchmark's setting."""
+    """Contact losses only (no gains): the drained-biaxial benchmark's setting."""
 
     name = "loss_only"
     description = "ablation of loss_gain: contact losses only, no gains"

@@ -6,20 +6,20 @@ normal folded into [0, pi)), bin centres ``theta_k = (k + 1/2) h``. So ``Z = sum
 and ``a_c exp(2i theta_c) = 2 sum_k z_k exp(2i theta_k) / Z`` (midpoint convention: a
 second-order start ``z_k = (Z/K)(1 + a_c cos 2(theta_k - theta_c))`` projects back exactly).
 With the option ``reservoir = true`` K more slots ``r_k`` follow: recently lost contacts, kept at
-gaps below ``reservoir_gap * lbar``, regained first when their direction closes again (§7.2).
+gaps below ``reservoir_gap * lbar``, regained first when their direction closes again (docs/theory.md, "Gain law").
 
 Rate form (what ``rate_kernel`` returns, per unit pseudo-time ``s``):
 
 * losses ``dz_k/ds = -z_k P0(theta_k) <-d ln T(theta_k)/ds>_+`` — the H2 continuum limit of
   ``lambda = C_P(x)``; for the exponential PDF it integrates exactly to ``N ~ T`` in the loss
   sector (memoryless). PDF families whose P(0) is infinite use ``C_P(x_ref)/x_ref``;
-* with ``s_f > 0`` the bracket is the §3.4 Gaussian-scatter form (losses in every direction);
+* with ``s_f > 0`` the bracket is the Gaussian-scatter form (losses in every direction);
 * gains ``dz_k/ds = (h/pi) (1 + a_g cos 2(theta_k - theta_g)) rho_g (lbar/dbar)
-  E<chi_g d eps_nn/ds>_+`` (§4.2, scatter ``s_g``);
+  E<chi_g d eps_nn/ds>_+`` (scatter ``s_g``);
 * with ``project_second_order = true`` the bin rates are projected onto ``1, cos 2theta,
-  sin 2theta`` (the seed's two-variable representation, for comparison).
+  sin 2theta`` (the two-variable representation, for comparison).
 
-The finite-step form of §5.5 is ``increment_kernel`` (``lambda = C_P(R^-1(T'/T))`` with the
+The finite step (docs/theory.md, "Updates") is ``increment_kernel`` (``lambda = C_P(R^-1(T'/T))`` with the
 family's mean residual R, the closure's fabric feedback solved by Newton, and
 ``INCREMENT_BEYOND_PDF_VALIDITY`` when the
 shift exceeds ``x_max``); ``max_step_kernel`` tells a driver the largest step keeping
@@ -130,7 +130,7 @@ def _loss_pass(params, y, K, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, spr
 @njit(cache=True, error_model="numpy")
 def _static_gains(params, K, deps, v):
     """v[6 + k] = gains of bin k from the static gap population for the strain rate (or step)
-    deps (§4.2: rho_g (lbar/dbar) E<chi_g d eps_nn>_+ times the gap fabric, per bin 1/K)."""
+    deps (rho_g (lbar/dbar) E<chi_g d eps_nn>_+ times the gap fabric, per bin 1/K)."""
     amp, wc, ws = gain_weights(params)
     chi = params[I_CHIG]
     spread = params[I_SG] * chi * math.sqrt(deps[0] ** 2 + deps[1] ** 2 + 2.0 * deps[2] ** 2)

@@ -15,12 +15,12 @@ Romberg's rule on 32 equal steps. The gains (a first-harmonic driver with a firs
 weight) use the closed forms I, J, K of docs/theory.md §6 (``granfab.theory.second_order``).
 With scatter (``s_f > 0`` or ``s_g > 0``) the integrand is smooth on the whole circle and the
 periodic trapezoidal rule (48 nodes) is used. Option ``integration = "closed_form"`` uses instead
-the theory engineer's closed forms (:func:`granfab.theory.second_order.second_order_rates_xy`,
-the §5.2 integrals), which weight the losses by ``1/f_n(theta)`` to first order in ``a_n``: faster,
-exact at ``a_n = 0``, about 8 % off in the loss rate at ``a_n ~ 0.3`` (no scatter, no
-P(0|theta)). What the projection loses (the cos 4 theta content
-that sector-shaped losses create) is the price of the two variables; the tests
-report the difference to the grid law.
+the closed forms of :mod:`granfab.theory`
+(:func:`granfab.theory.second_order.second_order_rates_xy`, the I, J, K integrals), which weight
+the losses by ``1/f_n(theta)`` to first order in ``a_n``: faster, exact at ``a_n = 0``, about
+8 % off in the loss rate at ``a_n ~ 0.3`` (no scatter, no P(0|theta)). What the projection loses
+(the cos 4 theta content that sector-shaped losses create) is the price of the two variables; the
+tests report the difference to the grid law.
 """
 
 from __future__ import annotations

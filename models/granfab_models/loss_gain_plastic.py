@@ -9,7 +9,7 @@ with ``w_k ~ 1/f_n(theta_k) = z_k / g_k`` (``g = p + 2 n.s^n.n`` from the closur
 to the directional normal force T) or ``w_k = 1`` (see :mod:`granfab_models._plastic_core` for
 d eps_q^p, F and the options). The sum of the bin rates therefore changes Z by exactly
 ``dZ^p``. ``beta = 0`` gives ``loss_gain`` bit for bit. The plastic losses do not feed the
-reservoir (they are sliding-driven, not the small-gap openings §7.2 regains first).
+reservoir (they are sliding-driven, not the small-gap openings the reservoir regains first).
 
 Not provided: a finite-step ``increment_kernel`` (the family's would ignore the plastic term)
 and an analytic Jacobian (the driver differences the rate). With ``stress_given`` false the

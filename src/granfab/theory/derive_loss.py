@@ -15,7 +15,7 @@ Losses (H2, H3). Under a uniform force shift in a direction the fraction of its 
 derive_distributions). The rate form on an angular grid is dN/ds = −P(0) N ⟨−d ln T/ds⟩₊ (exact
 for the exponential PDF at any step).
 
-Force fluctuations (§3.4). Increments Δf = −s + ζ, ζ ~ N(0, s_f²), give the loss fraction
+Force fluctuations. Increments Δf = −s + ζ, ζ ~ N(0, s_f²), give the loss fraction
 λ = P(0) S(x̄, σ_x) with x̄ = −ΔT/T (signed), σ_x = s_f/f̄_n and the Gaussian-smoothed positive
 part S(v, σ) = σ φ(v/σ) + v Φ(v/σ) (S → ⟨v⟩₊ as σ → 0; ∂S/∂v = Φ, ∂S/∂σ = φ). This is
 (P(0)/f̄_n)[s_f φ(m/s_f) − m Φ(−m/s_f)] with m = −s. Its rate form uses a spread rate σ̇_x

@@ -34,7 +34,7 @@ import sympy as sp
 from granfab.theory.derive_codegen import KernelSpec
 from granfab.theory.derive_integrals import core_integrals
 
-TITLE = "Second-order (Z, a_c, θ_c) loss/gain rates and the §5.6 benchmark."
+TITLE = "Second-order (Z, a_c, θ_c) loss/gain rates and the drained-biaxial benchmark."
 SOURCE = "granfab.theory.derive_second_order"
 MODULE = "second_order"
 

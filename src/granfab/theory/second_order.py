@@ -8,7 +8,7 @@ the equations are in their module docstrings and in docs/theory.md):
   docs/theory.md §6 for every sign case of B (B < 0, B = 0, c = −A/B ≤ −1, c ≥ 1);
 * :func:`second_order_rates` — (dZ, da_c, dθ_c, dWx, dWy, dZ_loss, dZ_gain) per unit
   pseudo-time for the state (Z, a_c, θ_c) (losses H1–H3 with a first-order a_n weight, gains
-  §4.2 with s_g → 0), and :func:`second_order_rates_jac`, its exact Jacobian (5 × 20);
+  with s_g → 0), and :func:`second_order_rates_jac`, its exact Jacobian (5 × 20);
 * :func:`second_order_rates_xy` and :func:`second_order_rates_xy_jac` — the same for the
   Cartesian state (Z, a_c cos 2θ_c, a_c sin 2θ_c), with a_n and a_g also Cartesian: regular at
   a_c = 0 (the state of the ``loss_gain_2nd`` law);
