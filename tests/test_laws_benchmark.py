@@ -30,7 +30,7 @@ def test_grid_law_reproduces_the_exponential_benchmark_to_1e6(omega):
 
 
 def test_one_finite_exponential_step_is_exact():
-    """Memoryless PDF: the finite step (docs/theory.md) from eta = 0 to 0.45 equals the integrated rate."""
+    """Memoryless PDF: one finite step from eta = 0 to 0.45 equals the integrated rate."""
     law = get_law("loss_only", bins=3600)
     params = law.pack_parameters({"omega_n": 0.8, "x_max": 1.0})
     y0 = law.initial_state(params, ISOTROPIC)

@@ -1,4 +1,4 @@
-"""End to end: `granfab drive` on the drained-biaxial benchmark card and path gives the analytic values."""
+"""End to end: `granfab drive` on the benchmark card and path gives the analytic values."""
 
 import json
 

@@ -16,8 +16,8 @@ and ``2 G0`` is the initial tangent of ``q`` against ``eps_q``. ``F(x) = x |x|``
 ``plastic_form = "square"``, the proposed form, signed so that Z relaxes towards Z_cs from either
 side) or ``F(x) = x`` (``"linear"``). ``f_n(theta) = T(theta)/N(theta)`` with ``T ~ p + 2
 n.s^n.n`` from the law's closure; option ``plastic_weight = "uniform"`` sets ``w = 1`` (the
-ablation of docs/plastic.md). The term is positively homogeneous of degree one in (d eps, d sigma) and, through
-``< >_+``, incrementally nonlinear; it never changes the stress.
+ablation of docs/plastic.md). The term is positively homogeneous of degree one in (d eps, d sigma)
+and, through ``< >_+``, incrementally nonlinear; it never changes the stress.
 
 Parameter layout (what ``pack_parameters`` builds for these laws): the 25 numeric parameters of
 the loss/gain family, then ``beta, Z_cs, G0`` (so ``law.parameters`` indexes the head), then the

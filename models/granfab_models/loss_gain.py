@@ -6,7 +6,8 @@ normal folded into [0, pi)), bin centres ``theta_k = (k + 1/2) h``. So ``Z = sum
 and ``a_c exp(2i theta_c) = 2 sum_k z_k exp(2i theta_k) / Z`` (midpoint convention: a
 second-order start ``z_k = (Z/K)(1 + a_c cos 2(theta_k - theta_c))`` projects back exactly).
 With the option ``reservoir = true`` K more slots ``r_k`` follow: recently lost contacts, kept at
-gaps below ``reservoir_gap * lbar``, regained first when their direction closes again (docs/theory.md, "Gain law").
+gaps below ``reservoir_gap * lbar``, regained first when their direction closes again
+(docs/theory.md, "Gain law").
 
 Rate form (what ``rate_kernel`` returns, per unit pseudo-time ``s``):
 
@@ -19,11 +20,11 @@ Rate form (what ``rate_kernel`` returns, per unit pseudo-time ``s``):
 * with ``project_second_order = true`` the bin rates are projected onto ``1, cos 2theta,
   sin 2theta`` (the two-variable representation, for comparison).
 
-The finite step (docs/theory.md, "Updates") is ``increment_kernel`` (``lambda = C_P(R^-1(T'/T))`` with the
-family's mean residual R, the closure's fabric feedback solved by Newton, and
-``INCREMENT_BEYOND_PDF_VALIDITY`` when the
-shift exceeds ``x_max``); ``max_step_kernel`` tells a driver the largest step keeping
-``max x <= x_max``. Kernels never raise: they return a :class:`~granfab.laws.LawStatus`.
+The finite step (docs/theory.md, "Updates") is ``increment_kernel``
+(``lambda = C_P(R^-1(T'/T))`` with the family's mean residual R, the closure's fabric feedback
+solved by Newton, and ``INCREMENT_BEYOND_PDF_VALIDITY`` when the shift exceeds ``x_max``);
+``max_step_kernel`` tells a driver the largest step keeping ``max x <= x_max``. Kernels never
+raise: they return a :class:`~granfab.laws.LawStatus`.
 """
 
 from __future__ import annotations
