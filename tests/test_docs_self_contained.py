@@ -43,7 +43,7 @@ def test_the_pattern_catches_each_note_and_the_outside_folder():
         assert offending_lines(f"as in {note} §8.1") and offending_lines(f"{note} 5.6: held")
     assert offending_lines("read ../" + "shared/x.toml")
     assert not offending_lines("see docs/theory.md and docs/dem.md §4")
-    assert not offending_lines("THEORY_TABLE = 3  # an identifier is not a citation")
+    assert not offending_lines(_NOTES[0] + "_TABLE = 3  # an identifier is not a citation")
 
 
 def test_no_tracked_file_cites_a_document_outside_the_repository():
