@@ -155,6 +155,8 @@ def main() -> None:
     from granfab_models.cs_calibration import card_toml, fit_family
     from granfab_models.cs_runs import read_run
 
+    from granfab.errors import InputError
+
     files = sorted(Path(args.family).glob("*.h5"))
     runs = {f: read_run(f) for f in files if scene_of(f)}
     by_scene = defaultdict(list)
@@ -219,7 +221,12 @@ def main() -> None:
             tl = time.time()
             model_curves = []
             for f in test:
-                v, msg, c = drive_values(make(f), str(f), GRID)
+                try:
+                    v, msg, c = drive_values(make(f), str(f), GRID)
+                except InputError as exc:  # outside the card's measured range: refused
+                    nan = [float("nan")] * len(STRAINS)
+                    v, msg = {q: nan for q in QUANTITIES}, f"refused: {exc}"
+                    c = {q: np.full(len(GRID), np.nan) for q in QUANTITIES}
                 vals.append(v)
                 msgs.append(msg)
                 model_curves.append(c)

@@ -303,7 +303,7 @@ def card_toml(card: FamilyCard, description: str = "") -> str:
     return "\n".join(lines) + "\n" + text
 
 
-def calibrate_runs(run_files: list[str], max_nfev: int = 200) -> tuple[str, dict]:
+def calibrate_runs(run_files: list[str], max_nfev: int = 60) -> tuple[str, dict]:
     """The law's calibration from run files (``EvolutionLaw.calibration``): (card TOML, report
     with the parameters, their standard errors, the tables, per-run fit quality in units of the
     tolerances at 2e-4, 1e-3, 2e-3, 1e-2, and warnings)."""
