@@ -344,6 +344,27 @@ class LossGainCSLaw(EvolutionLaw):
             "G": G, "K": K,
         }
 
+    def range_limit(self, params: np.ndarray, y: np.ndarray, near: float = 0.02) -> str:
+        """The end of the law's range at state ``y``, or "": the stress ratio at the bounding
+        ratio of the state (a stress-controlled path cannot go past the material's strength),
+        or the fabric anisotropy at 1 (the second-order contact density turns negative: the
+        contacts of one direction are all gone, which a reversal of monotonic loading brings,
+        since the law has no memory of the contacts just lost)."""
+        y = np.asarray(y, dtype=float)
+        d = self.derived(np.asarray(params, dtype=float), y)
+        v = self.unpack_parameters(np.asarray(params, dtype=float))
+        eta, psi, a_c = float(d["eta"]), float(d["psi"]), float(d["a_c"])
+        Mb = v["M"] * math.exp(-(v["n_b"] if psi > 0 else v["n_p"]) * psi)
+        if eta > (1.0 - near) * Mb:
+            return (f"the path reached the law's limit eta < M_b = {Mb:.4g} (the strength of "
+                    f"this state, psi = {psi:.3g}): eta = {eta:.4g} where the drive stopped; a "
+                    "stress path past it lies outside this card's range")
+        if a_c > 1.0 - near:
+            return (f"the path reached the law's limit a_c < 1 (every contact of one direction "
+                    f"lost): a_c = {a_c:.4g} where the drive stopped; reversed loading lies "
+                    "outside this law's range")
+        return ""
+
     def explain(self, status: int, params: np.ndarray, y: np.ndarray, deps: np.ndarray) -> str:
         if status == cs.SOFTENING:
             d = self.derived(params, y)
