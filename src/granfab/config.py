@@ -314,7 +314,7 @@ def _finite(v: int | float) -> bool:
 
 
 def _freeze(v: Any) -> Any:
-    return tuple(float(x) for x in v) if isinstance(v, list) else float(v)
+    return tuple(float(x) for x in v) if isinstance(v, list | tuple) else float(v)
 
 
 def _thaw(m: Mapping[str, Any]) -> dict[str, Any]:
