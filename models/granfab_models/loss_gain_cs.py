@@ -327,7 +327,10 @@ class LossGainCSLaw(EvolutionLaw):
 
     def derived(self, params: np.ndarray, y: np.ndarray) -> dict[str, np.ndarray]:
         y = np.asarray(y, float)
-        v = self.unpack_parameters(np.asarray(params))
+        params = np.asarray(params, float)
+        extra = y.ndim - params.ndim  # (P, n_params) beside (P, K, n_state): broadcast over K
+        v = {p.name: params[..., _J[p.name]].reshape(params.shape[:-1] + (1,) * extra)
+             for p in PARAMETERS}
         p = 0.5 * (y[..., 3] + y[..., 4])
         q = np.hypot(0.5 * (y[..., 3] - y[..., 4]), y[..., 5])
         Z = y[..., 6]
