@@ -55,27 +55,28 @@ FIT_BOUNDS = {"h0": (1e-3, 1e3), "a_h": (-1.0, 1.0), "m_h": (0.3, 4.0), "k_h": (
 
 # -- the run's own control, followed with the law's kernels (no driver) ------------------------
 @njit(cache=True, error_model="numpy")
-def _mixed_rate(params, y, a, b, out, D):
+def _mixed_rate(params, y, a, b, out, D, d, zero):
     """dy/ds with the axial strain rate ``a`` and lateral stress rate ``b`` imposed, no shear
-    strain: the lateral strain rate from the law's tangent (two passes, for the direction)."""
-    x = -0.5 * a
+    strain: the lateral strain rate from the law's tangent (three passes, for the direction).
+    ``d`` (3) is scratch for the strain rate, ``zero`` (3) the unused stress rate."""
+    d[0] = a
+    d[1] = -0.5 * a
+    d[2] = 0.0
     for _ in range(3):
-        y_dir = np.array((a, x, 0.0))
-        st = law_module.cs_tangent(params, y, y_dir, D)
+        st = law_module.cs_tangent(params, y, d, D)
         if st != 0:
             return st
         if D[1, 1] <= 0.0:
-            return 10
-        x = (b - D[1, 0] * a) / D[1, 1]
-    deps = np.array((a, x, 0.0))
-    dsig = np.zeros(3)
-    return law_module.cs_rate(params, y, deps, dsig, False, out)
+            return cs.SOFTENING
+        d[1] = (b - D[1, 0] * a) / D[1, 1]
+    return law_module.cs_rate(params, y, d, zero, False, out)
 
 
 @njit(cache=True, error_model="numpy")
 def simulate(params, y0, ea, sy, n_sub, Y):
     """Follow rows (axial strain ``ea[k]`` from the start, lateral stress ``sy[k]``) with RK4,
-    ``n_sub`` substeps a row; states into ``Y`` (rows, n_state). Returns (status, rows done)."""
+    ``n_sub`` substeps a row; states into ``Y`` (rows, n_state). Returns (status, rows done).
+    Every work array is allocated once, before the loop."""
     n = y0.shape[0]
     y = y0.copy()
     Y[0] = y
@@ -85,23 +86,29 @@ def simulate(params, y0, ea, sy, n_sub, Y):
     k4 = np.empty(n)
     t = np.empty(n)
     D = np.empty((3, 3))
+    d = np.empty(3)
+    zero = np.zeros(3)
     for r in range(1, ea.shape[0]):
         a = (ea[r] - ea[r - 1]) / n_sub
         b = (sy[r] - sy[r - 1]) / n_sub
         for _ in range(n_sub):
-            st = _mixed_rate(params, y, a, b, k1, D)
+            st = _mixed_rate(params, y, a, b, k1, D, d, zero)
             if st == 0:
-                t[:] = y + 0.5 * k1
-                st = _mixed_rate(params, t, a, b, k2, D)
+                for i in range(n):
+                    t[i] = y[i] + 0.5 * k1[i]
+                st = _mixed_rate(params, t, a, b, k2, D, d, zero)
             if st == 0:
-                t[:] = y + 0.5 * k2
-                st = _mixed_rate(params, t, a, b, k3, D)
+                for i in range(n):
+                    t[i] = y[i] + 0.5 * k2[i]
+                st = _mixed_rate(params, t, a, b, k3, D, d, zero)
             if st == 0:
-                t[:] = y + k3
-                st = _mixed_rate(params, t, a, b, k4, D)
+                for i in range(n):
+                    t[i] = y[i] + k3[i]
+                st = _mixed_rate(params, t, a, b, k4, D, d, zero)
             if st != 0:
                 return st, r
-            y += (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
+            for i in range(n):
+                y[i] += (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) / 6.0
         Y[r] = y
     return 0, ea.shape[0]
 

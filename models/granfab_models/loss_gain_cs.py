@@ -112,7 +112,6 @@ S0 = J_GG  # the stress model's parameters start here, in _cs_stress's slot orde
 _STRESS_ORDER = ("gG", "zG", "gK", "zK", "M", "phi_cs", "c_phi", "h0", "a_h", "m_h", "k_h", "n_b",
                  "n_p", "n_d", "n_dl", "A_d")
 assert [_J[k] - S0 for k in _STRESS_ORDER] == list(range(cs.N_STRESS - 1))
-N_STATE = 13
 _OK = core._OK
 
 
