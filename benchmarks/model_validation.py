@@ -66,12 +66,11 @@ def _at(eps: np.ndarray, values: np.ndarray, target: float, reached: float) -> f
 
 def dem_values(run, grid: np.ndarray) -> tuple[dict, dict]:
     """(the DEM's values at STRAINS, its curves on ``grid``)."""
-    s = run.series
-    e = s["strain"] - s["strain"][0]
-    ea = e[:, 0]
+    from granfab_models.cs_runs import dem_changes
+
+    ea = run.series["strain"][:, 0] - run.series["strain"][0, 0]
     top = float(ea.max())
-    out = {"dZ": s["Z"] - s["Z"][0], "da_c": s["a_c"] - s["a_c"][0], "eta": s["q"] / s["p"],
-           "eps_v": e[:, 0] + e[:, 1]}
+    out = dem_changes(run, np.arange(len(ea)))
     curves = {q: np.where(grid <= top * (1 + 1e-9), np.interp(grid, ea, out[q]), np.nan)
               for q in QUANTITIES}
     return {q: [_at(ea, out[q], t, top) for t in STRAINS] for q in QUANTITIES}, curves
