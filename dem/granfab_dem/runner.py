@@ -361,14 +361,16 @@ def complete_run(out, scene) -> bool:
     return True
 
 
-def initial_simulation(scene, packing_file: str | None = None, progress=None, stop=None):
+def initial_simulation(scene, packing_file: str | None = None, progress=None, stop=None,
+                       force_prepare: bool = False):
     """The simulation a run starts from, and a dict describing how it was made.
 
     A packing file (``--packing`` or ``[packing] file``) is read with
     :func:`granfab_dem.packings.read_packing`; a granfab HDF5 packing written by
     ``granfab dem prepare`` (attribute ``prepared = 1``) or a scene with ``packing.prepared``
-    skips the preparation. Otherwise the disks are placed at random and prepared
-    (:func:`granfab_dem.prepare.compress_and_relax`).
+    skips the preparation, unless ``force_prepare`` (``granfab dem prepare`` always prepares:
+    re-preparing a packing at another stiffness or pressure starts from it). Otherwise the
+    disks are placed at random and prepared (:func:`granfab_dem.prepare.compress_and_relax`).
     """
     from granfab_dem.packings import packing_format, read_packing, read_packing_h5
     from granfab_dem.prepare import compress_and_relax, random_packing
@@ -389,7 +391,7 @@ def initial_simulation(scene, packing_file: str | None = None, progress=None, st
                              allowed=">= 2 disks", source=scene.source)
         sim = Simulation.from_packing(scene, pk, mu=scene.prepare.mu, rng=rng)
         info["packing_file"] = str(path)
-        if prepared:
+        if prepared and not force_prepare:
             info["prepared"] = "imported"
             return sim, info
     else:

@@ -15,9 +15,13 @@ spans
 
 A dense packing does not depend on the loading friction, so it is prepared once per (kappa, seed)
 with ``granfab dem prepare`` and loaded at each mu (``[packing] prepared = true``); a loose scene
-prepares its own. Each finished run is repacked with gzip (no restart checkpoint) into
-``dem/reference/family/<name>.h5``; the scene text, seed and library versions are root
-attributes of each file. Exact procedure, from the repository root::
+prepares its own. The dense kappa = 1e5 packing is the kappa = 1e4 packing of the same seed,
+stiffened tenfold and relaxed again at p0 without friction: compressed from a gas at kappa = 1e5,
+a frictionless packing creeps at the jamming point (overlaps of 1e-5 d) and did not reach
+kinetic/elastic < 1e-5 in 3,000,000 steps (it stayed near 3e-2), while the stiffened packing
+relaxes in a few thousand steps. Each finished run is repacked with gzip (no restart
+checkpoint) into ``dem/reference/family/<name>.h5``; the scene text, seed and library
+versions are root attributes of each file. Exact procedure, from the repository root::
 
     NUMBA_NUM_THREADS=1 nice python dem/reference/make_family.py --jobs 2
     python dem/reference/make_family.py --only dense_mu0.5_k1e4_s1     # one run again
@@ -51,6 +55,7 @@ SEEDS = (1, 2)
 N = 2000
 CRITICAL_STRAIN = 5.0e-2
 CRITICAL_INERTIAL_NUMBER = 1.0e-3
+STIFFENED_KAPPA, STIFFENED_FROM = 1.0e5, 1.0e4  # dense packing made by stiffening a softer one
 
 
 def kappa_tag(kappa: float) -> str:
@@ -78,8 +83,9 @@ class Job:
 
 def scene_text(name: str, seed: int, mu: float, kappa: float, prep_mu: float,
                axial_strain: float, packing: str | None = None,
-               inertial_number: float = 1.0e-4) -> str:
-    """The scene TOML of one family member (``packing``: a prepared packing file to load)."""
+               inertial_number: float = 1.0e-4, prepared: bool = True) -> str:
+    """The scene TOML of one family member (``packing``: a packing file to load; ``prepared``:
+    it is loaded as it is, else it is prepared again at this scene's stiffness)."""
     step = 2.5e-4 if axial_strain <= 1.0e-2 else 1.0e-3  # a critical run needs fewer rows
     lines = [
         f"# Reference family member (dem/reference/make_family.py): {name}",
@@ -102,7 +108,7 @@ def scene_text(name: str, seed: int, mu: float, kappa: float, prep_mu: float,
         "",
     ]
     if packing is not None:
-        lines += ["[packing]", f'file = "{packing}"', "prepared = true", ""]
+        lines += ["[packing]", f'file = "{packing}"', f"prepared = {str(prepared).lower()}", ""]
     lines += [
         "[prepare]",
         "pressure = 1.0e5",
@@ -151,10 +157,15 @@ def prepare_packing(job: Job, work: Path, locks: dict[str, threading.Lock]) -> P
     """The shared dense packing of ``job`` (made once; frictionless preparation). ``locks``
     holds one lock per packing name, so two workers never prepare the same packing."""
     out = work / f"{job.packing}.h5"
+    source = None
+    if job.kappa == STIFFENED_KAPPA:  # made from the softer packing (module docstring)
+        softer = Job(job.name, job.density, job.mu, STIFFENED_FROM, job.seed, job.axial_strain)
+        source = prepare_packing(softer, work, locks).name
     with locks.setdefault(job.packing, threading.Lock()):
         if not out.exists():
             scene = work / f"{job.packing}.toml"
-            scene.write_text(scene_text(job.packing, job.seed, 0.0, job.kappa, 0.0, 1.0e-2))
+            scene.write_text(scene_text(job.packing, job.seed, 0.0, job.kappa, 0.0, 1.0e-2,
+                                        source, prepared=False))
             _granfab("dem", "prepare", str(scene), "-o", str(out),
                      log=work / f"{job.packing}.log")
     return out

@@ -90,7 +90,7 @@ def run_prepare(args) -> int:
     engine_notice()
     bar = _Progress(not args.no_progress)
     try:
-        sim, info = initial_simulation(scene, progress=bar)
+        sim, info = initial_simulation(scene, progress=bar, force_prepare=True)
     finally:
         bar.close()
     kwargs = {}
