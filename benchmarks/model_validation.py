@@ -43,11 +43,12 @@ from pathlib import Path
 
 import numpy as np
 
+from granfab.compare.bounds import QUANTITIES
+
 ROOT = Path(__file__).resolve().parents[1]
 FAMILY = ROOT / "dem" / "reference" / "family"
 STRAINS = (2.0e-4, 1.0e-3, 2.0e-3, 1.0e-2)
 GRID = np.logspace(-6, -2, 81)  # axial strains of the curves kept for the figures
-QUANTITIES = ("dZ", "da_c", "eta", "eps_v")
 NAME = re.compile(r"^(dense|loose|critical)_mu([0-9.]+)_(k1e\d)_s(\d+)$")
 
 

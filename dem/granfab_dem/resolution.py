@@ -1,19 +1,19 @@
 """DEM resolution sweeps: the same scene at several time steps, loading rates or sizes.
 
-A quasi-static DEM result should not depend on the time-step safety factor, the inertial number
-or (beyond sampling noise) the particle count; each costs CPU time. :func:`resolution_sweep`
-runs the scene once per setting and returns, for each, the wall time of the loading, the steps,
-and Z, a_c and eta at a check strain, so that a work-precision chart can be drawn against the
-finest setting and the cheapest setting meeting a tolerance picked (``granfab chart
+A quasi-static DEM result should not depend on the time-step safety factor, the inertial number or
+(beyond sampling noise) the particle count; each costs CPU time. :func:`resolution_sweep` runs the
+scene once per setting and returns, for each, the wall time of the loading, the steps, and Z, a_c,
+eta and the volumetric strain at a check strain, so that a work-precision chart can be drawn
+against the finest setting and the cheapest setting meeting a tolerance picked (``granfab chart
 dem-resolution``). Settings are dotted scene keys (``engine.dt_safety``,
 ``loading.inertial_number``, ``particles.n``...); each variant scene is re-parsed from modified
 TOML text, so its run description stays exact. Settings that leave the particles and the
 preparation alone reuse one prepared packing (tangential history included), so only the loading
 differs between them.
 
-Cost estimate (docs/dem.md §1, "Integration"): steps to reach a strain eps
-≈ eps sqrt(kappa) / (alpha' I) with alpha' = safety sqrt(pi/4) for disks: halving the safety or the
-inertial number doubles the cost.
+Cost estimate (docs/dem.md §1, "Integration"): steps to reach a strain eps ≈ eps sqrt(kappa) /
+(alpha' I) with alpha' = safety sqrt(pi/4) for disks: halving the safety or the inertial number
+doubles the cost.
 """
 
 from __future__ import annotations
@@ -137,13 +137,16 @@ def resolution_sweep(
         p = 0.5 * (stress[:, 0] + stress[:, 1])
         q = np.hypot(0.5 * (stress[:, 0] - stress[:, 1]), stress[:, 2])
         Z, a_c = sink.series("Z"), sink.series("a_c")
+        strain = sink.series("strain")
+        eps_v = (strain[:, 0] + strain[:, 1]) - (strain[0, 0] + strain[0, 1])
         rows.append({
             "setting": dict(setting), "n": int(sim.n), "dt": float(sim.dt),
             "steps": int(sim.step_count - steps0), "seconds": seconds,
             "particle_steps": int(sim.n * (sim.step_count - steps0)),
             "Z0": float(Z[0]), "a_c0": float(a_c[0]), "shared_packing": reuses,
             "Z": _at(eps, Z, check_strain), "a_c": _at(eps, a_c, check_strain),
-            "eta": _at(eps, q / p, check_strain), "check_strain": check_strain,
+            "eta": _at(eps, q / p, check_strain), "eps_v": _at(eps, eps_v, check_strain),
+            "check_strain": check_strain,
         })
         if progress is not None:
             progress(k + 1, len(settings), "resolution sweep")

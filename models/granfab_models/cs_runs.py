@@ -19,23 +19,16 @@ from pathlib import Path
 
 import numpy as np
 
+from granfab.compare.bounds import QUANTITIES, validation_bound  # noqa: F401  (re-exported)
 from granfab.errors import InputError
 
 CHECK_STRAINS = (2.0e-4, 1.0e-3, 2.0e-3, 1.0e-2)
-QUANTITIES = ("dZ", "da_c", "eta", "eps_v")
 
 
 def tolerance(quantity: str, dem_change: np.ndarray) -> np.ndarray:
-    """The error a prediction may have (the validation targets): ΔZ within max(15 %, 0.05),
-    Δa_c within max(15 %, 0.02), eta within 0.03, eps_v within max(20 %, 2e-4)."""
-    d = np.abs(dem_change)
-    if quantity == "dZ":
-        return np.maximum(0.15 * d, 0.05)
-    if quantity == "da_c":
-        return np.maximum(0.15 * d, 0.02)
-    if quantity == "eta":
-        return np.full_like(d, 0.03)
-    return np.maximum(0.2 * d, 2.0e-4)
+    """The error a prediction may have (the validation targets,
+    :func:`granfab.compare.bounds.validation_bound`)."""
+    return validation_bound(quantity, dem_change)
 
 
 @dataclass

@@ -1,4 +1,4 @@
-"""``granfab calibrate``, ``granfab compare`` and ``granfab chart work-precision``.
+"""``granfab calibrate``, ``granfab compare`` and the ``granfab chart`` family.
 
 * ``calibrate RUN.h5 [RUN2.h5 ...] [--law NAME] [--window W] [--z-cs Z] -o CARD.toml``: a model
   card from a DEM run (or fitted jointly to several), its fit quality and warnings.
@@ -7,6 +7,9 @@
 * ``chart work-precision CARD.toml PATH -o FIG.png [--json] [--tolerance T] [--until STRAIN]``:
   cost against error for each integrator, the failures listed, and the cheapest setting
   meeting ``T``; ``--until`` cuts the path short at an axial strain.
+* ``chart model-precision RUN.h5 [RUN2.h5 ...] --cards CARD ... -o FIG.png [--settings ...]``:
+  error against the DEM (in validation bounds, per strain range) against the cost of a drive,
+  for each card and integrator setting.
 * ``chart dem-resolution SCENE -o FIG.png [--safety ...] [--inertial ...] [--n ...]``: the same
   for the DEM (time-step safety, inertial number, particle count) against the finest setting.
 With ``--json`` the last line of standard output is one JSON object.
@@ -98,6 +101,25 @@ def register(sub) -> None:
                    help="cut the path short where the axial strain reaches STRAIN")
     w.add_argument("--json", action="store_true", help="one-line JSON summary last on stdout")
     w.set_defaults(func=run_work_precision)
+    m = chart.add_parser("model-precision",
+                         help="error against the DEM versus cost, for cards and integrators")
+    m.add_argument("runs", nargs="+", metavar="RUN", help="DEM run file(s): the truth")
+    m.add_argument("--cards", nargs="+", required=True, help="model card TOML(s) to compare")
+    m.add_argument("-o", "--out", required=True, help="figure to write (PNG)")
+    m.add_argument("--settings", default="rk4:1,4;adaptive:1e-4",
+                   help="integrator settings, 'method:values;...' (steps of forward_euler, "
+                        "heun, rk4, backward_euler; rtol of adaptive) (rk4:1,4;adaptive:1e-4)")
+    m.add_argument("--ranges", default="2e-4,1e-3,1e-2",
+                   help="ends of the axial-strain ranges judged (2e-4,1e-3,1e-2)")
+    m.add_argument("--control", choices=("run", "measured"), default="run",
+                   help="run: the stress is the law's (lateral stress held); measured: every "
+                        "measured strain and stress imposed (run)")
+    m.add_argument("--repeats", type=int, default=3, help="timed repeats per drive (3)")
+    m.add_argument("--extrapolate", action="store_true",
+                   help="let cards leave their measured friction or stiffness range")
+    m.add_argument("--json", action="store_true", help="one-line JSON summary last on stdout")
+    m.set_defaults(func=run_model_precision)
+
     d = chart.add_parser("dem-resolution",
                          help="cost against error of the DEM for time step, rate and size")
     d.add_argument("scene", help="scene TOML")
@@ -289,6 +311,61 @@ def run_work_precision(args) -> int:
         for o in wp.omissions:
             print(f"omitted: {o['method']}: {o['reason']}")
         print(f"cheapest within {args.tolerance:g}: {cell(pick) if pick else 'none'}")
+        print(f"wrote {args.out}")
+    return 0
+
+
+def _settings(text: str) -> list[tuple[str, str, float]]:
+    """``"rk4:1,4;adaptive:1e-4"`` -> [("rk4", "steps", 1), ..., ("adaptive", "rtol", 1e-4)]."""
+    from granfab.compare.work_precision import FIXED_METHODS
+
+    out = []
+    for part in (p.strip() for p in text.split(";") if p.strip()):
+        method, _, values = part.partition(":")
+        method = method.strip()
+        if method not in (*FIXED_METHODS, "adaptive"):
+            raise InputError("unknown integrator", key="--settings", value=method,
+                             allowed=", ".join((*FIXED_METHODS, "adaptive")))
+        if method == "adaptive":
+            out += [(method, "rtol", v) for v in _numbers(values, "--settings")]
+        else:
+            out += [(method, "steps", n) for n in _numbers(values, "--settings", int)]
+    if not out or any(v <= 0 for _, _, v in out):
+        raise InputError("give positive steps or tolerances", key="--settings", value=text,
+                         allowed="e.g. rk4:1,4;adaptive:1e-4")
+    return out
+
+
+def run_model_precision(args) -> int:
+    from granfab.compare.model_precision import model_precision, plot_model_precision, summary
+    from granfab.driver.card import load_card
+
+    claim_output(args.out, "figure", inputs=(*args.runs, *args.cards))
+    settings = _settings(args.settings)
+    ranges = sorted(_numbers(args.ranges, "--ranges"))
+    if not ranges or ranges[0] <= 0:
+        raise InputError("give positive axial strains", key="--ranges", value=args.ranges,
+                         allowed="e.g. 2e-4,1e-3,1e-2")
+    cards = {Path(c).stem: load_card(c) for c in args.cards}
+    mp = model_precision(cards, args.runs, settings, ranges, control=args.control,
+                         repeats=args.repeats, extrapolate=args.extrapolate)
+    plot_model_precision(mp, args.out, title="model precision on "
+                         + ", ".join(Path(r).stem for r in args.runs[:3])
+                         + (" ..." if len(args.runs) > 3 else ""))
+    rows = summary(mp)
+    if args.json:
+        print(json.dumps(_finite({"figure": args.out, "summary": rows, **mp.as_dict()})))
+    else:
+        from granfab.cli.tables import cell, table
+
+        print(table(["card", "method", "setting", "seconds", "n_rhs",
+                     *[f"to {e:g}" for e in mp.ranges]],
+                    [[r["card"], r["method"], r.get("steps", r.get("rtol")), r["seconds"],
+                      r["n_rhs"], *[r["score"][f"{e:g}"] for e in mp.ranges]] for r in rows]))
+        for p in mp.points:
+            if p["status"] != "ok":
+                print(f"{p['card']} {p['method']} on {p['run']}: {p['status']}: "
+                      f"{cell(p['message'])}")
         print(f"wrote {args.out}")
     return 0
 

@@ -29,6 +29,7 @@ SUBCOMMAND_MODULES = (
     "granfab.cli.drive",
     "granfab.cli.compare",
     "granfab.cli.ensemble",
+    "granfab.cli.select",
 )
 
 
