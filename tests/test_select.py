@@ -121,3 +121,24 @@ def test_the_integrator_choice_is_the_cheapest_within_a_tenth_of_the_tolerance()
             assert not t["ok"]
     errs = [max(t["errors"].values()) for t in out["tried"]]
     assert errs[-1] <= errs[0]  # finer steps are not worse
+
+
+def test_dem_selection_on_a_tiny_scene(tmp_path):
+    """The chosen DEM setting's errors against the finest are within the tolerance, the finest
+    is never chosen over a passing coarser one, and the seed noise is measured."""
+    from _tiny_scene import BIAXIAL_4E3, tiny_scene
+    from granfab_dem.scene import load_scene
+
+    path = tmp_path / "tiny.toml"
+    path.write_text(tiny_scene(BIAXIAL_4E3))
+    scene = load_scene(path)
+    out = select.select_dem(scene, 5e-4, 0.5, safeties=(0.3, 0.15), inertials=(1e-3, 1e-4))
+    assert all(n > 0 for n in out["noise"].values())  # two seeds differ
+    pick = out["choice"]
+    assert pick is not None and pick["ok"]
+    assert all(e <= 0.5 for e in pick["errors"].values())
+    assert pick["seconds"] < out["finest"]["seconds"]  # a coarser setting is cheaper
+    with pytest.raises(InputError, match="loading"):
+        select.select_dem(scene, 1e-2, 0.5)
+    with pytest.raises(InputError, match=r"\(0, 1\)"):
+        select.select_dem(scene, 1e-3, 0.5, safeties=(0.3, 1.5))

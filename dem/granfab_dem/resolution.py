@@ -103,8 +103,13 @@ def resolution_sweep(
     settings: Sequence[Mapping[str, Any]],
     check_strain: float = 1e-3,
     progress=None,
+    packing=None,
 ) -> list[dict[str, Any]]:
-    """Run ``scene`` once per setting; one result row per setting, in the given order."""
+    """Run ``scene`` once per setting; one result row per setting, in the given order.
+
+    ``packing`` (a :class:`~granfab_dem.packings.Packing` of ``scene``, prepared) is the one
+    the settings that leave the preparation alone start from; by default it is prepared here.
+    """
     from granfab_dem.runner import initial_simulation, loading_programs, run_programs
     from granfab_dem.simulation import Simulation
 
@@ -114,7 +119,7 @@ def resolution_sweep(
     if not (0.0 < check_strain <= scene.loading.axial_strain):
         raise InputError("the check strain must lie on the loading path", key="check_strain",
                          value=check_strain, allowed=f"(0, {scene.loading.axial_strain:g}]")
-    shared = None
+    shared = packing
     rows = []
     for k, setting in enumerate(settings):
         variant = scene_with(scene, setting)

@@ -289,6 +289,7 @@ def select_dem(scene: Any, strain: float, tolerance: float,
     The loading of every run ends at ``strain``.
     """
     from granfab_dem.resolution import resolution_sweep
+    from granfab_dem.runner import initial_simulation
     from granfab_dem.scene import parse_scene
 
     if not (math.isfinite(tolerance) and tolerance > 0):
@@ -305,8 +306,11 @@ def select_dem(scene: Any, strain: float, tolerance: float,
               "loading.axial_strain": strain}
     tried: list[dict[str, Any]] = []
 
+    shared = {scene.seed: initial_simulation(scene)[0].packing()}  # one preparation a seed
+
     def run(sc, setting):
-        row = resolution_sweep(sc, [setting], check_strain=strain)[0]
+        pk = shared.get(sc.seed) if sc.seed == scene.seed else None
+        row = resolution_sweep(sc, [setting], check_strain=strain, packing=pk)[0]
         if progress is not None:
             progress(len(tried) + 1, None, "DEM selection")
         return row
