@@ -2,14 +2,15 @@
 
 Where a work-precision diagram (:mod:`.work_precision`) measures an integrator against a tight
 solution of the *same* law, this measures each (card, integrator setting) against the DEM runs
-themselves, so the law's own error and the integrator's add up as a user meets them. Each card
-is driven along each run's control (``"run"``: axial strain imposed, lateral stress held, the
-stress is the law's; or ``"measured"``: every measured strain and stress imposed, the structure
-laws alone), each drive timed (median of ``repeats`` after a warm-up that compiles), and its
-error measured per strain range: the largest absolute error of ΔZ, Δa_c, eta and eps_v over the
-DEM's outputs up to each range's end, in units of the validation bound
-(:func:`granfab.compare.bounds.validation_bound`), so 1 is the edge of what the validation
-accepts. A drive that stops early has an infinite error in every range it did not finish.
+themselves, so the law's own error and the integrator's add up as a user meets them. Each card is
+driven along each run's control (``"run"``: axial strain imposed, lateral stress held, the stress
+is the law's; or ``"measured"``: every measured strain and stress imposed, the structure laws
+alone: then only ΔZ and Δa_c are judged, the rest being imposed), each drive timed (median of
+``repeats`` after a warm-up that compiles), and its error measured per strain range: the largest
+absolute error of ΔZ, Δa_c, eta and eps_v over the DEM's outputs up to each range's end, in units
+of the validation bound (:func:`granfab.compare.bounds.validation_bound`), so 1 is the edge of what
+the validation accepts. A drive that stops early has an infinite error in every range it did not
+finish.
 """
 
 from __future__ import annotations
@@ -63,7 +64,8 @@ def _changes(s: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
 
 
 def range_errors(dem: Mapping[str, np.ndarray], model: Mapping[str, np.ndarray],
-                 ranges: Sequence[float] = RANGES) -> dict[str, dict[str, float]]:
+                 ranges: Sequence[float] = RANGES,
+                 quantities: Sequence[str] = QUANTITIES) -> dict[str, dict[str, float]]:
     """Per range end E (as text) and quantity: max over DEM rows with 0 < ea <= E of
     |model - DEM| / bound, the model interpolated at the DEM's strains (inf past its end)."""
     order = np.argsort(model["ea"], kind="stable")
@@ -72,7 +74,7 @@ def range_errors(dem: Mapping[str, np.ndarray], model: Mapping[str, np.ndarray],
     for end in ranges:
         rows = (dem["ea"] > 0) & (dem["ea"] <= end * (1 + 1e-9))
         errs = {}
-        for q in QUANTITIES:
+        for q in quantities:
             if q not in model or q not in dem:
                 continue
             if top < min(end, float(dem["ea"].max())) * (1 - 1e-6):
@@ -111,6 +113,9 @@ def model_precision(cards: Mapping[str, Any], runs: Sequence[str | Path],
     if not cards or not runs:
         raise InputError("name at least one card and one run", key="cards/runs",
                          value=f"{len(cards)} cards, {len(runs)} runs", allowed=">= 1 of each")
+    # imposed quantities are not predictions: with every measured stress and strain imposed,
+    # only the structure (dZ, da_c) is judged
+    judged = ("dZ", "da_c") if control == "measured" else QUANTITIES
     mp = ModelPrecision(tuple(ranges))
     total = len(cards) * len(runs) * len(settings)
     for run_file in runs:
@@ -130,7 +135,7 @@ def model_precision(cards: Mapping[str, Any], runs: Sequence[str | Path],
                     mp.points.append(point)
                     continue
                 model = _changes(derived_series(result.series()))
-                errors = range_errors(dem, model, ranges)
+                errors = range_errors(dem, model, ranges, judged)
                 point.update(
                     status="ok" if result.success else "stopped",
                     message="" if result.success else str(result.message),
