@@ -6,8 +6,9 @@ import pytest
 from _driver_laws import ToyLaw
 
 from granfab.driver import DriveStatus, drive, paths
-from granfab.driver.cases import read_case, replay_case
+from granfab.driver.cases import read_case
 from granfab.driver.point import init, step, tangent
+from granfab.driver.replay import replay_case
 from granfab.errors import InputError, UnstableError
 
 LAW = ToyLaw()

@@ -9,7 +9,8 @@ from _driver_laws import ToyLaw
 from granfab_dem.loadpath import loads_path
 
 from granfab.driver import DriveStatus, drive, paths
-from granfab.driver.cases import read_case, replay_case
+from granfab.driver.cases import read_case
+from granfab.driver.replay import replay_case
 from granfab.io import read_drive, write_drive
 
 LAW = ToyLaw()

@@ -3,7 +3,8 @@
 * the engine (granfab_dem) imports nothing of granfab or granfab_models;
 * the core (granfab) imports nothing of granfab_models (plugins are found by entry point);
 * sympy is imported only by the derivation modules ``granfab.theory.derive*``;
-* module-level imports form no circle.
+* module-level imports form no circle, and within one package no module leans on one that
+  leans back on it, even through imports deferred into functions.
 """
 
 from __future__ import annotations
@@ -82,21 +83,29 @@ def test_no_import_runs_up_a_floor(package, name, path):
             assert name.startswith("granfab.theory.derive"), f"{name} imports sympy at run time"
 
 
-def test_module_level_imports_form_no_circle():
+def _import_graph(top_level_only: bool, same_package: bool) -> dict[str, set[str]]:
+    """Module -> the modules of the three packages it imports (``same_package``: only those of
+    its own top-level package). A package importing its own submodules (re-exports) is not a
+    circle: the submodule -> parent-package edges are dropped, which Python resolves by
+    importing the parent first."""
     known = {name for _, name, _ in MODULES}
     graph = {}
-    for _, name, path in MODULES:
+    for package, name, path in MODULES:
         deps = set()
-        for mod in _imports(name, path, top_level_only=True):
+        for mod in _imports(name, path, top_level_only=top_level_only):
             while mod and mod not in known:
                 mod = mod.rpartition(".")[0]
-            if mod and mod != name:
-                deps.add(mod)
+            if not mod or mod == name or name.startswith(mod + "."):
+                continue
+            if same_package and mod.split(".")[0] != package:
+                continue
+            deps.add(mod)
         graph[name] = deps
-    # A package importing its own submodules (re-exports) is not a circle: drop the
-    # submodule -> parent-package edges, which Python resolves by importing the parent first.
-    for name, deps in graph.items():
-        graph[name] = {d for d in deps if not name.startswith(d + ".")}
+    return graph
+
+
+def _first_circle(graph: dict[str, set[str]]) -> list[str] | None:
+    """One import circle of ``graph`` (its modules in order, the first repeated), or None."""
     state: dict[str, int] = {}
     path: list[str] = []
 
@@ -105,16 +114,43 @@ def test_module_level_imports_form_no_circle():
         path.append(node)
         for dep in sorted(graph.get(node, ())):
             if state.get(dep) == 1:
-                cycle = path[path.index(dep):] + [dep]
-                raise AssertionError("import circle: " + " -> ".join(cycle))
+                return path[path.index(dep):] + [dep]
             if dep not in state:
-                visit(dep)
+                found = visit(dep)
+                if found:
+                    return found
         path.pop()
         state[node] = 2
+        return None
 
     for node in sorted(graph):
         if node not in state:
-            visit(node)
+            found = visit(node)
+            if found:
+                return found
+    return None
+
+
+def test_module_level_imports_form_no_circle():
+    circle = _first_circle(_import_graph(top_level_only=True, same_package=False))
+    assert circle is None, "import circle: " + " -> ".join(circle or [])
+
+
+def test_no_circle_inside_a_package_even_through_deferred_imports():
+    """Each module leans only on modules below it: counting the imports made inside functions
+    too (a deferred import hides a circle from Python, not from the design), the modules of
+    each package form no circle."""
+    circle = _first_circle(_import_graph(top_level_only=False, same_package=True))
+    assert circle is None, "import circle: " + " -> ".join(circle or [])
+
+
+def test_the_circle_finder_finds_a_deferred_circle():
+    """A circle closed by an import inside a function is found (or the test above could never
+    fail), and a chain that does not close is not a circle."""
+    graph = {"p.a": {"p.b"}, "p.b": {"p.c"}, "p.c": set()}
+    assert _first_circle(graph) is None
+    graph["p.c"] = {"p.a"}
+    assert _first_circle(graph) == ["p.a", "p.b", "p.c", "p.a"]
 
 
 def test_the_rule_checker_catches_a_violation(tmp_path):

@@ -30,7 +30,7 @@ from granfab_models._lossgain_core import (
     stress_rate_dZ,
     stress_rate_values,
 )
-from granfab_models.loss_gain_2nd import _gain_moments, check_state
+from granfab_models._second_order_parts import check_state, gain_moments
 
 _OK = core._OK
 
@@ -112,7 +112,7 @@ def second_order_jacobian(params, y, deps, dsig, stress_given, J):
     Gc = 0.0
     Gs = 0.0
     if (flags & 2) != 0:
-        G0, Gc, Gs = _gain_moments(params, deps[0], deps[1], deps[2])
+        G0, Gc, Gs = gain_moments(params, deps[0], deps[1], deps[2])
     L = np.zeros(3)
     dL = np.zeros((3, 6))
     if (flags & 1) != 0:

@@ -33,7 +33,7 @@ from granfab_models._lossgain_core import (
     normal_deviator,
     p0_direction,
 )
-from granfab_models.loss_gain_2nd import _gain_moments, check_state
+from granfab_models._second_order_parts import check_state, gain_moments
 
 _OK = core._OK
 
@@ -127,7 +127,7 @@ def second_order_increment(params, y, deps, dsig, stress_given, ds, y_out):
     Gc = 0.0
     Gs = 0.0
     if (flags & 2) != 0:
-        G0, Gc, Gs = _gain_moments(params, de[0], de[1], de[2])
+        G0, Gc, Gs = gain_moments(params, de[0], de[1], de[2])
     ratio_area = math.exp(-(de[0] + de[1]))
     do_loss = (flags & 1) != 0
     ax1 = y[7]

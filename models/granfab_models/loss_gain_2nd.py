@@ -35,11 +35,7 @@ from numba import njit
 from granfab.errors import InputError
 from granfab.laws import Variable, allocation_free
 from granfab.theory.kernels import sff_invert_kappa, sff_invert_omega
-from granfab.theory.second_order import (
-    pos_part_integrals_cs,
-    positive_half_width,
-    second_order_rates_xy,
-)
+from granfab.theory.second_order import second_order_rates_xy
 from granfab_models import _lossgain_core as core
 from granfab_models._arc_moments import loss_arc_moments
 from granfab_models._arcs import _N_ARC, _ROMBERG, _TRAP, _TRAP_C, _TRAP_S, _TWO_PI, _arc
@@ -58,14 +54,11 @@ from granfab_models._lossgain_core import (
     I_RHOG,
     I_RMEAN,
     I_SF,
-    I_SG,
     I_THETAG,
     I_XMAX,
     T_FLAGS,
     closure_kappa,
     fabric_stress_outputs,
-    gain_bracket,
-    gain_weights,
     loss_bracket,
     newton2,
     normal_deviator,
@@ -75,6 +68,9 @@ from granfab_models._lossgain_core import (
     rate_p0,
     stress_rate_scalars,
 )
+from granfab_models._second_order_jacobian import second_order_jacobian
+from granfab_models._second_order_parts import gain_moments, state_status
+from granfab_models._second_order_step import second_order_increment
 
 _OK = core._OK
 _INV_TWO_PI = 1.0 / _TWO_PI  # hot-path quotients taken as products (a division costs ~4 products)
@@ -154,72 +150,6 @@ def _loss_moments_quadrature(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, de
         c, s = c * cs - s * ss, s * cs + c * ss
     hw = _N_ARC / 2 * math.atan2(ss, cs)  # the step is 2 hw / _N_ARC
     return I0 * hw, Ic * hw, Is * hw
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _gain_moments(params, de0, de1, de2):
-    """Integrals over phi of the gain-rate density times 1, cos phi, sin phi, for the strain
-    rate (de0, de1, de2) = (xx, yy, xy)."""
-    amp, wc, ws = gain_weights(params)
-    chi = params[I_CHIG]
-    depsv = de0 + de1
-    ded = 0.5 * (de0 - de1)
-    dexy = de2
-    I0 = 0.0
-    Ic = 0.0
-    Is = 0.0
-    spread = params[I_SG] * chi * math.sqrt(de0 * de0 + de1 * de1 + 2.0 * de2 * de2)
-    if spread <= 0.0:
-        # d eps_nn = A + B cos(phi - phi_e) and the weight is a first harmonic: the closed forms
-        # I, J, K (docs/theory.md §6; theory's pos_part_integrals_cs), rotated to the strain frame
-        A = 0.5 * depsv
-        B = math.sqrt(ded * ded + dexy * dexy)
-        iB = 1.0 / B if B > 0.0 else 0.0
-        ce, se = (ded * iB, dexy * iB) if B > 0.0 else (1.0, 0.0)
-        a1 = wc * ce + ws * se  # the gap-fabric weight in the strain frame
-        a2 = ws * ce - wc * se
-        ps = positive_half_width(A, B)
-        if ps <= 0.0 or ps >= math.pi:
-            cps, sps = (1.0 if ps <= 0.0 else -1.0), 0.0
-        else:
-            cps = -A * iB
-            sps = math.sqrt((1.0 - cps) * (1.0 + cps))
-        I, J, K = pos_part_integrals_cs(A, B, a1, ps, cps, sps)
-        Ms = a2 * K
-        f = amp * chi
-        return f * I, f * (ce * J - se * Ms), f * (se * J + ce * Ms)
-    # with scatter the integrand is smooth and periodic: the trapezoidal rule
-    c = 1.0
-    s = 0.0
-    for _ in range(_TRAP):
-        gm, _, _ = gain_bracket(chi * (0.5 * depsv + ded * c + dexy * s), spread)
-        v = amp * (1.0 + wc * c + ws * s) * gm
-        I0 += v
-        Ic += v * c
-        Is += v * s
-        c, s = c * _TRAP_C - s * _TRAP_S, s * _TRAP_C + c * _TRAP_S
-    w = _TWO_PI / _TRAP
-    return I0 * w, Ic * w, Is * w
-
-
-@njit(cache=True, error_model="numpy")
-def check_state(y):
-    """Status of a second-order state: finite, Z > 0, |a_c| < 1."""
-    return state_status(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], y[8])
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def state_status(exx, eyy, exy, sxx, syy, sxy, Z, ax, ay):
-    """:func:`check_state` on the nine state values as scalars (for the scalar rate core)."""
-    if not (math.isfinite(exx) and math.isfinite(eyy) and math.isfinite(exy)
-            and math.isfinite(sxx) and math.isfinite(syy) and math.isfinite(sxy)
-            and math.isfinite(Z) and math.isfinite(ax) and math.isfinite(ay)):
-        return core._NON_FINITE
-    if Z <= 0.0:
-        return core._NEG_Z
-    if ax * ax + ay * ay >= 1.0:
-        return core._ANISO
-    return _OK
 
 
 @njit(cache=True, error_model="numpy")
@@ -332,7 +262,7 @@ def _rate_values(params, exx, eyy, exy, sxx, syy, sxy, Z, ax, ay, de0, de1, de2,
     Gc = 0.0
     Gs = 0.0
     if (flags & 2) != 0:
-        G0, Gc, Gs = _gain_moments(params, de0, de1, de2)
+        G0, Gc, Gs = gain_moments(params, de0, de1, de2)
     # per 2 pi: dZ_G = G0 / 2pi, d(Z a)_G = 2 G / 2pi
     dZ = G0 * _INV_TWO_PI
     dWx = Gc * _INV_PI
@@ -525,8 +455,6 @@ class LossGain2ndLaw(LossGainFamily):
         if (self.closed_form or self.closure is not core.Closure.OMEGA_N
                 or self.stiffness is core.Stiffness.HS_FABRIC):
             return None
-        from granfab_models._second_order_jacobian import second_order_jacobian
-
         return second_order_jacobian
 
     @property
@@ -538,8 +466,6 @@ class LossGain2ndLaw(LossGainFamily):
         """The finite step (docs/theory.md) projected on (Z, a_c) (quadrature integration only)."""
         if self.closed_form:
             return None
-        from granfab_models._second_order_step import second_order_increment
-
         return second_order_increment
 
     def fabric(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

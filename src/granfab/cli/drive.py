@@ -69,7 +69,7 @@ def _summary(res, out: str | None) -> dict:
 
 
 def _replay(args) -> int:
-    from granfab.driver.cases import replay_case
+    from granfab.driver.replay import replay_case
 
     res = replay_case(args.replay, integrator=args.integrator if args.integrator != "rk4"
                       else None)

@@ -4,8 +4,8 @@ A case (``granfab.case/1``, JSON so that every float round-trips exactly) holds 
 options and class), the parameter vector, the model card text, the state before the failed
 step, that step's control (``E``, ``S``, the row rates ``R`` of the step, the stress rates of a
 measured segment, the mode), the integrator and its options, and the message. ``granfab drive
---replay CASE`` (or :func:`replay_case`) reruns exactly that step, so a failure can be
-reproduced and turned into a test.
+--replay CASE`` (or :func:`granfab.driver.replay.replay_case`) reruns exactly that step, so a
+failure can be reproduced and turned into a test.
 """
 
 from __future__ import annotations
@@ -63,7 +63,8 @@ def write_case(file: str | Path, card: DriveCard, lp: LoadPath, integ, result) -
     return file
 
 
-def _law(data: dict[str, Any], source: str):
+def case_law(data: dict[str, Any], source: str):
+    """The law a case was written with: by registered name, else by its class."""
     try:
         return get_law(data["law"], **data.get("law_options", {}))
     except InputError:
@@ -109,20 +110,3 @@ def case_path(data: dict[str, Any]) -> LoadPath:
         given = tuple(float(a + b) for a, b in zip(data["state"][3:6], c["stress_rate"]))
     seg = Segment(f"replay of step {data['step']}", tuple(rows), steps=1, given_stress=given)
     return LoadPath(name=f"replay: {data['path']}", segments=(seg,), source="<case>")
-
-
-def replay_case(file: str | Path, integrator: str | None = None, **options: Any):
-    """Rerun the failed step of a case file; returns the DriveResult (``check=False``)."""
-    from granfab.driver.run import drive
-
-    data = read_case(file)
-    law = _law(data, str(file))
-    spec = dict(data["integrator"])
-    name = spec.pop("name")
-    spec = {k: v for k, v in spec.items() if k not in ("atol", "method")} | (
-        {k: spec[k] for k in ("atol", "method") if k in spec and name == "reference"})
-    spec.update(options)
-    card = DriveCard(law, np.array(data["params"], float), np.array(data["state"], float),
-                     data.get("model_card", ""), str(file))
-    return drive(card, case_path(data), integrator or name, check=False,
-                 **({} if integrator else spec))

@@ -22,10 +22,10 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from granfab.driver import _kernels as kn
+from granfab.driver.bounds import error_floors, state_bounds
 from granfab.driver.codegen import kernels_for
 from granfab.driver.packing import pack_path
 from granfab.driver.result import COUNTER_NAMES, DriveResult, DriveStatus
-from granfab.driver.run import error_floors, state_bounds
 
 
 def _control_vector(X: np.ndarray, mode: int) -> np.ndarray:

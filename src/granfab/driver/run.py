@@ -20,38 +20,15 @@ from granfab_dem.loadpath import LoadPath
 
 from granfab.compiling import DRIVER_SECONDS, notice_if_cold
 from granfab.driver import _kernels as kn
+from granfab.driver.bounds import error_floors, state_bounds
 from granfab.driver.card import DriveCard, bind, for_run, load_card
+from granfab.driver.cases import control_dict, step_path, write_case
 from granfab.driver.codegen import family, kernels_for
 from granfab.driver.integrators import Integrator, Reference, get_integrator
 from granfab.driver.packing import PackedPath, pack_path
 from granfab.driver.paths import is_run_file, resolve_path
 from granfab.driver.result import COUNTER_NAMES, DriveResult, DriveStatus
 from granfab.errors import InputError, UnstableError
-
-
-def state_bounds(law) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds every accepted state must keep: the law's declared variable bounds (angles are
-    left free: they wrap)."""
-    lo = np.full(law.n_state, -np.inf)
-    hi = np.full(law.n_state, np.inf)
-    for k, v in enumerate(law.state_variables):
-        if v.name.startswith("theta"):
-            continue
-        lo[6 + k] = v.lower
-        hi[6 + k] = v.upper
-    return lo, hi
-
-
-def error_floors(law, y0: np.ndarray) -> np.ndarray:
-    """Floors of the relative error measures: strain 1e-9, stress 1e-9 max(|σ0|, 1 Pa),
-    internal variables 1e-6 max(|y0|, 1)."""
-    y0 = np.asarray(y0, float)
-    f = np.empty(y0.shape)
-    f[..., 0:3] = 1e-9
-    s = np.maximum(np.linalg.norm(y0[..., 3:6], axis=-1, keepdims=True), 1.0)
-    f[..., 3:6] = 1e-9 * s
-    f[..., 6:] = 1e-6 * np.maximum(np.abs(y0[..., 6:]), 1.0)
-    return f
 
 
 def _cause(status: int, law, params, y, info, finfo, integ: Integrator, lo, hi) -> str:
@@ -259,7 +236,7 @@ def drive(
         if points is not None:
             raise InputError("the reference integrator runs one point at a time", key="points",
                              value=points, allowed="None with integrator='reference'")
-        from granfab.driver.reference import drive_reference
+        from granfab.driver.reference import drive_reference  # scipy, imported on use
 
         result = drive_reference(card, lp, integ, steps)
     elif points is None:
@@ -269,8 +246,6 @@ def drive(
     if result.stiff:
         warnings.warn(result.advice, RuntimeWarning, stacklevel=2)
     if not result.success and case_file and result.failed_state is not None:
-        from granfab.driver.cases import write_case
-
         write_case(case_file, card, lp, integ, result)
         result.extra["case_file"] = str(case_file)
     if check and not result.success:
@@ -296,8 +271,6 @@ def state_reached(card: DriveCard, integ: Integrator, result: DriveResult, parts
     start in ``parts`` equal parts up to the part that fails, and that part again, ``levels``
     deep (a step refined to 1/parts**levels). A law's explanation names the limit there, not
     at the step's start (a stiff card may cross its range within one step)."""
-    from granfab.driver.cases import control_dict, step_path
-
     near = np.asarray(result.failed_state, float)
     for _ in range(levels):
         lp = step_path(control_dict(result.failed_control), result.failed_state,
