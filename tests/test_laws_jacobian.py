@@ -1,15 +1,10 @@
 """Every analytic Jacobian (and tangent) equals central finite differences of the rate kernel."""
 
-import importlib
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from granfab.laws import get_law
 
-TEMPLATE_SRC = Path(__file__).resolve().parents[1] / "models/granfab_models/_template/src"
 K = 24
 
 CASES = [
@@ -88,27 +83,6 @@ def test_tangent_equals_the_stress_rate_derivative(name, stiffness):
         col = (_rate(law, params, y, e, np.zeros(3), False)[3:6]
                - _rate(law, params, y, -e, np.zeros(3), False)[3:6]) / 2e-6
         np.testing.assert_allclose(D[:, j], col, rtol=1e-8)
-
-
-def test_template_jacobian_equals_central_differences(monkeypatch):
-    monkeypatch.syspath_prepend(str(TEMPLATE_SRC))
-    mod = importlib.import_module("granfab_example_law.law")
-    try:
-        law = mod.ExampleRelaxationLaw()
-        params = law.pack_parameters({})
-        y = law.initial_state(params, {"stress": [1.0, 1.0, 0.0], "Z": 4.0, "a_c": 0.1})
-        deps = np.array([1e-3, -2e-4, 3e-4])
-        J = np.empty((9, 9))
-        assert law.jacobian_kernel(params, y, deps, np.zeros(3), False, J) == 0
-        for j in range(9):
-            e = np.zeros(9)
-            e[j] = 1e-6
-            col = (_rate(law, params, y + e, deps, np.zeros(3), False)
-                   - _rate(law, params, y - e, deps, np.zeros(3), False)) / 2e-6
-            np.testing.assert_allclose(J[:, j], col, rtol=1e-7, atol=1e-9)
-    finally:
-        for m in [m for m in sys.modules if m.startswith("granfab_example_law")]:
-            del sys.modules[m]
 
 
 def test_kappa_closure_has_no_analytic_jacobian_so_the_driver_uses_differences():

@@ -1,4 +1,5 @@
-"""The plugin template is a working plugin: found through its own entry point, then driven.
+"""The plugin template is a working plugin: found through its own entry point, then driven; its
+own tests pass; it builds only on granfab's public plugin API.
 
 Installing it with pip into a fresh virtual environment is slow; instead the test writes the
 ``*.dist-info`` that ``pip install`` would create (METADATA + entry_points.txt, with the entry
@@ -6,6 +7,9 @@ point read from the template's own pyproject.toml) into a temporary folder on sy
 the template's source folder. importlib.metadata then finds it exactly as an installed plugin.
 """
 
+import ast
+import os
+import subprocess
 import sys
 import tomllib
 from pathlib import Path
@@ -13,21 +17,30 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import granfab.laws
 from granfab.laws import EvolutionLaw, available_laws, get_law, refresh_laws
 
 TEMPLATE = Path(__file__).resolve().parents[1] / "models" / "granfab_models" / "_template"
+#: what a plugin may import from granfab (docs/plugins.md, "What a plugin builds on")
+PUBLIC_API = {"granfab.laws": set(granfab.laws.__all__), "granfab.errors": {"InputError"}}
 
 
-@pytest.fixture
-def installed_template(tmp_path, monkeypatch):
+def _write_dist_info(folder: Path) -> dict[str, str]:
+    """The dist-info pip would write for the template into ``folder``; its entry points."""
     meta = tomllib.loads((TEMPLATE / "pyproject.toml").read_text())
     eps = meta["project"]["entry-points"]["granfab.laws"]
-    info = tmp_path / f"{meta['project']['name'].replace('-', '_')}-0.1.0.dist-info"
+    info = folder / f"{meta['project']['name'].replace('-', '_')}-0.1.0.dist-info"
     info.mkdir()
     (info / "METADATA").write_text(
         f"Metadata-Version: 2.1\nName: {meta['project']['name']}\nVersion: 0.1.0\n")
     (info / "entry_points.txt").write_text(
         "[granfab.laws]\n" + "".join(f"{k} = {v}\n" for k, v in eps.items()))
+    return eps
+
+
+@pytest.fixture
+def installed_template(tmp_path, monkeypatch):
+    eps = _write_dist_info(tmp_path)
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.syspath_prepend(str(TEMPLATE / "src"))
     refresh_laws()
@@ -66,3 +79,64 @@ def test_template_law_is_found_by_entry_point_and_driven(installed_template):
 def test_template_is_not_registered_without_its_dist_info():
     refresh_laws()
     assert "example_relaxation" not in available_laws()
+
+
+def test_the_templates_own_tests_pass(tmp_path):
+    """The template's tests (analytic solution, Jacobian against central differences, positive
+    homogeneity, tangent, parameters by name) run as a copied plugin's would, after install."""
+    _write_dist_info(tmp_path)
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(tmp_path), str(TEMPLATE / "src"),
+                                         *filter(None, [env.get("PYTHONPATH")])])
+    proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                           "--rootdir", str(TEMPLATE), "-c", str(TEMPLATE / "pyproject.toml"),
+                           str(TEMPLATE / "tests")], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
+    names = {"test_jacobian_equals_central_differences",
+             "test_rate_is_positively_homogeneous_of_degree_one",
+             "test_the_kernel_reads_each_parameter_by_its_name"}
+    tests = ast.parse((TEMPLATE / "tests" / "test_example_law.py").read_text())
+    assert names <= {f.name for f in tests.body if isinstance(f, ast.FunctionDef)}
+    assert " passed" in proc.stdout and "skipped" not in proc.stdout
+
+
+def _granfab_imports(path: Path):
+    """(module, name) of every ``from granfab... import name`` and every ``import granfab...``
+    / ``granfab_models...`` in ``path``."""
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module:
+            for alias in node.names:
+                yield node.module, alias.name
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                yield alias.name, None
+
+
+def _api_violations(path: Path) -> list[str]:
+    """Imports of ``path`` outside granfab's public plugin API."""
+    bad = []
+    for module, name in _granfab_imports(path):
+        top = module.split(".")[0]
+        public = module in PUBLIC_API and (name is None or name in PUBLIC_API[module])
+        if top == "granfab_models" or (top == "granfab" and not public):
+            bad.append(f"{path.name} imports {module}" + (f".{name}" if name else ""))
+    return bad
+
+
+def test_the_template_builds_only_on_the_public_plugin_api():
+    files = sorted(TEMPLATE.rglob("*.py"))
+    assert len(files) >= 2
+    assert [v for path in files for v in _api_violations(path)] == []
+
+
+def test_the_api_checker_sees_an_internal_import(tmp_path):
+    bad = tmp_path / "law.py"
+    bad.write_text("from granfab_models.frozen import frozen_rate\n"
+                   "from granfab.laws.protocol import N_KINEMATIC\n"
+                   "import granfab.driver\n"
+                   "from granfab.laws import EvolutionLaw\n"
+                   "import granfab.laws\n")
+    assert _api_violations(bad) == ["law.py imports granfab_models.frozen.frozen_rate",
+                                    "law.py imports granfab.laws.protocol.N_KINEMATIC",
+                                    "law.py imports granfab.driver"]

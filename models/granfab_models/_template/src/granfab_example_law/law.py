@@ -15,8 +15,12 @@ isotropic elasticity with K, G (or the given stress rate). Along a constant-dire
 
 What a plugin must provide (see ``granfab.laws.protocol``): class attributes ``name``,
 ``description``, ``parameters``; the ``state_variables`` property; ``initial_state``; the njit
-``rate_kernel``; ``derived``. Optional: ``tangent_kernel``, ``jacobian_kernel``. A plugin may
-reuse granfab's kernels (here the elastic part of the built-in ``frozen`` law).
+``rate_kernel``; ``derived``. Optional: ``tangent_kernel``, ``jacobian_kernel``.
+
+It builds only on granfab's public plugin API: ``granfab.laws`` (``EvolutionLaw``,
+``LawStatus``, ``Parameter``, ``Variable``) and ``granfab.errors.InputError``. The kernels read
+each parameter through its slot looked up by name in ``PARAMETERS`` (``params[C_Z]``), never
+by a number written by hand, so reordering or adding parameters cannot mix them up.
 """
 
 from __future__ import annotations
@@ -26,7 +30,6 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-from granfab_models.frozen import frozen_rate, frozen_tangent  # K, G first, as here
 from numba import njit
 
 from granfab.errors import InputError
@@ -36,29 +39,66 @@ _OK = int(LawStatus.OK)
 _NON_FINITE = int(LawStatus.NON_FINITE)
 _NEG_Z = int(LawStatus.NEGATIVE_COORDINATION)
 
+PARAMETERS = (
+    Parameter("K", 1.0e6, "Pa", 0.0, math.inf, "2D bulk modulus"),
+    Parameter("G", 5.0e5, "Pa", 0.0, math.inf, "shear modulus"),
+    Parameter("c_Z", 300.0, "-", 0.0, 1.0e6, "relaxation rate of Z per unit shear strain"),
+    Parameter("Z_cs", 3.2, "-", 0.0, 12.0, "critical-state coordination number"),
+    Parameter("c_a", 300.0, "-", 0.0, 1.0e6, "relaxation rate of the fabric"),
+    Parameter("a_max", 0.4, "-", 0.0, 1.0, "fabric anisotropy reached in steady shear"),
+)
+_SLOT = {p.name: k for k, p in enumerate(PARAMETERS)}
+# each parameter's slot in the packed vector, by name (module constants: numba inlines them)
+K_BULK, G_SHEAR, C_Z, Z_CS, C_A, A_MAX = (_SLOT[n] for n in ("K", "G", "c_Z", "Z_cs", "c_a",
+                                                               "a_max"))
+
+
+@njit(cache=True)
+def elastic_tangent(params, y, deps, D):
+    """Isotropic 2D tangent (Voigt, tensor shear): dp = K d eps_v, ds = 2 G d eps_dev."""
+    K = params[K_BULK]
+    G = params[G_SHEAR]
+    for i in range(3):
+        for j in range(3):
+            D[i, j] = 0.0
+    D[0, 0] = K + G
+    D[0, 1] = K - G
+    D[1, 0] = K - G
+    D[1, 1] = K + G
+    D[2, 2] = 2.0 * G
+    return _OK
+
 
 @njit(cache=True)
 def relaxation_rate(params, y, deps, dsig, stress_given, out):
-    """dy/ds of the example law; returns a LawStatus code (never raises).
-
-    The kinematic part (strain rate, elastic stress rate from K = params[0], G = params[1]) is
-    the ``frozen`` law's kernel, reused rather than copied; the structure rates follow.
-    """
-    c_Z, Z_cs, c_a, a_max = params[2], params[3], params[4], params[5]
+    """dy/ds of the example law; returns a LawStatus code (never raises, never a silent NaN)."""
     for k in range(9):
         if not math.isfinite(y[k]):
             return _NON_FINITE
     if y[6] <= 0.0:
         return _NEG_Z
-    status = frozen_rate(params, y, deps, dsig, stress_given, out)
-    if status != _OK:
-        return status
+    K = params[K_BULK]
+    G = params[G_SHEAR]
+    out[0] = deps[0]
+    out[1] = deps[1]
+    out[2] = deps[2]
+    if stress_given:
+        out[3] = dsig[0]
+        out[4] = dsig[1]
+        out[5] = dsig[2]
+    else:
+        out[3] = (K + G) * deps[0] + (K - G) * deps[1]
+        out[4] = (K - G) * deps[0] + (K + G) * deps[1]
+        out[5] = 2.0 * G * deps[2]
     gx = 0.5 * (deps[0] - deps[1])
     gy = deps[2]
     g = math.sqrt(gx * gx + gy * gy)
-    out[6] = -c_Z * (y[6] - Z_cs) * g
-    out[7] = c_a * (a_max * gx - y[7] * g)
-    out[8] = c_a * (a_max * gy - y[8] * g)
+    out[6] = -params[C_Z] * (y[6] - params[Z_CS]) * g
+    out[7] = params[C_A] * (params[A_MAX] * gx - y[7] * g)
+    out[8] = params[C_A] * (params[A_MAX] * gy - y[8] * g)
+    for k in range(9):
+        if not math.isfinite(out[k]):
+            return _NON_FINITE
     return _OK
 
 
@@ -70,9 +110,9 @@ def relaxation_jacobian(params, y, deps, dsig, stress_given, J):
             J[i, j] = 0.0
     gx = 0.5 * (deps[0] - deps[1])
     g = math.sqrt(gx * gx + deps[2] * deps[2])
-    J[6, 6] = -params[2] * g
-    J[7, 7] = -params[4] * g
-    J[8, 8] = -params[4] * g
+    J[6, 6] = -params[C_Z] * g
+    J[7, 7] = -params[C_A] * g
+    J[8, 8] = -params[C_A] * g
     return _OK
 
 
@@ -81,14 +121,7 @@ class ExampleRelaxationLaw(EvolutionLaw):
 
     name = "example_relaxation"
     description = "template plugin: Z relaxes to Z_cs and a_c to a_max with the shear strain"
-    parameters = (
-        Parameter("K", 1.0e6, "Pa", 0.0, math.inf, "2D bulk modulus"),
-        Parameter("G", 5.0e5, "Pa", 0.0, math.inf, "shear modulus"),
-        Parameter("c_Z", 300.0, "-", 0.0, 1.0e6, "relaxation rate of Z per unit shear strain"),
-        Parameter("Z_cs", 3.2, "-", 0.0, 12.0, "critical-state coordination number"),
-        Parameter("c_a", 300.0, "-", 0.0, 1.0e6, "relaxation rate of the fabric"),
-        Parameter("a_max", 0.4, "-", 0.0, 1.0, "fabric anisotropy reached in steady shear"),
-    )
+    parameters = PARAMETERS
     outputs = (
         Variable("p", "Pa", "mean stress"),
         Variable("q", "Pa", "deviator radius"),
@@ -128,7 +161,7 @@ class ExampleRelaxationLaw(EvolutionLaw):
 
     @property
     def tangent_kernel(self):
-        return frozen_tangent
+        return elastic_tangent
 
     @property
     def jacobian_kernel(self):
