@@ -21,8 +21,9 @@ from granfab.cli.main import build_parser
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
 #: options argparse leaves optional because they pick one of a command's forms: ``granfab drive
-#: CARD PATH -o DRIVE.h5`` or ``granfab drive --replay CASE`` (the command itself checks them)
-FORM_OPTIONS = {("drive", "-o"), ("drive", "--replay")}
+#: CARD PATH -o DRIVE.h5`` or ``granfab drive --replay CASE``; ``granfab select … --dem`` (the
+#: command itself checks them)
+FORM_OPTIONS = {("drive", "-o"), ("drive", "--replay"), ("select", "--dem")}
 DESCRIPTION_COLUMN = 40  # a continuation line indented this far is a description
 OPTION = re.compile(r"(?<![\w-])(--?[A-Za-z][\w-]*)")
 

@@ -80,7 +80,10 @@ def _package_sources(module_name: str) -> list[Path]:
     if not files:
         return []
     root = Path(files).resolve().parent
-    return sorted(root.rglob("*.py")) if Path(files).name == "__init__.py" else [Path(files)]
+    if Path(files).name != "__init__.py":
+        return [Path(files)]
+    # a plugin template shipped inside a package is not code its kernels can reach
+    return sorted(f for f in root.rglob("*.py") if "_template" not in f.relative_to(root).parts)
 
 
 def _granfab_kernel_sources() -> list[Path]:
