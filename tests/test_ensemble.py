@@ -34,6 +34,7 @@ inertial_number = 1.0e-3
 [output]
 linear_above = 1.0e-4
 linear_step = 1.0e-4
+snapshots = [0]
 """
 
 
@@ -172,3 +173,40 @@ def test_resume_keeps_complete_samples_and_runs_the_rest(ensemble, tmp_path):
         assert again.series["Z"].shape[1] < ens.series["Z"].shape[1]
     finally:
         scene.write_text(SCENE)
+
+
+def test_the_spread_names_deviation_and_error():
+    from granfab.ensemble import spread_text
+
+    text = spread_text(2.95, 0.026, 4)  # se = 0.026 / sqrt(4)
+    assert "sd 0.026" in text and "se 0.013" in text and "4 samples" in text
+    assert "no spread" in spread_text(2.95, float("nan"), 1)
+
+
+def test_ensembles_are_inputs_of_compare_calibrate_and_a_figure(ensemble, tmp_path, capsys):
+    """compare draws the ensemble's mean with its band; calibrate fits every complete sample;
+    ensemble --figure draws the samples."""
+    from granfab.compare.plots import plot_ensemble
+    from granfab.ensemble import complete_samples, dem_band
+
+    _, out = ensemble
+    ens = read_ensemble(out)
+    mean, se = dem_band(ens)
+    assert mean["strain"][0, 0] == 0.0 and np.all(se["Z"] >= 0) and np.any(se["Z"] > 0)
+    assert [p.name for p in complete_samples(out)] == ["sample_11.h5", "sample_12.h5"]
+    fig = plot_ensemble(ens, tmp_path / "ens.png")
+    assert fig.is_file()
+
+    card = tmp_path / "frozen.toml"
+    card.write_text('law = "frozen"\n[parameters]\nK = 5.0e7\nG = 3.0e7\n[initial]\n'
+                    "stress = [1.0e5, 1.0e5, 0.0]\nZ = 3.9\na_c = 0.0\ntheta_c = 0.0\n")
+    drv = tmp_path / "d.h5"
+    assert main(["drive", str(card), str(complete_samples(out)[0]), "-o", str(drv),
+                 "--no-progress"]) == 0
+    assert main(["compare", str(out), str(drv), "-o", str(tmp_path / "c.png"), "--json"]) == 0
+    assert (tmp_path / "c.png").is_file()
+    capsys.readouterr()
+    assert main(["calibrate", str(out), "--law", "loss_gain_2nd", "--window", "4e-4",
+                 "-o", str(tmp_path / "cal.toml"), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert [r["run"] for r in summary["runs"]] == [str(p) for p in complete_samples(out)]

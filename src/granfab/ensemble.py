@@ -44,8 +44,8 @@ SCHEMA_FAMILY = "granfab.ensemble"
 SCHEMA_VERSION = 1
 SCHEMA = f"{SCHEMA_FAMILY}/{SCHEMA_VERSION}"
 
-__all__ = ["SCHEMA", "EnsembleFile", "read_ensemble", "run_ensemble", "run_sample",
-           "samples_folder"]
+__all__ = ["SCHEMA", "EnsembleFile", "complete_samples", "dem_band", "is_ensemble_file",
+           "read_ensemble", "run_ensemble", "run_sample", "samples_folder", "spread_text"]
 
 
 def samples_folder(out: str | Path) -> Path:
@@ -269,3 +269,50 @@ def read_ensemble(path: str | Path) -> EnsembleFile:
                   for g in ("series", "mean", "std")}
         count = np.asarray(f["count"])
     return EnsembleFile(path, attrs, groups["series"], groups["mean"], groups["std"], count)
+
+
+def is_ensemble_file(path: str | Path) -> bool:
+    """Whether ``path`` is an HDF5 file whose schema is an ensemble's."""
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            schema = f.attrs.get("schema", "")
+    except OSError:
+        return False
+    schema = schema.decode() if isinstance(schema, bytes) else str(schema)
+    return schema.startswith(SCHEMA_FAMILY + "/")
+
+
+def complete_samples(path: str | Path) -> list[Path]:
+    """The run files of an ensemble's complete samples (``OUT.samples/sample_<seed>.h5``
+    beside the ensemble file, so the pair can be moved together). InputError if none is."""
+    ens = read_ensemble(path)
+    folder = samples_folder(path)
+    files = [folder / f"sample_{seed}.h5" for seed, status in zip(ens.seeds, ens.statuses,
+                                                                   strict=True)
+             if status == "complete"]
+    files = [f for f in files if f.is_file()]
+    if not files:
+        raise InputError("the ensemble has no complete sample on disk", key="ensemble",
+                         value=str(path), allowed=f"complete run files in {folder}")
+    return files
+
+
+def dem_band(ens: EnsembleFile) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """(the mean series, their standard errors std / sqrt(count)) at the rows every sample
+    reached, strains measured from the first row: a DEM curve and its band for a figure."""
+    rows = np.flatnonzero(ens.count == len(ens.seeds))
+    mean = {k: np.asarray(v)[rows] for k, v in ens.mean.items()}
+    se = {k: np.asarray(v)[rows] / np.sqrt(len(ens.seeds)) for k, v in ens.std.items()}
+    if "strain" in mean:
+        mean["strain"] = mean["strain"] - mean["strain"][0]
+    return mean, se
+
+
+def spread_text(mean: float, std: float, n: int, digits: int = 4) -> str:
+    """``"2.951 (sd 0.025, se 0.011; 6 samples)"``: the mean, the samples' standard deviation
+    (ddof = 1) and the standard error of the mean, both named."""
+    if n < 2 or not np.isfinite(std):
+        return f"{mean:.{digits}g} (1 sample: no spread)"
+    return (f"{mean:.{digits}g} (sd {std:.2g}, se {std / np.sqrt(n):.2g}; {n} samples)")

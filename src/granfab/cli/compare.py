@@ -157,8 +157,12 @@ def _finite(obj):
 
 def run_calibrate(args) -> int:
     from granfab.compare.calibrate import calibrate, calibration_laws, law_calibration
+    from granfab.ensemble import complete_samples, is_ensemble_file
 
     claim_output(args.out, "card", inputs=tuple(args.runs))
+    # an ensemble file stands for all its complete samples, fitted jointly
+    args.runs = [str(f) for r in args.runs
+                 for f in (complete_samples(r) if is_ensemble_file(r) else [r])]
     accepted = calibration_laws()
     if args.law not in accepted:
         raise InputError("calibration is not defined for this law", key="--law",
@@ -233,9 +237,18 @@ def run_compare(args) -> int:
     from granfab.io import read_drive
 
     claim_output(args.out, "figure", inputs=(args.run, *args.drives))
-    with open_run(args.run) as run:
-        dem = {k: np.asarray(run.series(k)) for k in ("strain", "stress", "Z", "a_c")}
-    dem["strain"] = dem["strain"] - dem["strain"][0]
+    from granfab.ensemble import dem_band, is_ensemble_file, read_ensemble
+
+    band, dem_label = None, "DEM"
+    if is_ensemble_file(args.run):  # the ensemble's mean, with its standard-error band
+        ens = read_ensemble(args.run)
+        mean, se = dem_band(ens)
+        dem = {k: mean[k] for k in ("strain", "stress", "Z", "a_c")}
+        band, dem_label = se, f"DEM mean of {len(ens.seeds)} seeds"
+    else:
+        with open_run(args.run) as run:
+            dem = {k: np.asarray(run.series(k)) for k in ("strain", "stress", "Z", "a_c")}
+        dem["strain"] = dem["strain"] - dem["strain"][0]
     models, metrics, stopped = {}, {}, {}
     for file in args.drives:
         d = read_drive(file)
@@ -253,7 +266,8 @@ def run_compare(args) -> int:
             metrics[label]["stopped"] = {
                 "message": stopped[label],
                 "axial_strain": float(np.asarray(d.series["strain"])[-1, 0])}
-    plot_model_vs_dem(dem, models, args.out, title=Path(args.run).name, stopped=stopped)
+    plot_model_vs_dem(dem, models, args.out, title=Path(args.run).name, stopped=stopped,
+                      dem_band=band, dem_label=dem_label)
     if args.json:
         print(json.dumps(_finite({"figure": args.out, "metrics": metrics})))
     else:
