@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from granfab_dem.contact import (
     DampingMode,
+    FrictionCap,
     LinearParams,
     contact_duration,
     linear_coulomb,
@@ -93,9 +94,23 @@ def test_coulomb_kernel_saturates_and_slips():
     assert total_slip + xi == pytest.approx(1000 * vt * dt)
 
 
-def _column(shift_x: float = 0.0, vx: float = 0.0):
+@pytest.mark.parametrize("cap,bound", [("positive", 0.0), ("absolute", 450.0)])
+def test_coulomb_cap_of_a_pulling_dashpot(cap, bound):
+    """A separating pair whose dashpot outweighs the spring (f_n = 100 - 1000 < 0): the
+    "positive" cap leaves no friction, the "absolute" one caps |f_t| at mu |f_n|."""
+    params = tuple(LinearParams.make(1e5, 5e4, 0.5, False, FrictionCap[cap.upper()]))
+    f_el, f_n, f_t, xi, sliding, slip = linear_coulomb(params, 1e-3, 10.0, 1.0, 0.0, 1.0, 100.0)
+    assert f_el == pytest.approx(100.0) and f_n == pytest.approx(-900.0)
+    assert sliding and abs(f_t) == pytest.approx(bound) and f_t <= 0.0
+    assert xi == pytest.approx(-f_t / 5e4) and slip == pytest.approx(1.0 - xi)
+    # below the cap the spring is elastic in both modes
+    f_el, f_n, f_t, xi, sliding, slip = linear_coulomb(params, 1e-3, 0.0, 1e-4, 0.0, 1.0, 100.0)
+    assert not sliding and f_t == pytest.approx(-5.0) and slip == 0.0
+
+
+def _column(shift_x: float = 0.0, vx: float = 0.0, contact: str = ""):
     """Two disks stacked in y with a periodic image above: a block that can only slide."""
-    sc = _scene("mu = 0.4\nkt_ratio = 0.5\ndamping_value = 0.2", "dt_safety = 0.05")
+    sc = _scene("mu = 0.4\nkt_ratio = 0.5\ndamping_value = 0.2\n" + contact, "dt_safety = 0.05")
     r = 1.0
     gap = 2 * r - 0.01
     H = np.array([[10.0, 0.0], [0.0, 2 * gap]])
@@ -133,6 +148,37 @@ def test_block_slides_at_the_coulomb_limit():
     d1 = sim.energies()["dissipated_friction"]
     assert np.all(cs.slip > 0)
     assert d1 - d0 == pytest.approx(float(np.sum(np.abs(cs.ft) * cs.slip)), rel=1e-2)
+
+
+def test_peculiar_kinematics_leaves_the_affine_motion_out_of_the_contact_law():
+    """The stacked disks at rest in a cell sheared at fixed height: the affine motion of the
+    branch (0, h) is purely tangential, L branch = (-rate h, 0). With "total" kinematics the
+    springs load by exactly that after one step and keep growing; with "peculiar" ones they
+    never see it: no tangential force, the disks stay at rest, while the overlap (from the
+    positions) follows the same cell."""
+    rate = -2e-3
+    sims = {}
+    for kin in ("total", "peculiar"):
+        sim = _column(contact=f'relative_velocity = "{kin}"')
+        _shear(sim, rate)
+        sim.advance(1)
+        sims[kin] = sim
+    sim = sims["total"]
+    cs = sim.contact_set()
+    L = sim.Hdot @ np.linalg.inv(sim.H - 0.5 * sim.dt * sim.Hdot)  # at mid-step
+    tangent = np.stack([-cs.normal[:, 1], cs.normal[:, 0]], axis=1)
+    xi_affine = sim.dt * np.einsum("ij,ij->i", cs.branch @ L.T, tangent)
+    assert np.all(np.abs(xi_affine) > 0)
+    assert sim.table.xi[sim.table.fn_el > 0] == pytest.approx(xi_affine, rel=1e-6)
+    assert np.all(sims["peculiar"].table.xi == 0.0)
+    for sim in sims.values():
+        sim.advance(2999)
+    tot, pec = sims["total"].contact_set(), sims["peculiar"].contact_set()
+    assert np.array_equal(sims["total"].H, sims["peculiar"].H)
+    kt = sims["total"].kt
+    assert tot.n == pec.n == 2 and np.all(np.abs(tot.ft) > 0.5 * kt * np.abs(xi_affine) * 3000)
+    assert np.all(pec.ft == 0.0) and np.all(sims["peculiar"].v == 0.0)
+    assert pec.fn == pytest.approx(tot.fn, rel=1e-2)
 
 
 def test_history_survives_rebuilds_and_periodic_wraps():

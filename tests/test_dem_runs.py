@@ -109,6 +109,23 @@ def test_energy_balance_with_friction_and_damping(biaxial):
     assert np.all(np.abs(res) < 1e-2 * np.maximum(W, W[-1] * 1e-3))
 
 
+def test_engineering_strain_is_one_minus_the_cell_stretch(biaxial):
+    """Beside the logarithmic ``strain`` (integral of D dt) the run records the engineering
+    strain 1 - L/L0 of the cell: for this (all but) rectangular cell 1 - exp(-strain), to the
+    midpoint rule's accuracy, and the area strain 1 - A/A0."""
+    with open_run(biaxial) as r:
+        log = r.series("strain")
+        eng = r.series("strain_engineering")
+        area = r.series("area_strain_engineering")
+        assert r.units("strain_engineering") == "1"
+    assert np.all(eng[0] == 0.0) and area[0] == 0.0
+    assert eng[:, :2] == pytest.approx(-np.expm1(-log[:, :2]), rel=1e-9, abs=1e-15)
+    # no shear rate: both shear strains stay at the round-off of the prepared cell's tiny tilt
+    assert np.all(np.abs(log[:, 2]) < 1e-20) and np.all(np.abs(eng[:, 2]) < 1e-15)
+    assert area == pytest.approx(-np.expm1(-(log[:, 0] + log[:, 1])), rel=1e-9, abs=1e-15)
+    assert eng[-1, 0] < log[-1, 0]  # compression: engineering below logarithmic
+
+
 def test_run_file_has_the_basic_layout(biaxial):
     basic = ["time", "step", "strain", "stress", "p", "q", "solid_fraction", "n_contacts", "Z",
              "Z_m", "n_rattlers", "fabric", "a_c", "theta_c", "energy_elastic", "energy_kinetic",
@@ -274,6 +291,9 @@ def test_cli_prepare_writes_a_prepared_packing_that_run_reuses(tmp_path, capsys)
     with open_run(out) as r:
         assert r.attrs["prepared"] == "imported"
         assert r.series("stress")[0, 1] == pytest.approx(1e5, rel=1e-2)
+        # the resolved contact conventions are visible even though the scene leaves them out
+        assert (r.attrs["contact_relative_velocity"], r.attrs["contact_friction_cap"]) == (
+            "total", "positive")
 
 
 def _servo_updates(prepared, chunks):

@@ -37,6 +37,21 @@ def rate_matrix_from_voigt(D: np.ndarray) -> np.ndarray:
     return -np.array([[D[0], D[2]], [D[2], D[1]]], dtype=np.float64)
 
 
+def engineering_strain(H: np.ndarray, H0: np.ndarray) -> tuple[np.ndarray, float]:
+    """Engineering strain of the cell ``H`` since ``H0``, compression positive.
+
+    With ``F = H H0^-1``: Voigt ``[1 - F_xx, 1 - F_yy, -(F_xy + F_yx)/2]`` and the area strain
+    ``1 - det F`` (= ``1 - A/A0``). For a rectangular cell ``1 - F_xx = 1 - L_x/L_x0``, the
+    measure most codes report; the series ``strain`` (``integral D dt``) is its logarithmic
+    counterpart ``-ln(L_x/L_x0)``.
+    """
+    H = np.asarray(H, dtype=float)
+    H0 = np.asarray(H0, dtype=float)
+    G = (H0 - H) @ np.linalg.inv(H0)  # I - F, without the cancellation of 1 - F at small strain
+    voigt = np.array([G[0, 0], G[1, 1], -0.5 * (G[0, 1] + G[1, 0])])
+    return voigt, (area(H0) - area(H)) / area(H0)
+
+
 def widths(H: np.ndarray) -> tuple[float, float]:
     """Perpendicular widths of the cell across reduced directions 0 and 1 [m].
 

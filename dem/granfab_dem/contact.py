@@ -1,4 +1,4 @@
-"""Contact laws: small stateless numba kernels with a params/state split (STYLE patterns 1-3).
+"""Contact laws: small stateless numba kernels with a params/state split.
 
 A law sees one contact at a time and returns tuples of scalars; it never allocates and never
 touches the contact table. The engine (:mod:`granfab_dem.table`) owns the per-contact history
@@ -31,6 +31,13 @@ class DampingMode(IntEnum):
     MASS_RATE = 1  # c_n = m_eff gamma_n, gamma_n a rate [1/s]
 
 
+class FrictionCap(IntEnum):
+    """The Coulomb bound ``|f_t| <= f_max`` for a total normal force ``f_n``."""
+
+    POSITIVE = 0  # f_max = mu max(f_n, 0): no friction while the dashpot pulls
+    ABSOLUTE = 1  # f_max = mu |f_n| (LAMMPS gran/hooke/history)
+
+
 class LinearParams(NamedTuple):
     """Parameters of the linear spring-dashpot law with Coulomb friction (constant for a run).
 
@@ -40,6 +47,8 @@ class LinearParams(NamedTuple):
         inv_kt: 1 / kt (0 when kt = 0: no tangential spring), mixed once, not per contact.
         mu: Coulomb friction coefficient [-].
         limit_damping: if 1, the total normal force is clipped at 0 (no dashpot attraction).
+        friction_cap: :class:`FrictionCap` value: the Coulomb bound when the total normal force
+            is negative (a dashpot pulling the disks together).
     """
 
     kn: float
@@ -47,11 +56,14 @@ class LinearParams(NamedTuple):
     inv_kt: float
     mu: float
     limit_damping: int
+    friction_cap: int
 
     @classmethod
-    def make(cls, kn: float, kt: float, mu: float, limit_damping: bool) -> LinearParams:
+    def make(cls, kn: float, kt: float, mu: float, limit_damping: bool,
+             friction_cap: FrictionCap | None = None) -> LinearParams:
+        cap = FrictionCap.POSITIVE if friction_cap is None else FrictionCap(friction_cap)
         return cls(float(kn), float(kt), 1.0 / kt if kt > 0 else 0.0, float(mu),
-                   1 if limit_damping else 0)
+                   1 if limit_damping else 0, int(cap))
 
 
 @njit(cache=True, inline="always")
@@ -59,7 +71,8 @@ def linear_coulomb(params, overlap, v_n, v_t, xi, dt, c_n):
     """Linear spring-dashpot normal force, linear tangential spring with a Coulomb limit.
 
     Args:
-        params: :class:`LinearParams` as a plain tuple ``(kn, kt, inv_kt, mu, limit_damping)``.
+        params: :class:`LinearParams` as a plain tuple
+            ``(kn, kt, inv_kt, mu, limit_damping, friction_cap)``.
         overlap: ``r_i + r_j - |branch|`` > 0 [m].
         v_n, v_t: relative velocity of j with respect to i at the contact, along n and t [m/s].
         xi: tangential spring elongation at the start of the step [m] (history).
@@ -71,14 +84,19 @@ def linear_coulomb(params, overlap, v_n, v_t, xi, dt, c_n):
         tangential force (on j along t), new history, whether the contact slid, and the
         plastic slip increment |xi_trial - xi_new| [m]. Friction dissipates ``|ft| * slip``.
     """
-    kn, kt, inv_kt, mu, limit_damping = params
+    kn, kt, inv_kt, mu, limit_damping, friction_cap = params
     fn_el = kn * overlap
     fn = fn_el - c_n * v_n
     if limit_damping != 0 and fn < 0.0:
         fn = 0.0
     xi_trial = xi + v_t * dt
     ft = -kt * xi_trial
-    f_max = mu * fn if fn > 0.0 else 0.0
+    if fn > 0.0:
+        f_max = mu * fn
+    elif friction_cap != 0:
+        f_max = -mu * fn
+    else:
+        f_max = 0.0
     if abs(ft) > f_max:  # rare in quasi-static loading: a predictable branch
         ft = f_max if ft > 0.0 else -f_max
         xi_new = -ft * inv_kt

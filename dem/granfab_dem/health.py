@@ -12,6 +12,8 @@ only show in the output series, so a run never ends with silently wrong numbers:
   W + D_f + D_d`` should stay at round-off and time-discretisation level. A
   :class:`HealthWarning` is issued (once, then again each time the drift doubles) when
   ``|residual| > energy_tolerance * scale`` with ``scale = max(|W|, E_el + E_kin, D_f + D_d)``.
+  Not checked when the run's kinematics cannot close it (``energy_balance = False``: contacts
+  that do not see the affine motion, ``contact.relative_velocity = "peculiar"``).
 * **servo not converging** -- ``servo_error`` (relative error of the stress-controlled
   components) above ``servo_tolerance`` for ``servo_patience`` consecutive output points gives a
   :class:`HealthWarning` naming the step; the data are still written, but a "drained" test whose
@@ -56,6 +58,8 @@ class HealthLimits:
         servo_tolerance: allowed relative error of stress-controlled components.
         servo_patience: consecutive output points over ``servo_tolerance`` before warning.
         may_be_nan: series names allowed to be NaN (undefined directions, empty fits).
+        energy_balance: check the energy balance (False when the contact kinematics leaves
+            part of the boundary power out of the accounting, docs/dem.md §1).
     """
 
     energy_tolerance: float = 0.02
@@ -66,6 +70,7 @@ class HealthLimits:
         "theta_c", "theta_n", "theta_t", "force_p0", "force_p0_lo", "force_p0_hi",
         "gap_rho0", "gap_rho0_lo", "gap_rho0_hi", "a_n", "a_t", "omega_n", "f0",
     }))  # fmt: skip
+    energy_balance: bool = True
 
 
 class HealthMonitor:
@@ -103,7 +108,8 @@ class HealthMonitor:
         self._check_servo(series, step, where)
 
     def _check_energy(self, series: Mapping[str, Any], step: int | None, where: str) -> None:
-        if "energy_residual" not in series or not all(k in series for k in ENERGY_KEYS):
+        if not self.limits.energy_balance or "energy_residual" not in series or not all(
+                k in series for k in ENERGY_KEYS):
             return
         e = {k: float(series[k]) for k in ENERGY_KEYS}
         scale = max(

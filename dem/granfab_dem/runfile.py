@@ -101,7 +101,8 @@ __all__ = [
 #: Units of the series, histogram and snapshot datasets whose names are known (2D, per unit
 #: thickness: a force is [N/m], an energy [J/m], a stress [Pa]). "1" means dimensionless.
 UNITS: dict[str, str] = {
-    "time": "s", "step": "1", "strain": "1", "stress": "Pa", "stress_n": "Pa", "stress_t": "Pa",
+    "time": "s", "step": "1", "strain": "1", "strain_engineering": "1",
+    "area_strain_engineering": "1", "stress": "Pa", "stress_n": "Pa", "stress_t": "Pa",
     "p": "Pa", "q": "Pa", "solid_fraction": "1", "n_contacts": "1", "Z": "1", "Z_m": "1",
     "n_rattlers": "1", "fabric": "1", "a_c": "1", "theta_c": "rad", "a_n": "1", "theta_n": "rad",
     "a_t": "1", "theta_t": "rad", "omega_n": "1", "mean_branch": "m", "sliding_fraction": "1",

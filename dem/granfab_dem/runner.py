@@ -22,9 +22,10 @@ import time
 
 import numpy as np
 
+from granfab_dem import cell as cellmod
 from granfab_dem import control as ctl
 from granfab_dem.errors import InputError
-from granfab_dem.health import HealthMonitor
+from granfab_dem.health import HealthLimits, HealthMonitor
 from granfab_dem.prepare import prepare_rate, relax
 from granfab_dem.runfile import RunWriter
 from granfab_dem.step import ACC_OUT_PATH, StepStatus
@@ -120,12 +121,15 @@ class RunRecorder:
         self.index = 0
         e = sim.energies()
         self.e0 = e["energy_elastic"] + e["energy_kinetic"]
+        self.H0 = sim.H.copy()  # the cell at the start of loading (engineering strains)
         self.target = None
-        self.health = HealthMonitor()
+        closes = scene.contact.relative_velocity == "total"  # docs/dem.md §1, energy balance
+        self.health = HealthMonitor(HealthLimits(energy_balance=closes))
         self.last: dict = {}
         if resume is not None:  # exact restart: the recorder's state comes from the checkpoint
             arrays, attrs = resume
             self.index, self.e0 = int(attrs["output_index"]), float(attrs["e0"])
+            self.H0 = np.array(attrs["H0"], dtype=float)
             self.last = {k: np.asarray(v) if isinstance(v, list) else v
                          for k, v in attrs["last"].items()}
             self.rec.load_state({k[len(MICRO):]: v for k, v in arrays.items()
@@ -153,7 +157,9 @@ class RunRecorder:
                 ref = max(abs(prog.value[c]), 0.5 * abs(st[0] + st[1]), 1e-300)
                 err = max(err, abs(st[c] - prog.value[c]) / ref)
         series = dict(series)
-        series.update(time=sim.time, step=sim.step_count, strain=sim.strain(), **e,
+        eng, eng_area = cellmod.engineering_strain(sim.H, self.H0)
+        series.update(time=sim.time, step=sim.step_count, strain=sim.strain(),
+                      strain_engineering=eng, area_strain_engineering=eng_area, **e,
                       energy_residual=resid, inertial_number=sim.inertial_number(),
                       servo_error=err)
         self.health.check(series, output_index=self.index)  # stops on NaN, warns on drift
@@ -190,7 +196,8 @@ class RunRecorder:
             arrays, attrs = self.sim.state_dict()
             micro_arrays, micro_attrs = self.rec.state_dict()
             arrays.update({MICRO + k: v for k, v in micro_arrays.items()})
-            attrs = dict(attrs, output_index=self.index, e0=self.e0, last=self.last,
+            attrs = dict(attrs, output_index=self.index, e0=self.e0, H0=self.H0.tolist(),
+                         last=self.last,
                          micro=micro_attrs, loop=None if loop is None else list(loop))
             side = self.writer.write_checkpoint(arrays, attrs)
             self.last_ckpt_step = self.sim.step_count
@@ -305,7 +312,8 @@ def run_scene(scene, out, *, programs=None, packing_file: str | None = None,
     """
     sim, info = initial_simulation(scene, packing_file=packing_file, progress=progress,
                                    stop=stop)
-    attrs = {"engine": "granfab_dem", "dt": sim.dt, "n_particles": sim.n}
+    attrs = {"engine": "granfab_dem", "dt": sim.dt, "n_particles": sim.n,
+             **contact_attrs(scene)}
     if load_path is not None:
         attrs["load_path"] = load_path
     attrs.update(info)
@@ -314,6 +322,16 @@ def run_scene(scene, out, *, programs=None, packing_file: str | None = None,
     with RunWriter(out, scene_text=scene.text, seed=scene.seed, attrs=attrs) as w:
         rec = run_programs(sim, scene, programs, writer=w, progress=progress, stop=stop)
     return sim, rec
+
+
+def contact_attrs(scene) -> dict[str, str]:
+    """The resolved contact conventions a comparison with another code must match, as run-file
+    attributes (the scene text holds them only when they differ from the defaults)."""
+    c = scene.contact
+    return {"contact_relative_velocity": c.relative_velocity,
+            "contact_friction_cap": c.friction_cap,
+            "strain_measure": "strain = integral of D dt (logarithmic); "
+                              "strain_engineering = 1 - F of the cell"}
 
 
 def resume_scene(scene, out, *, programs=None, load_path: str = "", progress=None, stop=None):

@@ -66,6 +66,13 @@ SPEC: dict[str, dict[str, Key]] = {
         "damping_value": Key(float, 0.1, "- or 1/s",
                              "zeta (critical_fraction, < 1) or gamma_n (mass_rate)", 0.0),
         "limit_damping": Key(bool, True, "-", "clip the total normal force at 0 (no attraction)"),
+        "friction_cap": Key(("positive", "absolute"), "positive", "-",
+                            "Coulomb bound on the tangential force: mu max(f_n, 0), or "
+                            "mu abs(f_n) (as LAMMPS) with f_n the total normal force"),
+        "relative_velocity": Key(("total", "peculiar"), "total", "-",
+                                 "contact relative velocity: with the affine part L branch, or "
+                                 "the particles' own velocities only (LAMMPS fix deform remap "
+                                 "x); the energy balance closes only with total"),
     },
     "packing": {
         "file": Key(str, "", "-", "start from this packing (.h5 prepared, .txt, LAMMPS data); "
@@ -166,6 +173,8 @@ class Contact:
     damping: str
     damping_value: float
     limit_damping: bool
+    friction_cap: str
+    relative_velocity: str
 
 
 @dataclass(frozen=True)
@@ -365,7 +374,8 @@ def parse_scene(text: str, source: str = "<string>", seed: int | None = None,
         particles=Particles(**part),
         contact=Contact(kn=float(kn), kappa=float(kn / p0), kt_ratio=con["kt_ratio"],
                         mu=con["mu"], damping=con["damping"], damping_value=con["damping_value"],
-                        limit_damping=con["limit_damping"]),
+                        limit_damping=con["limit_damping"], friction_cap=con["friction_cap"],
+                        relative_velocity=con["relative_velocity"]),
         packing=Packing(file=_resolve_file(pk["file"], base), solid_fraction=pk["solid_fraction"],
                         prepared=pk["prepared"]),
         prepare=Prepare(**pre),

@@ -21,7 +21,7 @@ import numba
 import numpy as np
 
 from granfab_dem import cell as cellmod
-from granfab_dem.contact import DampingMode, LinearParams, mix_damping
+from granfab_dem.contact import DampingMode, FrictionCap, LinearParams, mix_damping
 from granfab_dem.contactset import ContactSet, empty_contact_set
 from granfab_dem.control import ControlProgram, Mode, Until, affine_stiffness, check_reachable
 from granfab_dem.errors import InputError, UnstableError
@@ -39,6 +39,8 @@ from granfab_dem.step import (
     ACC_STRESS,
     ACC_TIME,
     ACC_WORK,
+    KINEMATICS_PECULIAR,
+    KINEMATICS_TOTAL,
     N_ACC,
     N_CHUNKS,
     N_PART,
@@ -154,8 +156,15 @@ class Simulation:
     # -- parameters ----------------------------------------------------------------------------
     @property
     def params(self) -> tuple:
-        return tuple(LinearParams.make(self.kn, self.kt, self.mu,
-                                       self.scene.contact.limit_damping))
+        c = self.scene.contact
+        cap = FrictionCap.ABSOLUTE if c.friction_cap == "absolute" else FrictionCap.POSITIVE
+        return tuple(LinearParams.make(self.kn, self.kt, self.mu, c.limit_damping, cap))
+
+    @property
+    def kinematics(self) -> int:
+        """The relative velocity the contact law sees (``contact.relative_velocity``)."""
+        peculiar = self.scene.contact.relative_velocity == "peculiar"
+        return KINEMATICS_PECULIAR if peculiar else KINEMATICS_TOTAL
 
     def set_friction(self, mu: float) -> None:
         """Change the friction coefficient; sliding flags of the old limit are cleared (they
@@ -229,8 +238,8 @@ class Simulation:
             self.s_ref, self._pp, self.H, self.Hdot, self.H_ref_inv,
             t.pi, t.pj, t.kx, t.ky, t.c_n, t.xi, t.fn, t.fn_el, t.ft, t.fx, t.fy, t.slip,
             t.sliding, t.i_start, t.j_start, t.j_row,
-            self.params, self.ctrl_mode, self.ctrl_value, self.ctrl_gain, self.ctrl_K,
-            self.ctrl_rate_max, self.ctrl_integral, self.acc, self.istate, self.part,
+            self.params, self.kinematics, self.ctrl_mode, self.ctrl_value, self.ctrl_gain,
+            self.ctrl_K, self.ctrl_rate_max, self.ctrl_integral, self.acc, self.istate, self.part,
             self.dt, int(max_steps), self.skin, self.cutoff, self.drag,
             self.scene.engine.overlap_limit, int(out_comp), float(out_next), int(stop_comp),
             float(u.strain), float(u.direction),

@@ -10,8 +10,10 @@ a stop condition is reached, or the run became unstable. Each step is
    for the cell deformation ``|H H_ref^-1 - I| * cutoff``);
 2. pair forces (contact rows, parallel): geometry, the contact law
    (:func:`granfab_dem.contact.linear_coulomb`) with the relative velocity including the affine
-   part ``L branch``, ``L = Hdot H_mid^-1``; per-row forces, per-chunk dissipation, virial and
-   make/break counts;
+   part ``L branch``, ``L = Hdot H_mid^-1`` (``kinematics = KINEMATICS_TOTAL``), or without it
+   (``KINEMATICS_PECULIAR``: the dashpot and the tangential spring see the particles' own
+   velocities only, as a code that remaps positions but not velocities does; the overlap still
+   follows the cell); per-row forces, per-chunk dissipation, virial and make/break counts;
 3. bookkeeping and control (serial): the contact virial gives the stress, the boundary work
    ``W += -dt/2 L:(S_n^T + S_n+1^T)`` (trapezoid), the strain ``eps += D dt`` with
    ``D = -sym(L)``, then the servo sets the next cell rate (:mod:`granfab_dem.control`);
@@ -24,7 +26,9 @@ count.
 
 Particles carry only the fluctuating velocity; the fictitious forces of the moving frame are
 neglected (quasi-static loading, ``|L| dt << 1``), which is what makes the energy balance close
-with the contact virial as the boundary power.
+with the contact virial as the boundary power -- with the total kinematics only: with the
+peculiar one the dashpots and tangential springs never see the affine motion, so the power
+``sum (f - f_el n) . L branch`` of the rest of the contact force is not supplied by the cell.
 """
 
 from __future__ import annotations
@@ -87,6 +91,10 @@ ACC_MADE = 20  # contacts made (overlap became > 0) since the counters were last
 ACC_BROKEN = 21  # contacts broken (overlap became <= 0)
 N_ACC = 22
 N_PART = 12  # columns of the per-chunk partial sums
+
+# Relative velocity the contact law sees (``kinematics`` argument of advance).
+KINEMATICS_TOTAL = 0  # v_j - v_i + L branch
+KINEMATICS_PECULIAR = 1  # v_j - v_i: the affine part is left out
 
 # Control arrays (float64, (3,) each, Voigt): see granfab_dem.control.
 MODE_STRAIN_RATE = 0
@@ -173,13 +181,14 @@ def advance(
     H, Hdot, H_ref_inv,
     pi, pj, kx, ky, c_n, xi, fn, fn_el, ft, fx, fy, slip, sliding,
     i_start, j_start, j_row,
-    params, ctrl_mode, ctrl_value, ctrl_gain, ctrl_K, ctrl_rate_max, ctrl_integral,
+    params, kinematics, ctrl_mode, ctrl_value, ctrl_gain, ctrl_K, ctrl_rate_max, ctrl_integral,
     acc, istate, part,
     dt, max_steps, skin, cutoff, drag, overlap_limit,
     out_comp, out_next, stop_comp, stop_value, stop_dir,
 ):
     """Run up to ``max_steps`` steps; returns a StepStatus value (see the module docstring).
 
+    ``kinematics`` (int): KINEMATICS_TOTAL or KINEMATICS_PECULIAR (module docstring).
     ``istate`` (int64): [0] step counter, [1] phase (Phase) on entry and on exit.
     ``part`` (N_CHUNKS, N_PART) float64 scratch for per-chunk partial sums.
     ``pp`` (N, 8) float64 scratch: packed (s_x, s_y, v_x, v_y, omega, r) rows, so that the pair
@@ -248,6 +257,11 @@ def advance(
             L10 = Hdot[1, 0] * q00 + Hdot[1, 1] * q10
             L11 = Hdot[1, 0] * q01 + Hdot[1, 1] * q11
             dtf = dt
+        # the affine velocity gradient the contact law sees
+        if kinematics == KINEMATICS_PECULIAR:
+            a00 = a01 = a10 = a11 = 0.0
+        else:
+            a00, a01, a10, a11 = L00, L01, L10, L11
         for c in prange(C):
             lo = c * m // C
             hi = (c + 1) * m // C
@@ -291,8 +305,8 @@ def advance(
                 rmin = ri if ri < rj else rj
                 if ov > omax * rmin:
                     omax = ov / rmin
-                vrx = pp[j, 2] - pp[i, 2] + L00 * lx + L01 * ly
-                vry = pp[j, 3] - pp[i, 3] + L10 * lx + L11 * ly
+                vrx = pp[j, 2] - pp[i, 2] + a00 * lx + a01 * ly
+                vry = pp[j, 3] - pp[i, 3] + a10 * lx + a11 * ly
                 vn = vrx * nx + vry * ny
                 vt = -vrx * ny + vry * nx - ri * pp[i, 4] - rj * pp[j, 4]
                 f_el, f_n, f_t, xi_new, sl, dslip = linear_coulomb(
