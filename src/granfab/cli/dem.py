@@ -5,7 +5,8 @@
 -o RUN.h5`` runs the scene's loading program (or a load-path file) and writes the run file;
 a blow-up leaves a valid file (status "unstable") and exits 3; Ctrl-C or SIGTERM writes a
 checkpoint first and the message gives the ``--resume`` command (``--resume`` on a complete run
-says so and exits 0). ``bench`` prints one JSON line of throughput figures. ``show`` is added by
+says so and exits 0). ``bench`` prints one JSON line of throughput figures. ``compare-peer``
+holds run files against another code's curve (:mod:`granfab.cli.peer`). ``show`` is added by
 the microstatistics module if it is installed. Every output is checked by
 :mod:`granfab.cli.outputs` before anything runs.
 """
@@ -17,6 +18,7 @@ import sys
 import time
 
 from granfab.cli.outputs import check_output, claim_output
+from granfab.cli.peer import register_compare_peer
 from granfab.compiling import engine_notice
 
 
@@ -47,6 +49,7 @@ def register(sub) -> None:
     pb.add_argument("--steps", type=int, default=10000)
     pb.add_argument("--json", action="store_true")
     pb.set_defaults(func=run_bench)
+    register_compare_peer(dsub)
     try:
         from granfab_dem import show
     except ImportError:
