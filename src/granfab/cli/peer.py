@@ -2,7 +2,7 @@
 
 ``compare-peer RUN.h5 [RUN2.h5 ...] PEER.csv [--columns Q=COL,...] [--swap-axes]
 [--strain engineering|log] [--compare Z,q_over_p] [--split STRAIN] [-o FIG.png]
-[--log-strain] [--json]``
+[--peer-label NAME] [--log-strain] [--json]``
 interpolates each run at the peer's strains and prints the row-wise differences (run - peer)
 and their largest magnitude and rms, below and above ``--split`` when given
 (:mod:`granfab.compare.peer`). ``-o`` draws one panel a compared quantity, the runs as lines and
@@ -40,6 +40,8 @@ def register_compare_peer(dsub):
     p.add_argument("--split", type=float, default=None,
                    help="also report rows up to this strain and past it separately")
     p.add_argument("-o", "--out", default=None, help="figure (.png, .pdf, .svg)")
+    p.add_argument("--peer-label", default=None,
+                   help="the peer's name in the figure (default: its file name)")
     p.add_argument("--log-strain", action="store_true",
                    help="the figure's strain axis logarithmic (zero-strain rows left out)")
     p.add_argument("--json", action="store_true", help="one JSON line on standard output")
@@ -77,7 +79,8 @@ def run_compare_peer(args) -> int:
         results.append((path, cmp))
         curves.append((_label(path), curve))
     if args.out is not None:
-        plot_peer(curves, peer, quantities, args.out, peer_label=Path(peer_path).stem,
+        plot_peer(curves, peer, quantities, args.out,
+                  peer_label=args.peer_label or Path(peer_path).stem,
                   strain_label=f"axial strain ({args.strain})", log_strain=args.log_strain)
     if args.json:
         print(json.dumps({"peer": str(peer_path), "strain": args.strain,
@@ -98,7 +101,8 @@ def _label(path) -> str:
 
     with open_run(path) as r:
         kin = r.attrs.get("contact_relative_velocity")
-    return f"{Path(path).stem} ({kin})" if kin else Path(path).stem
+    stem = Path(path).stem
+    return f"{stem} ({kin})" if kin and kin not in stem else stem
 
 
 def _print_table(path, cmp) -> None:
