@@ -57,6 +57,18 @@ def test_energy_drift_warns_once_then_when_it_doubles():
         mon2.check(row(300, resid=0.01 * 2.0))  # 1 % < 2 %: silent
 
 
+def test_energy_balance_check_is_off_where_the_kinematics_cannot_close_it():
+    """energy_balance = False (peculiar contact kinematics): a residual of 20 % is silent, a
+    NaN still stops the run."""
+    mon = HealthMonitor(HealthLimits(energy_balance=False))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        mon.check(row(300, resid=0.2 * 2.0), output_index=3)
+    assert mon.messages == []
+    with pytest.raises(UnstableError):
+        mon.check(row(400, resid=math.nan), output_index=4)
+
+
 def test_servo_warns_after_patience_and_rearms():
     mon = HealthMonitor(HealthLimits(servo_tolerance=0.02, servo_patience=3))
     with warnings.catch_warnings():
