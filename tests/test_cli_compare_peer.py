@@ -112,10 +112,12 @@ def test_bad_columns_exit_2_with_one_line(run, tmp_path, capsys, extra, expect):
 def test_unreadable_files_exit_2_and_leave_no_figure(run, tmp_path, capsys):
     text = tmp_path / "notes.csv"
     text.write_text("a,b\n1,x\n")
+    holes = tmp_path / "holes.csv"
+    holes.write_text("eps_axial,Z\n0,4\n1e-4,nan\n")
     peer = str(_peer_csv(run, tmp_path / "peer.csv"))
     fig = tmp_path / "fig.png"
     for files in ([str(run), str(text)], [str(tmp_path / "missing.h5"), peer],
-                  [str(text), peer], [str(run)]):
+                  [str(text), peer], [str(run)], [str(run), str(holes)]):
         assert main(["dem", "compare-peer", *files, "-o", str(fig)]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("granfab: error:")

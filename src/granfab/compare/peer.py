@@ -83,8 +83,13 @@ def read_peer_curve(path: str | Path, columns: Mapping[str, str] | None = None,
                 continue  # a default the file does not have
             raise InputError("unknown column of the peer curve", key=f"--columns {name}",
                              value=column, allowed=", ".join(header), source=str(path))
+        values = data[:, header.index(column)].astype(float)
+        if not np.all(np.isfinite(values)):
+            row = int(np.argmin(np.isfinite(values))) + 2  # line in the file (header = 1)
+            raise InputError(f"not a finite number at line {row}", key=f"--columns {name}",
+                             value=column, allowed="finite numbers", source=str(path))
         target = SWAPPED.get(name, name) if swap_axes else name
-        curve[target] = data[:, header.index(column)].astype(float)
+        curve[target] = values
     if "q_over_p" not in curve and "sigma_xx" in curve and "sigma_yy" in curve:
         sa, sl = curve["sigma_xx"], curve["sigma_yy"]
         curve["q_over_p"] = (sa - sl) / (sa + sl)
