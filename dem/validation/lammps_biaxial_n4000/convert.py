@@ -11,8 +11,9 @@ rows LAMMPS printed). Writes, beside this script:
 * ``packing.txt`` -- the packing in the engine's text format with x and y swapped (LAMMPS loads
   along y, the engine along x), so that ``vx <-> vy`` and the spin changes sign (a swap of axes
   is a reflection);
-* ``lammps_biaxial.csv`` -- LAMMPS's rows unchanged (LAMMPS axes: axial = y); a comparison
-  swaps the stress components itself (:func:`engine_rows`).
+* ``lammps_biaxial.csv`` -- LAMMPS's rows unchanged (LAMMPS axes: axial = y; its q/p is axial
+  minus lateral already, and ``granfab dem compare-peer --swap-axes`` maps its stresses onto the
+  engine's axes).
 
 Both files are replaced atomically; running the script twice gives the same bytes.
 """
@@ -57,24 +58,11 @@ def packing_text(pk: Packing) -> str:
     return head + "".join(" ".join(repr(float(v)) for v in row) + "\n" for row in rows)
 
 
-def read_curve(path: Path = CURVE) -> dict[str, np.ndarray]:
-    """LAMMPS's rows as columns (LAMMPS axes: axial = y)."""
-    with path.open(encoding="utf-8") as fh:
-        head = fh.readline().strip().split(",")
-    if tuple(head) != CURVE_COLUMNS:
-        raise ValueError(f"{path}: columns {head}, expected {list(CURVE_COLUMNS)}")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    return {name: data[:, k] for k, name in enumerate(head)}
-
-
-def engine_rows(curve: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """LAMMPS's rows in the engine's axes (axial = x): engineering strains, compression
-    positive; ``q_over_p = (sigma_xx - sigma_yy) / (sigma_xx + sigma_yy)``, axial minus
-    lateral."""
-    sa, sl = curve["sigma_yy"], curve["sigma_xx"]
-    return {"eps_axial": curve["eps_axial"], "eps_lateral": curve["eps_lateral"],
-            "eps_vol": curve["eps_vol"], "sigma_xx": sa, "sigma_yy": sl,
-            "q_over_p": (sa - sl) / (sa + sl), "Z": curve["Z"]}
+def check_curve_header(text: str, source: Path) -> None:
+    """LAMMPS's rows must have the columns the comparisons expect (README.md)."""
+    head = tuple(text.split("\n", 1)[0].strip().split(","))
+    if head != CURVE_COLUMNS:
+        raise ValueError(f"{source}: columns {list(head)}, expected {list(CURVE_COLUMNS)}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -87,9 +75,10 @@ def main(argv: list[str] | None = None) -> int:
     if not (np.array_equal(back.positions, pk.positions) and np.array_equal(back.spins, pk.spins)
             and np.array_equal(back.velocities, pk.velocities)):
         raise RuntimeError(f"{PACKING}: read-back differs")
-    text = (args.source / "biax_lammps.csv").read_text(encoding="utf-8")
+    source = args.source / "biax_lammps.csv"
+    text = source.read_text(encoding="utf-8")
+    check_curve_header(text, source)
     atomic_write_text(CURVE, text)
-    read_curve(CURVE)  # the header is the one the comparisons expect
     print(f"wrote {PACKING.name} ({pk.n} disks, cell {pk.cell[0, 0]:.10g}) and {CURVE.name} "
           f"({len(text.splitlines()) - 1} rows)")
     return 0
