@@ -171,6 +171,23 @@ def test_resume_with_another_load_path_is_refused(runs, tmp_path):
     assert checkpoint_path(out).exists()
 
 
+def test_resume_of_a_checkpoint_without_the_loading_cell_is_refused(runs, tmp_path):
+    """A checkpoint of an engine that did not record the cell at the start of loading cannot
+    give the engineering strains: exit 2 naming --resume, the sidecar kept."""
+    scene, _ = runs
+    out = tmp_path / "run.h5"
+    from granfab_dem.runfile import RunWriter
+
+    w = RunWriter(out, scene_text=TINY_SCENE, seed=3, attrs={"load_path": ""})
+    w.write_checkpoint({"x": np.zeros(1)}, {"step": 0})
+    w.abandon()
+    proc = granfab("dem", "run", scene, "-o", out, "--resume", check=False)
+    err = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(err) == 1
+    assert "--resume" in err[0] and "engineering strains" in err[0]
+    assert checkpoint_path(out).exists()
+
+
 def test_sigterm_closes_interrupted_and_resumes(runs, tmp_path):
     """SIGTERM (a scheduler's kill) ends the run like Ctrl-C: exit 130, a run file marked
     'interrupted' up to the last output, the sidecar kept; --resume completes it bitwise."""

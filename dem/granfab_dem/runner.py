@@ -352,6 +352,12 @@ def resume_scene(scene, out, *, programs=None, load_path: str = "", progress=Non
         raise InputError("give the same --path as the interrupted run", key="--path",
                          value=load_path or None, allowed=repr(before))
     arrays, attrs = w.resumed_checkpoint
+    if "H0" not in attrs:
+        w.abandon()  # the sidecar stays; it needs the engine that wrote it
+        raise InputError("the checkpoint was written by an engine without engineering strains "
+                         "(it lacks the cell at the start of loading)", key="--resume",
+                         value=str(out), allowed="a checkpoint of this engine; start the run "
+                         "again without --resume")
     with w:
         sim = Simulation.from_checkpoint(scene, arrays, attrs)
         rec = run_programs(sim, scene, programs, writer=w, progress=progress,
