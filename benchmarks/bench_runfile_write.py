@@ -13,12 +13,12 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import subprocess
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from _provenance import git_rev  # benchmarks/_provenance.py, beside this script
 from granfab_dem.runfile import RunWriter, run_digest
 
 
@@ -64,11 +64,7 @@ def main() -> None:
         t = time.perf_counter()
         run_digest(out)
         t_digest = time.perf_counter() - t
-    try:
-        git = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                             text=True, check=False).stdout.strip()  # fmt: skip
-    except OSError:
-        git = ""
+    git = git_rev()
     print(json.dumps({
         "bench": "runfile_write", "n": n, "outputs": args.outputs, "checkpoints": n_ckpt,
         "append_ms_per_output": 1e3 * t_append / args.outputs,

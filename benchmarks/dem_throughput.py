@@ -21,20 +21,12 @@ import datetime
 import json
 import os
 import platform
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-
-def _git_rev() -> str:
-    try:
-        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                             text=True, cwd=Path(__file__).parent, check=False)
-        return out.stdout.strip()
-    except OSError:
-        return ""
+from _provenance import git_rev  # benchmarks/_provenance.py, beside this script
 
 
 def measure(n: int, steps: int, repeat: int, cache: Path) -> dict:
@@ -69,7 +61,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     cache = Path(args.cache)
     meta = {"date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
-            "git": _git_rev(), "machine": platform.processor() or platform.machine(),
+            "git": git_rev(), "machine": platform.processor() or platform.machine(),
             "cpus": os.cpu_count(), "load_avg_1min": os.getloadavg()[0],
             "note": "shared machine: best of repeats"}
     if args.sweep:

@@ -22,27 +22,19 @@ import argparse
 import datetime
 import json
 import platform
-import subprocess
 import sys
 import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
 
+from _provenance import git_rev  # benchmarks/_provenance.py, beside this script
+
 ROOT = Path(__file__).resolve().parents[1]
 CASE = ROOT / "dem" / "validation" / "lammps_biaxial_n4000"
 SPLIT = 1e-3
 ROW_LIMITS = {"Z": 0.03, "q_over_p": 0.01}  # every row up to SPLIT
 RMS_LIMITS = {"Z": 0.035, "q_over_p": 0.015}  # rms over the rows past SPLIT
-
-
-def _git_rev() -> str:
-    try:
-        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                             text=True, cwd=ROOT, check=False)
-        return out.stdout.strip()
-    except OSError:
-        return ""
 
 
 def measure(relative_velocity: str, friction_cap: str, out: Path) -> dict:
@@ -91,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
         out = args.out or Path(tmp) / "run.h5"
         result = measure(args.relative_velocity, args.friction_cap, out)
     result.update(date=datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
-                  git=_git_rev(), machine=platform.node(), python=platform.python_version())
+                  git=git_rev(), machine=platform.node(), python=platform.python_version())
     print(json.dumps(result, allow_nan=False))
     return 0
 

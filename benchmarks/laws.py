@@ -18,11 +18,11 @@ import argparse
 import json
 import os
 import platform
-import subprocess
 import time
 
 import numba
 import numpy as np
+from _provenance import git_rev  # benchmarks/_provenance.py, beside this script
 from numba import njit, prange
 
 from granfab.laws import get_law
@@ -125,11 +125,7 @@ def main() -> None:
     result["machine"] = platform.machine()
     result["cpu_count"] = os.cpu_count()
     result["numba"] = numba.__version__
-    try:
-        result["git"] = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                                       text=True, check=False).stdout.strip()
-    except OSError:
-        result["git"] = ""
+    result["git"] = git_rev()
     result["date"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     print(json.dumps(result))
 

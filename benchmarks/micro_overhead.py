@@ -23,18 +23,10 @@ import argparse
 import json
 import math
 import platform
-import subprocess
 import time
 
 import numpy as np
-
-
-def _git_hash() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                              text=True, check=False).stdout.strip()
-    except OSError:
-        return ""
+from _provenance import git_rev  # benchmarks/_provenance.py, beside this script
 
 
 def main() -> None:
@@ -119,7 +111,7 @@ def main() -> None:
         "ok": bool(math.isfinite(overhead) and overhead <= 0.20),
         "setup_s": setup_s,
         "machine": platform.node(),
-        "git": _git_hash(),
+        "git": git_rev(),
         "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }))
 

@@ -40,6 +40,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from _provenance import git_rev  # benchmarks/_provenance.py, beside this script
+
 ROOT = Path(__file__).resolve().parents[1]
 CASE = ROOT / "dem" / "validation" / "lammps_biaxial_n4000"
 
@@ -74,15 +76,6 @@ fix 5 all print 500 "$(step),$(v_ea:%.6e),$(pxx:%.6f),$(pyy:%.6f),$(v_Z:%.5f)" &
     file curve.csv screen no title "step,eps_axial,sigma_xx,sigma_yy,Z"
 run 71365
 """
-
-
-def _git_rev() -> str:
-    try:
-        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                             text=True, cwd=ROOT, check=False)
-        return out.stdout.strip()
-    except OSError:
-        return ""
 
 
 def _timed(cmd: list[str], cwd: Path, env: dict) -> tuple[float, float]:
@@ -143,7 +136,7 @@ def main(argv: list[str] | None = None) -> int:
               "lammps_last_row": {"eps_axial": float(last[1]), "Z": float(last[4])},
               "repeat": max(1, args.repeat), "load_average": load,
               "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
-              "git": _git_rev(), "machine": platform.node(), "lmp": str(lmp)}
+              "git": git_rev(), "machine": platform.node(), "lmp": str(lmp)}
     print(json.dumps(result, allow_nan=False))
     return 0
 
