@@ -127,9 +127,13 @@ def run(args) -> int:
             from granfab.driver.card import bind
 
             law, params, y0 = load_card(card).build()
-            out["integrator"] = select.cheapest_integrator(
-                bind(law, params, y0), run_file, args.strain, args.tolerance, quantities)
-            out["integrator"].update(card=card, run=run_file)
+            try:
+                out["integrator"] = select.cheapest_integrator(
+                    bind(law, params, y0), run_file, args.strain, args.tolerance, quantities)
+                out["integrator"].update(card=card, run=run_file)
+            except InputError as exc:  # the card refuses the run (outside its measured range)
+                out["integrator"] = {"note": f"the card {Path(card).name} refuses the run: "
+                                             f"{exc}", "card": card, "run": run_file}
     if args.json:
         print(json.dumps(_finite(out)))
         return 0

@@ -1,0 +1,61 @@
+"""Join model_validation lines run on parts of the family into one line (and their curves).
+
+    python benchmarks/validation_merge.py A.json B.json [--curves A.npz B.npz OUT.npz] > OUT.json
+
+A scene in a later line replaces the same scene of an earlier one; each scene keeps the number
+of runs its calibration saw (``n_train_runs``, from its line's ``n_runs`` minus its seeds), so a
+scene validated before the family was complete says so. The strains and quantities of all
+lines must agree.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+
+def _last_line(path: str) -> dict:
+    with open(path) as fh:
+        lines = [ln for ln in fh.read().splitlines() if ln.strip()]
+    return json.loads(lines[-1])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("lines", nargs="+", help="model_validation JSON outputs, in order")
+    ap.add_argument("--curves", nargs="+", default=None,
+                    help="their .npz curve files, then the output .npz")
+    args = ap.parse_args()
+    parts = [_last_line(p) for p in args.lines]
+    first = parts[0]
+    for p in parts[1:]:
+        if p["strains"] != first["strains"] or p["quantities"] != first["quantities"]:
+            sys.exit("validation_merge: the lines differ in their strains or quantities")
+    scenes: dict[str, dict] = {}
+    for p in parts:
+        for s in p["scenes"]:
+            s = dict(s, n_train_runs=s.get("n_train_runs", p["n_runs"] - len(s["seeds"])))
+            scenes[s["name"]] = s
+    merged = dict(first, scenes=list(scenes.values()), n_scenes=len(scenes),
+                  n_ok=sum(s["ok"] for s in scenes.values()),
+                  n_runs=max(p["n_runs"] for p in parts),
+                  seconds=round(sum(p["seconds"] for p in parts), 1),
+                  merged_from=[{"n_runs": p["n_runs"], "scenes": [s["name"] for s in p["scenes"]]}
+                               for p in parts])
+    print(json.dumps(merged, allow_nan=True))
+    if args.curves:
+        *inputs, out = args.curves
+        if len(inputs) != len(parts):
+            sys.exit("validation_merge: give one .npz per line, then the output")
+        arrays: dict[str, np.ndarray] = {}
+        for path in inputs:
+            with np.load(path) as z:
+                arrays.update({k: z[k] for k in z.files})
+        np.savez_compressed(out, **arrays)
+
+
+if __name__ == "__main__":
+    main()
