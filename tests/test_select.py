@@ -137,7 +137,8 @@ def test_dem_selection_on_a_tiny_scene(tmp_path):
     pick = out["choice"]
     assert pick is not None and pick["ok"]
     assert all(e <= 0.5 for e in pick["errors"].values())
-    assert pick["seconds"] < out["finest"]["seconds"]  # a coarser setting is cheaper
+    assert pick["setting"] != out["finest"]["setting"]  # a coarser setting passed
+    assert pick["particle_steps"] < out["finest"]["particle_steps"]  # and costs less
     with pytest.raises(InputError, match="loading"):
         select.select_dem(scene, 1e-2, 0.5)
     with pytest.raises(InputError, match=r"\(0, 1\)"):

@@ -277,8 +277,8 @@ def select_dem(scene: Any, strain: float, tolerance: float,
                safeties: Sequence[float] = (0.4, 0.3, 0.2, 0.1),
                inertials: Sequence[float] = (1e-3, 3e-4, 1e-4), sizes: Sequence[int] = (),
                progress=None) -> dict[str, Any]:
-    """The cheapest DEM setting (time-step safety, inertial number, particle count) whose
-    changes to ``strain`` are within ``tolerance`` of the finest setting.
+    """The cheapest DEM setting (time-step safety, inertial number, particle count; cost in
+    particle-steps) whose changes to ``strain`` are within ``tolerance`` of the finest setting.
 
     The finest setting (smallest safety and inertial number, the scene's N) is run on the
     scene's seed and on the next seed: half their difference's size times sqrt(2) estimates one
@@ -347,16 +347,18 @@ def select_dem(scene: Any, strain: float, tolerance: float,
     if passing_n:
         combined["particles.n"] = min(passing_n)
     choice = None
-    if combined != finest:
+    shown = {k: v for k, v in combined.items() if k != "loading.axial_strain"}
+    if combined != finest and not any(t["setting"] == shown for t in tried):
         entry = judge(combined, run(scene, combined))
         choice = entry if entry["ok"] else None
-    if choice is None:
+    if choice is None:  # the cost is the particle-steps (wall times of short runs are noisy)
         good = [t for t in tried if t["ok"]]
-        choice = min(good, key=lambda t: t["seconds"]) if good else None
+        choice = min(good, key=lambda t: t["particle_steps"]) if good else None
     return {"strain": strain, "tolerance": tolerance, "quantities": list(quantities),
             "finest": {"setting": {k: v for k, v in finest.items()
                                    if k != "loading.axial_strain"},
-                       "seconds": ref["seconds"], "changes": ref_c},
+                       "seconds": ref["seconds"], "particle_steps": ref["particle_steps"],
+                       "changes": ref_c},
             "noise": noise, "below_noise": sorted(q for q in quantities
                                                   if tolerance < 2.0 * noise[q]),
             "choice": choice, "tried": tried}
