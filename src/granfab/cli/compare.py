@@ -9,6 +9,9 @@
   meeting ``T``; ``--until`` cuts the path short at an axial strain.
 * ``chart dem-resolution SCENE -o FIG.png [--safety ...] [--inertial ...] [--n ...]``: the same
   for the DEM (time-step safety, inertial number, particle count) against the finest setting.
+* ``chart stability CARD.toml --paths P1 P2 ... -o FIG.png [--integrators ...] [--steps ...]``:
+  where each integrator succeeds, overshoots, goes unstable, breaks a bound of the law or loses
+  controllability, over strain step x path, with the reason of every failed cell (PNG and PDF).
 With ``--json`` the last line of standard output is one JSON object.
 """
 
@@ -23,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from granfab.cli.outputs import claim_output
+from granfab.cli.outputs import claim_output, claim_outputs
 from granfab.errors import InputError
 
 CHECK_STRAINS = (1e-4, 2e-4, 5e-4, 1e-3, 2e-3)
@@ -113,11 +116,40 @@ def register(sub) -> None:
                    help="report the cheapest setting with an error below this (0.05)")
     d.add_argument("--json", action="store_true", help="one-line JSON summary last on stdout")
     d.set_defaults(func=run_dem_resolution)
+    _register_stability(chart)
     p.set_defaults(func=lambda args: _missing_chart())
 
 
+def _register_stability(chart) -> None:
+    from granfab.compare.stability import DEFAULT_STEPS, DEFAULT_TOLERANCE, INTEGRATORS
+
+    s = chart.add_parser("stability",
+                         help="where each integrator fails, over strain step x load path")
+    s.add_argument("card", help="model card TOML")
+    s.add_argument("--paths", nargs="+", required=True, metavar="PATH",
+                   help="load path files (TOML or CSV), one row of cells each")
+    s.add_argument("--integrators", nargs="+", default=[",".join(INTEGRATORS)], metavar="NAME",
+                   help=f"integrators, spaces or commas between them ({','.join(INTEGRATORS)})")
+    s.add_argument("--steps", nargs="+", default=[",".join(f"{h:g}" for h in DEFAULT_STEPS)],
+                   metavar="H", help="strain steps: the largest change of a strain row per "
+                   f"step ({','.join(f'{h:g}' for h in DEFAULT_STEPS)})")
+    s.add_argument("--tolerance", type=float, default=DEFAULT_TOLERANCE,
+                   help="end error (of the quantities, relative to their change) above which "
+                   f"a finished drive overshoots ({DEFAULT_TOLERANCE:g})")
+    s.add_argument("--quantities", default=None,
+                   help="quantities whose end values are compared, comma separated (those of "
+                   "Z,a_c,eta the law has)")
+    s.add_argument("--cutbacks", type=int, default=0,
+                   help="times a failed step may be halved (0: each cell is its step)")
+    s.add_argument("-o", "--out", required=True,
+                   help="figure to write (PNG or PDF; the other format is written beside it)")
+    s.add_argument("--json", action="store_true", help="one-line JSON summary last on stdout")
+    s.set_defaults(func=run_stability)
+
+
 def _missing_chart() -> int:
-    raise InputError("say which chart", key="chart", value=None, allowed="work-precision")
+    raise InputError("say which chart", key="chart", value=None,
+                     allowed="work-precision, dem-resolution, stability")
 
 
 def _finite(obj):
@@ -340,4 +372,77 @@ def run_dem_resolution(args) -> int:
                      for r in rows]))
         print(f"cheapest within {args.tolerance:g}: {cell(pick['setting']) if pick else 'none'}")
         print(f"wrote {args.out}")
+    return 0
+
+
+def _words(items: list[str]) -> list[str]:
+    """Items given with spaces, commas or both between them."""
+    return [w.strip() for item in items for w in item.split(",") if w.strip()]
+
+
+def _strain_steps(items: list[str]) -> list[float]:
+    out = []
+    for w in _words(items):
+        try:
+            out.append(float(w))
+        except ValueError:
+            raise InputError("not a number", key="--steps", value=w,
+                             allowed="positive strain steps, e.g. 1e-5,3e-5,1e-4") from None
+    return out
+
+
+def run_stability(args) -> int:
+    from granfab.compare.stability import (
+        check_integrators,
+        check_steps,
+        plot_stability_map,
+        stability_map,
+    )
+    from granfab.driver.card import load_card
+
+    out = Path(args.out)
+    if out.suffix.lower() not in (".png", ".pdf"):
+        raise InputError("not a name for the stability figure", key="--out", value=str(out),
+                         allowed=".png or .pdf (the other format is written beside it)")
+    twin = out.with_suffix(".pdf" if out.suffix.lower() == ".png" else ".png")
+    claim_outputs([(out, "figure"), (twin, "figure")], inputs=(args.card, *args.paths))
+    integrators = check_integrators(_words(args.integrators), key="--integrators")
+    steps = check_steps(_strain_steps(args.steps), key="--steps")
+    if not (args.tolerance > 0 and math.isfinite(args.tolerance)):
+        raise InputError("must be a positive number", key="--tolerance", value=args.tolerance,
+                         allowed="> 0")
+    if args.cutbacks < 0:
+        raise InputError("must be a whole number", key="--cutbacks", value=args.cutbacks,
+                         allowed="an integer >= 0")
+    quantities = _words([args.quantities]) if args.quantities is not None else None
+    paths = {}
+    for given in args.paths:
+        file = Path(given)
+        if not file.is_file():
+            raise InputError("no such load path file", key="--paths", value=given,
+                             allowed="path TOML or CSV files")
+        label = file.stem if file.stem not in paths else given
+        if label in paths:
+            raise InputError("the same path twice", key="--paths", value=given,
+                             allowed="each path once")
+        paths[label] = file
+    card = load_card(args.card)
+    smap = stability_map(card, paths, integrators, steps, args.tolerance, quantities,
+                         args.cutbacks)
+    files = plot_stability_map(smap, out, title=f"{card.law.name} ({Path(args.card).name}): "
+                               "where the integrators fail", also=(twin.suffix,))
+    if args.json:
+        print(json.dumps(_finite({"figure": [str(f) for f in files], "card": args.card,
+                                  **smap.as_dict()})))
+        return 0
+    from granfab.cli.tables import table
+
+    print(table(["integrator", "path", "last success", "first failure", "outcome"],
+                [[b["integrator"], b["path"], b["last_success"], b["first_failure"],
+                  b["outcome"]] for b in smap.boundaries()]))
+    for c in smap.cells:
+        if c["outcome"] != "success":
+            print(f"{c['integrator']} on {c['path']} at h = {c['step']:g}: {c['outcome']}: "
+                  f"{c['reason']}")
+    print("wrote " + ", ".join(str(f) for f in files))
     return 0

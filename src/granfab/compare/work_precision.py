@@ -43,14 +43,14 @@ class WorkPrecision:
         return {"points": self.points, "omissions": self.omissions, "reference": self.reference}
 
 
-def _end_values(result) -> dict[str, float]:
+def _end_values(result, quantities: Sequence[str] = QUANTITIES) -> dict[str, float]:
     s = derived_series(result.series())
-    return {q: float(s[q][-1]) for q in QUANTITIES if q in s}
+    return {q: float(s[q][-1]) for q in quantities if q in s}
 
 
-def _start_values(result) -> dict[str, float]:
+def _start_values(result, quantities: Sequence[str] = QUANTITIES) -> dict[str, float]:
     s = derived_series(result.series())
-    return {q: float(s[q][0]) for q in QUANTITIES if q in s}
+    return {q: float(s[q][0]) for q in quantities if q in s}
 
 
 def _error(end: Mapping[str, float], ref_end: Mapping[str, float],

@@ -185,6 +185,27 @@ def until_axial_strain(path: LoadPath, strain: float) -> LoadPath:
                                segments=segments)
 
 
+def with_strain_step(path: LoadPath, step: float) -> LoadPath:
+    """``path`` with every segment that has a strain row stepped by ``step``: its ``increment``
+    (the largest change of a strain row per step, so ``ceil(change / step)`` steps) replaces
+    its own steps. Segments with stress rows only keep theirs; a path without any strain row is
+    refused (its step is not a strain)."""
+    if isinstance(step, bool) or not (isinstance(step, int | float) and math.isfinite(step)
+                                      and step > 0.0):
+        raise InputError("must be a positive strain step", key="step", value=step,
+                         allowed="a finite number > 0, e.g. 1e-5")
+    segments = []
+    for seg in path.segments:
+        if any(c.kind is ControlKind.STRAIN for c in seg.controls):
+            seg = dataclasses.replace(seg, steps=None, increment=float(step))
+        segments.append(seg)
+    if all(s.increment is None for s in segments):
+        raise InputError("has no strain-controlled segment, so its step cannot be a strain step",
+                         key="path", value=path.name, allowed="a path with a strain row",
+                         source=path.source)
+    return dataclasses.replace(path, segments=tuple(segments))
+
+
 def is_hdf5(p: Path) -> bool:
     """Whether ``p`` starts with the HDF5 signature (a run file is read as a path by it)."""
     try:
