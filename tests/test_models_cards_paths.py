@@ -20,7 +20,7 @@ OUTSIDE = {
     "benchmark_exponential_w08.toml": set(PATHS) - {"benchmark_drained_eta045.toml",
                                                     "isotropic_compression.toml"},
     "dem_like_2nd.toml": SHEAR,
-    "peer_plastic_2nd.toml": SHEAR | {"cyclic_axial_1e-4.toml"},
+    "peer_plastic_2nd.toml": SHEAR | {"cyclic_axial_1e-4.toml", "cyclic_axial_growing.toml"},
     "section55_kappa04.toml": {"cyclic_axial_1e-3.toml"},
     # loss_gain_cs: a stress path past its strength; a_c -> 1 on reversals of large cycles
     "disks_family.toml": {"benchmark_drained_eta045.toml", "cyclic_axial_1e-3.toml"},
@@ -28,7 +28,7 @@ OUTSIDE = {
 
 
 def test_the_table_covers_the_bundled_files():
-    assert set(OUTSIDE) == set(CARDS) and len(PATHS) == 11
+    assert set(OUTSIDE) == set(CARDS) and len(PATHS) == 12
 
 
 @pytest.mark.parametrize("path", PATHS)
