@@ -25,6 +25,9 @@ SHEAR = 2.0e-3  # ε_q imposed: |λ| ε_q = 200, so the exact y ends at 0.3 exp(
 LINEAR = bind(ToyLaw(), {"alpha": 0.0, "beta": 0.0, "k": K, "n": 0.0},
               {"stress": [1.0e5, 1.0e5, 0.0], "Z": 4.0, "a_c": 0.2, "x": 0.5})
 BOUNDS = {"forward_euler": 2.0, "heun": 2.0, "rk4": 2.785}  # h|λ| on the negative real axis
+# each method's amplification factor per step, R(z) with z = hλ: y_n = R(z)^n y_0
+AMPLIFICATION = {"forward_euler": lambda z: 1 + z, "heun": lambda z: 1 + z + z**2 / 2,
+                 "rk4": lambda z: 1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24}
 BELOW, ABOVE = 0.95, 1.05
 STEPS = sorted({f * b / K for b in set(BOUNDS.values()) for f in (BELOW, ABOVE)} | {20.0 / K})
 
@@ -46,6 +49,11 @@ def test_the_boundary_sits_at_the_methods_stability_bound(linear_map, method):
     assert below["outcome"] == "success" and below["error"] < 1e-2, below
     assert above["outcome"] == "unstable", above
     assert "stability bound" in above["reason"] and above["error"] > 1.0
+    # the end error is the amplification of the start's distance to the limit, |R(hλ)|^n
+    for cell in (below, above):
+        n = cell["n_steps"]
+        assert cell["error"] == pytest.approx(abs(AMPLIFICATION[method](-K * SHEAR / n)) ** n,
+                                              rel=1e-6)
     edge = next(b for b in linear_map.boundaries() if b["integrator"] == method)
     assert edge["last_success"] * K < bound < edge["first_failure"] * K
     assert edge["outcome"] == "unstable"
