@@ -129,8 +129,11 @@ def test_the_command_line_writes_png_pdf_and_every_cell(tmp_path, capsys):
     (["--steps=-1e-5"], "= -1e-05"),
     (["--steps", "1e-4,abc"], "'abc'"),
     (["--paths", str(PATHS / "no_such.toml")], "no_such.toml"),
+    (["-o", "map.svg"], "'map.svg'"),
 ])
-def test_bad_input_exits_2_naming_the_value_and_writes_nothing(tmp_path, capsys, args, named):
+def test_bad_input_exits_2_naming_the_value_and_writes_nothing(tmp_path, capsys, monkeypatch,
+                                                               args, named):
+    monkeypatch.chdir(tmp_path)  # a relative -o lands here
     card = tmp_path / "frozen.toml"
     card.write_text(CARD)
     out = tmp_path / "map.png"
