@@ -117,6 +117,7 @@ def register(sub) -> None:
     d.add_argument("--json", action="store_true", help="one-line JSON summary last on stdout")
     d.set_defaults(func=run_dem_resolution)
     _register_stability(chart)
+    _register_dem_stability(chart)
     p.set_defaults(func=lambda args: _missing_chart())
 
 
@@ -147,9 +148,33 @@ def _register_stability(chart) -> None:
     s.set_defaults(func=run_stability)
 
 
+def _register_dem_stability(chart) -> None:
+    from granfab.compare.dem_stability import DEFAULT_DAMPINGS, DEFAULT_SAFETIES, KINETIC_RATIO
+
+    s = chart.add_parser("dem-stability",
+                         help="where the DEM's energy stays bounded, over time-step safety x "
+                         "damping")
+    s.add_argument("scene", help="scene TOML")
+    s.add_argument("--safety", nargs="+", default=[",".join(f"{v:g}" for v in DEFAULT_SAFETIES)],
+                   metavar="S", help="time-step safety factors, in (0, 1] "
+                   f"({','.join(f'{v:g}' for v in DEFAULT_SAFETIES)})")
+    s.add_argument("--damping", nargs="+", default=[",".join(f"{v:g}" for v in DEFAULT_DAMPINGS)],
+                   metavar="D", help="contact damping, fractions of critical in [0, 1) "
+                   f"({','.join(f'{v:g}' for v in DEFAULT_DAMPINGS)})")
+    s.add_argument("--energy-tolerance", type=float, default=0.02,
+                   help="largest energy residual / energy scale of a bounded run (0.02)")
+    s.add_argument("--kinetic-ratio", type=float, default=KINETIC_RATIO,
+                   help="largest mean kinetic / elastic energy of a quasi-static loading "
+                   f"({KINETIC_RATIO:g})")
+    s.add_argument("-o", "--out", required=True,
+                   help="figure to write (PNG or PDF; the other format is written beside it)")
+    s.add_argument("--json", action="store_true", help="one-line JSON summary last on stdout")
+    s.set_defaults(func=run_dem_stability)
+
+
 def _missing_chart() -> int:
     raise InputError("say which chart", key="chart", value=None,
-                     allowed="work-precision, dem-resolution, stability")
+                     allowed="work-precision, dem-resolution, stability, dem-stability")
 
 
 def _finite(obj):
@@ -380,15 +405,23 @@ def _words(items: list[str]) -> list[str]:
     return [w.strip() for item in items for w in item.split(",") if w.strip()]
 
 
-def _strain_steps(items: list[str]) -> list[float]:
+def _floats(items: list[str], key: str, example: str) -> list[float]:
     out = []
     for w in _words(items):
         try:
             out.append(float(w))
         except ValueError:
-            raise InputError("not a number", key="--steps", value=w,
-                             allowed="positive strain steps, e.g. 1e-5,3e-5,1e-4") from None
+            raise InputError("not a number", key=key, value=w,
+                             allowed=f"numbers, e.g. {example}") from None
     return out
+
+
+def _figure_pair(out: Path) -> Path:
+    """The PDF beside a PNG output or the PNG beside a PDF one (InputError for others)."""
+    if out.suffix.lower() not in (".png", ".pdf"):
+        raise InputError("not a name for this figure", key="--out", value=str(out),
+                         allowed=".png or .pdf (the other format is written beside it)")
+    return out.with_suffix(".pdf" if out.suffix.lower() == ".png" else ".png")
 
 
 def run_stability(args) -> int:
@@ -401,13 +434,10 @@ def run_stability(args) -> int:
     from granfab.driver.card import load_card
 
     out = Path(args.out)
-    if out.suffix.lower() not in (".png", ".pdf"):
-        raise InputError("not a name for the stability figure", key="--out", value=str(out),
-                         allowed=".png or .pdf (the other format is written beside it)")
-    twin = out.with_suffix(".pdf" if out.suffix.lower() == ".png" else ".png")
+    twin = _figure_pair(out)
     claim_outputs([(out, "figure"), (twin, "figure")], inputs=(args.card, *args.paths))
     integrators = check_integrators(_words(args.integrators), key="--integrators")
-    steps = check_steps(_strain_steps(args.steps), key="--steps")
+    steps = check_steps(_floats(args.steps, "--steps", "1e-5,3e-5,1e-4"), key="--steps")
     if not (args.tolerance > 0 and math.isfinite(args.tolerance)):
         raise InputError("must be a positive number", key="--tolerance", value=args.tolerance,
                          allowed="> 0")
@@ -443,6 +473,41 @@ def run_stability(args) -> int:
     for c in smap.cells:
         if c["outcome"] != "success":
             print(f"{c['integrator']} on {c['path']} at h = {c['step']:g}: {c['outcome']}: "
+                  f"{c['reason']}")
+    print("wrote " + ", ".join(str(f) for f in files))
+    return 0
+
+
+def run_dem_stability(args) -> int:
+    from granfab_dem.scene import load_scene
+
+    from granfab.compare.dem_stability import check_grid, dem_stability, plot_dem_stability
+
+    out = Path(args.out)
+    twin = _figure_pair(out)
+    claim_outputs([(out, "figure"), (twin, "figure")], inputs=(args.scene,))
+    safeties = check_grid(_floats(args.safety, "--safety", "0.15,0.4"), "--safety", 1.0, True,
+                          zero=False)
+    dampings = check_grid(_floats(args.damping, "--damping", "0,0.1"), "--damping", 1.0, False)
+    for key, v in (("--energy-tolerance", args.energy_tolerance),
+                   ("--kinetic-ratio", args.kinetic_ratio)):
+        if not (v > 0 and math.isfinite(v)):
+            raise InputError("must be a positive number", key=key, value=v, allowed="> 0")
+    scene = load_scene(args.scene)
+    smap = dem_stability(scene, safeties, dampings, args.energy_tolerance, args.kinetic_ratio)
+    files = plot_dem_stability(smap, out, title=f"DEM stability: {Path(args.scene).name}",
+                               also=(twin.suffix,))
+    if args.json:
+        print(json.dumps(_finite({"figure": [str(f) for f in files], **smap})))
+        return 0
+    from granfab.cli.tables import table
+
+    print(table(["safety", "damping", "outcome", "energy drift", "kinetic ratio", "steps"],
+                [[c["safety"], c["damping"], c["outcome"], c["energy_drift"],
+                  c["kinetic_ratio"], c["steps"]] for c in smap["cells"]]))
+    for c in smap["cells"]:
+        if c["outcome"] != "bounded":
+            print(f"safety {c['safety']:g}, damping {c['damping']:g}: {c['outcome']}: "
                   f"{c['reason']}")
     print("wrote " + ", ".join(str(f) for f in files))
     return 0
