@@ -12,6 +12,8 @@
 * ``chart stability CARD.toml --paths P1 P2 ... -o FIG.png [--integrators ...] [--steps ...]``:
   where each integrator succeeds, overshoots, goes unstable, breaks a bound of the law or loses
   controllability, over strain step x path, with the reason of every failed cell (PNG and PDF).
+* ``chart dem-stability SCENE -o FIG.png [--safety ...] [--damping ...]``: where the DEM's
+  energy balance closes and its loading stays quasi-static, over time-step safety x damping.
 With ``--json`` the last line of standard output is one JSON object.
 """
 

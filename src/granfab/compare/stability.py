@@ -242,7 +242,7 @@ def stability_map(
     for label, lp in resolved.items():
         smap.references[label] = ref = _reference(card, lp, quantities)
         quantities = ref["quantities"]
-    smap.quantities = list(quantities)
+    smap.quantities = list(quantities or ())
     for integ in names:
         for label in resolved:
             ref = smap.references[label]
