@@ -130,6 +130,7 @@ def test_the_command_line_writes_png_pdf_and_every_cell(tmp_path, capsys):
     (["--steps", "1e-4,abc"], "'abc'"),
     (["--paths", str(PATHS / "no_such.toml")], "no_such.toml"),
     (["-o", "map.svg"], "'map.svg'"),
+    (["--quantities", "Z,phi"], "--quantities = 'phi'"),
 ])
 def test_bad_input_exits_2_naming_the_value_and_writes_nothing(tmp_path, capsys, monkeypatch,
                                                                args, named):

@@ -429,6 +429,7 @@ def _figure_pair(out: Path) -> Path:
 def run_stability(args) -> int:
     from granfab.compare.stability import (
         check_integrators,
+        check_quantities,
         check_steps,
         plot_stability_map,
         stability_map,
@@ -459,6 +460,7 @@ def run_stability(args) -> int:
                              allowed="each path once")
         paths[label] = file
     card = load_card(args.card)
+    quantities = check_quantities(card, quantities, key="--quantities")
     smap = stability_map(card, paths, integrators, steps, args.tolerance, quantities,
                          args.cutbacks)
     files = plot_stability_map(smap, out, title=f"{card.law.name} ({Path(args.card).name}): "

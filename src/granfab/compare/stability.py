@@ -20,8 +20,8 @@ sorts each run into one outcome:
   below ``dt_min``, scipy's step underflowed).
 
 Every cell that is not a success carries the reason, in the driver's words. The reference is
-scipy Radau at rtol 1e-10 on the path as given (the adaptive scheme at rtol 1e-10 when Radau
-fails); a path whose reference fails is mapped without errors and says so.
+scipy Radau at rtol 1e-10 on the path as given; a path whose reference fails (it meets the
+law's limit, say) is mapped without errors, and ``references`` says why.
 """
 
 from __future__ import annotations
@@ -142,27 +142,34 @@ def _quiet_drive(card, path, integrator: str, **options):
             return f"scipy's solver stopped: {exc}"
 
 
-def _reference(card, path, quantities: Sequence[str] | None) -> dict[str, Any]:
-    """The yardstick of one path: end and start values of ``quantities`` (None: those of Z,
-    a_c and eta the law has), or why there is none."""
-    reasons = []
-    for method in ("reference", "adaptive"):
-        res = _quiet_drive(card, path, method, rtol=REFERENCE_RTOL)
-        if isinstance(res, str):
-            reasons.append(f"{method}: {res}")
-            continue
-        have = derived_series(res.series())
-        if quantities is None:
-            quantities = [q for q in QUANTITIES if q in have]
-        missing = [q for q in quantities if q not in have]
-        if missing:
-            raise InputError(f"law {card.law.name!r} has no such quantity", key="quantities",
-                             value=missing[0], allowed=", ".join(sorted(have)))
-        if res.success:
-            return {"method": f"{method} at rtol {REFERENCE_RTOL:g}", "quantities": quantities,
-                    "end": _end_values(res, quantities), "start": _start_values(res, quantities)}
-        reasons.append(f"{method}: {res.message}")
-    return {"method": None, "quantities": quantities, "reason": "; ".join(reasons)}
+def _reference(card, path, quantities: Sequence[str]) -> dict[str, Any]:
+    """The yardstick of one path: end and start values of ``quantities``, or why none."""
+    res = _quiet_drive(card, path, "reference", rtol=REFERENCE_RTOL)
+    if isinstance(res, str) or not res.success:
+        return {"method": None, "reason": res if isinstance(res, str) else res.message}
+    return {"method": f"reference at rtol {REFERENCE_RTOL:g}",
+            "end": _end_values(res, quantities), "start": _start_values(res, quantities)}
+
+
+def check_quantities(card, quantities: Sequence[str] | None, key: str = "quantities"
+                     ) -> list[str]:
+    """The quantities compared at a path's end: those of Z, a_c and eta the law has when None,
+    else ``quantities``, each one a series of the law (InputError naming one that is not)."""
+    y0 = np.asarray(card.y0, float)[None, :]
+    have = set(derived_series({"strain": y0[:, 0:3], "stress": y0[:, 3:6],
+                               **card.law.derived(card.params, y0)}))
+    have |= {v.name for v in card.law.state_variables}
+    if quantities is None:
+        return [q for q in QUANTITIES if q in have]
+    out = list(dict.fromkeys(quantities))
+    for q in out:
+        if q not in have:
+            raise InputError(f"law {card.law.name!r} has no such quantity", key=key, value=q,
+                             allowed=", ".join(sorted(have)))
+    if not out:
+        raise InputError("name at least one quantity", key=key, value=[],
+                         allowed=", ".join(sorted(have)))
+    return out
 
 
 def _stiff_note(integ, res) -> str:
@@ -238,11 +245,10 @@ def stability_map(
     resolved = {label: resolve_path(p) for label, p in paths.items()}
     stepped = {(label, h): with_strain_step(lp, h) for label, lp in resolved.items()
                for h in grid}
-    smap = StabilityMap(names, list(resolved), grid, float(tolerance), [])
+    quantities = check_quantities(card, quantities)
+    smap = StabilityMap(names, list(resolved), grid, float(tolerance), quantities)
     for label, lp in resolved.items():
-        smap.references[label] = ref = _reference(card, lp, quantities)
-        quantities = ref["quantities"]
-    smap.quantities = list(quantities or ())
+        smap.references[label] = _reference(card, lp, quantities)
     for integ in names:
         for label in resolved:
             ref = smap.references[label]
