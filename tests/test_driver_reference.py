@@ -74,3 +74,16 @@ def test_a_failed_reference_drive_writes_its_drive_file_and_case_file(tmp_path):
     again = replay_case(case, integrator="reference")
     np.testing.assert_array_equal(again.y[0], res.failed_state)
     assert json.loads(case.read_text())["integrator"]["name"] == "reference"
+
+
+def test_a_non_finite_jacobian_in_radau_is_a_numerical_failure_not_a_crash():
+    """scipy's Radau raises ValueError on a non-finite Jacobian (dem_like_2nd on the drained
+    path at 7 steps a segment): the drive reports a failed step, with the method named."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    res = drive(str(root / "models" / "cards" / "dem_like_2nd.toml"),
+                str(root / "models" / "paths" / "drained_biaxial.toml"),
+                integrator="reference", steps=7, check=False)
+    assert not res.success and res.status is DriveStatus.NON_FINITE
+    assert "scipy Radau" in res.message and "non-finite" in res.message

@@ -104,8 +104,17 @@ def drive_reference(card, lp, integ, steps) -> DriveResult:
                 break
             continue
         atol = integ.atol * np.maximum(np.abs(y), floor * 1e6)
-        sol = solve_ivp(fun, (0.0, float(nst)), y, method=integ.method, rtol=integ.rtol,
-                        atol=atol, t_eval=np.arange(1.0, nst + 1.0), events=events or None)
+        try:
+            sol = solve_ivp(fun, (0.0, float(nst)), y, method=integ.method, rtol=integ.rtol,
+                            atol=atol, t_eval=np.arange(1.0, nst + 1.0), events=events or None)
+        except ValueError as exc:  # scipy refuses a non-finite Jacobian in its Newton solve
+            status = DriveStatus(kn.NON_FINITE)
+            message = (f"step {gstep + 1} (segment {s + 1} {seg.name!r}): scipy "
+                       f"{integ.method}: {exc} (a non-finite rate or Jacobian inside the "
+                       "implicit solve)")
+            failed = y.copy()
+            failed_ctl = _control_vector(X, mode)
+            break
         cnt[kn.C_RHS] += sol.nfev
         nlu += getattr(sol, "nlu", 0)
         njev += getattr(sol, "njev", 0)
