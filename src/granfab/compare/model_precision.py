@@ -168,41 +168,47 @@ def summary(mp: ModelPrecision) -> list[dict[str, Any]]:
 
 
 def plot_model_precision(mp: ModelPrecision, out: str | Path, title: str | None = None) -> Path:
-    """One panel per strain range: worst error over the runs (in bounds) against the median
-    time of a drive; one marker per card, one line per (card, method); failures at the top."""
+    """One column per strain range: worst error over the runs (in bounds) against the median
+    time of a drive (top row) and against the law evaluations of a drive (bottom row); one
+    marker per card, one line per (card, method); failures at the top of each panel."""
     from granfab.compare.plots import _pyplot, finish_figure
 
     plt = _pyplot()
+    from matplotlib.ticker import NullFormatter
+
     rows = summary(mp)
-    fig, axes = plt.subplots(1, len(mp.ranges), figsize=(4.2 * len(mp.ranges), 4.0),
-                             sharey=True, squeeze=False)
-    axes = axes[0]
+    n = len(mp.ranges)
+    fig, grid = plt.subplots(2, n, figsize=(4.2 * n, 7.0), sharey=True, squeeze=False)
     cards = list(dict.fromkeys(r["card"] for r in rows))
     markers = "osD^vP*X"
     finite = [s for r in rows for s in r["score"].values() if math.isfinite(s) and s > 0]
     cap = 10 ** math.ceil(math.log10(max(finite))) * 3 if finite else 10.0
-    for ax, end in zip(axes, mp.ranges, strict=True):
-        key = f"{end:g}"
-        for ci, card in enumerate(cards):
-            for method in dict.fromkeys(r["method"] for r in rows if r["card"] == card):
-                pts = sorted((r for r in rows if r["card"] == card and r["method"] == method),
-                             key=lambda r: r["seconds"] if math.isfinite(r["seconds"]) else 0)
-                xs = [r["seconds"] for r in pts]
-                ys = [min(r["score"][key], cap) if r["score"][key] > 0 else 1e-3 for r in pts]
-                ax.loglog(xs, ys, "-", marker=markers[ci % len(markers)], ms=5,
-                          label=f"{card}: {method}")
-                for r, x, y in zip(pts, xs, ys, strict=True):
-                    knob = "steps" if "steps" in r else "rtol"
-                    ax.annotate(f"{r[knob]:g}", (x, y), textcoords="offset points",
-                                xytext=(3, 3), fontsize=6)
-        ax.axhline(1.0, color="0.4", ls="--", lw=1)
-        ax.set_title(f"to ε_a = {end:g}", fontsize=9)
-        ax.set_xlabel("wall time of one drive [s] (median)")
-        ax.grid(alpha=0.3, which="both")
-    axes[0].set_ylabel("worst |model − DEM| / validation bound\n(ΔZ, Δa_c, η, ε_v; runs)")
-    handles, labels = axes[0].get_legend_handles_labels()
+    for row, (cost, xlabel) in enumerate((("seconds", "wall time of one drive [s] (median)"),
+                                          ("n_rhs", "law evaluations of one drive"))):
+        for ax, end in zip(grid[row], mp.ranges, strict=True):
+            key = f"{end:g}"
+            for ci, card in enumerate(cards):
+                for method in dict.fromkeys(r["method"] for r in rows if r["card"] == card):
+                    pts = sorted((r for r in rows if r["card"] == card and r["method"] == method),
+                                 key=lambda r: r[cost] if math.isfinite(r[cost]) else 0)
+                    xs = [r[cost] for r in pts]
+                    ys = [min(r["score"][key], cap) if r["score"][key] > 0 else 1e-3
+                          for r in pts]
+                    ax.loglog(xs, ys, "-", marker=markers[ci % len(markers)], ms=5,
+                              label=f"{card}: {method}")
+                    for r, x, y in zip(pts, xs, ys, strict=True):
+                        knob = "steps" if "steps" in r else "rtol"
+                        ax.annotate(f"{r[knob]:g}", (x, y), textcoords="offset points",
+                                    xytext=(3, 3), fontsize=6)
+            ax.axhline(1.0, color="0.4", ls="--", lw=1)
+            ax.xaxis.set_minor_formatter(NullFormatter())  # minor labels overlap on log axes
+            ax.set_title(f"to ε_a = {end:g}", fontsize=9)
+            ax.set_xlabel(xlabel)
+            ax.grid(alpha=0.3, which="both")
+        grid[row][0].set_ylabel("worst |model − DEM| / validation bound\n(ΔZ, Δa_c, η, ε_v; runs)")
+    handles, labels = grid[0][0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=min(4, len(labels)), frameon=False,
-               fontsize=7, bbox_to_anchor=(0.5, -0.02 - 0.03 * math.ceil(len(labels) / 4)))
-    fig.text(0.01, 0.01, f"dashed: the validation bound; points at {cap:g}: the drive stopped "
+               fontsize=7, bbox_to_anchor=(0.5, -0.02 - 0.02 * math.ceil(len(labels) / 4)))
+    fig.text(0.01, 0.005, f"dashed: the validation bound; points at {cap:g}: the drive stopped "
              "before the range's end", fontsize=7)
     return finish_figure(fig, out, title)
