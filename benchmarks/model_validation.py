@@ -8,9 +8,11 @@ its independent packings. For each held-out scene:
   included, written as a card and driven by :func:`granfab.driver.drive` along each seed's own
   control (axial strain imposed, lateral stress as the DEM held it, no shear), from the seed's
   own state at output 0;
-* ``loss_gain_2nd``, calibrated on one training run of the same friction (the other density or
-  stiffness: its own calibration, ``granfab.compare.calibrate``), and ``frozen`` (the seed's own
-  measured initial moduli, a structure that never changes) are driven the same way;
+* ``loss_gain_2nd`` and, with ``--laws``, ``loss_gain_plastic_2nd``, calibrated on one training
+  run of the same friction (the other density or stiffness: their own calibration,
+  ``granfab.compare.calibrate``), and ``frozen`` (the seed's own measured initial moduli, a
+  structure that never changes) are driven the same way; without ``loss_gain_cs`` in ``--laws``
+  no fit is made (to add a law to an earlier line with ``validation_merge.py``);
 * the model's change at eps_a = 2e-4, 1e-3, 2e-3, 1e-2 (ΔZ, Δa_c, eta = q/p, eps_v), averaged
   over the seeds, is compared with the DEM mean over the seeds, beside the seed-to-seed standard
   error of that mean and the bound of each quantity (|ΔZ error| <= max(0.15 |ΔZ|, 0.05),
@@ -25,7 +27,8 @@ preparation or unit system); ``--scenes`` with no names leaves the family out.
 Usage (from the repository root; a fit takes about a minute, the first drives compile)::
 
     python benchmarks/model_validation.py [--scenes dense_mu0.5_k1e4 ...] [--family DIR]
-        [--no-baselines] [--max-nfev N] [--cards DIR] [--curves FILE.npz]
+        [--laws loss_gain_cs,loss_gain_2nd,frozen,loss_gain_plastic_2nd] [--no-baselines]
+        [--max-nfev N] [--cards DIR] [--curves FILE.npz]
         [--outside RUN.h5 ...] [--start CARD]
 """
 
@@ -124,15 +127,23 @@ def frozen_card(run):
                  "a_c": run.initial["a_c"], "theta_c": run.initial["theta_c"]})
 
 
-def second_order_card(train_file: str, run, cache: dict):
-    """``loss_gain_2nd`` calibrated on ``train_file`` (cached), from the seed's initial state."""
+def run_calibrated_card(law: str, train_file: str, run, cache: dict):
+    """``law`` (``loss_gain_2nd``, ``loss_gain_plastic_2nd``: laws calibrated on one run by
+    ``granfab.compare.calibrate``) calibrated on ``train_file`` (cached), from the seed's
+    initial state."""
     from granfab.compare.calibrate import calibrate
     from granfab.driver.card import bind
     from granfab.laws import get_law
 
-    if train_file not in cache:
-        cache[train_file] = calibrate(train_file, law="loss_gain_2nd")
-    cal = cache[train_file]
+    if (law, train_file) not in cache:
+        z_cs = None
+        if "plastic" in law:  # its Z_cs: the family's critical-state runs at this friction
+            from granfab_models.cs_calibration import measured_material
+
+            tables, _, _ = measured_material(cache["runs"])
+            z_cs = float(np.interp(run.mu, tables["mu"], tables["Z_cs"]))
+        cache[(law, train_file)] = calibrate(train_file, law=law, z_cs=z_cs)
+    cal = cache[(law, train_file)]
     initial = {"stress": run.initial["stress"], "Z": run.initial["Z"], "a_c": run.initial["a_c"],
                "theta_c": run.initial["theta_c"]}
     return bind(get_law(cal.law, **dict(cal.options)), dict(cal.parameters), initial)
@@ -143,6 +154,10 @@ def main() -> None:
     ap.add_argument("--family", default=str(FAMILY), help="folder of the family's run files")
     ap.add_argument("--scenes", nargs="*", help="held-out scenes (default: every drained one)")
     ap.add_argument("--no-baselines", action="store_true", help="only loss_gain_cs")
+    ap.add_argument("--laws", default="loss_gain_cs,loss_gain_2nd,frozen",
+                    help="laws to drive, comma separated: loss_gain_cs (fitted without the "
+                         "scene), loss_gain_2nd and loss_gain_plastic_2nd (calibrated on one "
+                         "training run of the nearest friction), frozen")
     ap.add_argument("--max-nfev", type=int, default=60, help="least-squares evaluations a fit")
     ap.add_argument("--cards", default=None, help="keep the held-out cards in this folder")
     ap.add_argument("--curves", default=None, help="write every curve to this .npz file")
@@ -155,7 +170,7 @@ def main() -> None:
     from granfab_models.cs_calibration import card_toml, fit_family
     from granfab_models.cs_runs import read_run
 
-    from granfab.errors import InputError
+    from granfab.errors import InputError, UnstableError
 
     files = sorted(Path(args.family).glob("*.h5"))
     runs = {f: read_run(f) for f in files if scene_of(f)}
@@ -176,7 +191,7 @@ def main() -> None:
     card_dir = Path(args.cards or tempfile.mkdtemp(prefix="granfab_validation_"))
     card_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
-    lg2_cache: dict = {}
+    lg2_cache: dict = {"runs": list(runs.values())}
     scenes = []
     all_curves: dict = {}
     tasks = [(name, by_scene[name], None) for name in held]
@@ -184,11 +199,20 @@ def main() -> None:
         r = read_run(f)
         runs[Path(f)] = r
         tasks.append((f"outside:{r.name}", [Path(f)], Path(args.start)))
+    wanted = [w.strip() for w in args.laws.split(",") if w.strip()]
+    if args.no_baselines:
+        wanted = ["loss_gain_cs"]
+    known = ("loss_gain_cs", "loss_gain_2nd", "loss_gain_plastic_2nd", "frozen")
+    if not wanted or set(wanted) - set(known):
+        sys.exit(f"model_validation: --laws must name some of {', '.join(known)}")
     for name, test, given_card in tasks:
         train = [runs[f] for f in runs if f not in test and scene_of(f)]
         t_fit = time.time()
         fit_warnings: list = []
-        if given_card is None:
+        card_path = None
+        if "loss_gain_cs" not in wanted:
+            pass
+        elif given_card is None:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
                 fc = fit_family(train, max_nfev=args.max_nfev, start=start)
@@ -206,14 +230,18 @@ def main() -> None:
                       ).tolist() if len(dem) > 1 else [float("nan")] * len(STRAINS)
                   for q in QUANTITIES}
         bnd = bounds(dem_mean)
-        laws = {"loss_gain_cs": lambda f, c=card_path: str(c)}
-        if not args.no_baselines:
-            mu = runs[test[0]].mu
-            near = min({r.mu for r in train}, key=lambda m: abs(m - mu))
-            train_same_mu = [f for f in runs if f not in test and scene_of(f)
-                             and runs[f].mu == near and runs[f].kind != "critical"]
-            laws["loss_gain_2nd"] = lambda f, t=train_same_mu: second_order_card(
-                str(t[0]), runs[f], lg2_cache)
+        laws = {}
+        if "loss_gain_cs" in wanted:
+            laws["loss_gain_cs"] = lambda f, c=card_path: str(c)
+        mu = runs[test[0]].mu
+        near = min({r.mu for r in train}, key=lambda m: abs(m - mu))
+        train_same_mu = [f for f in runs if f not in test and scene_of(f)
+                         and runs[f].mu == near and runs[f].kind != "critical"]
+        for law in ("loss_gain_2nd", "loss_gain_plastic_2nd"):
+            if law in wanted:
+                laws[law] = lambda f, t=train_same_mu, law=law: run_calibrated_card(
+                    law, str(t[0]), runs[f], lg2_cache)
+        if "frozen" in wanted:
             laws["frozen"] = lambda f: frozen_card(runs[f])
         errors, messages, costs = {}, {}, {}
         for law, make in laws.items():
@@ -223,7 +251,7 @@ def main() -> None:
             for f in test:
                 try:
                     v, msg, c = drive_values(make(f), str(f), GRID)
-                except InputError as exc:  # outside the card's measured range: refused
+                except (InputError, UnstableError) as exc:  # refused, or its calibration failed
                     nan = [float("nan")] * len(STRAINS)
                     v, msg = {q: nan for q in QUANTITIES}, f"refused: {exc}"
                     c = {q: np.full(len(GRID), np.nan) for q in QUANTITIES}
@@ -236,10 +264,10 @@ def main() -> None:
             mean = {q: np.mean([v[q] for v in vals], axis=0) for q in QUANTITIES}
             errors[law] = {q: (mean[q] - np.asarray(dem_mean[q])).tolist() for q in QUANTITIES}
             messages[law] = [m for m in msgs if m]
-        ok = all(abs(e) <= b for q in QUANTITIES
-                 for e, b in zip(errors["loss_gain_cs"][q], bnd[q]))
+        ok = "loss_gain_cs" in errors and all(
+            abs(e) <= b for q in QUANTITIES for e, b in zip(errors["loss_gain_cs"][q], bnd[q]))
         beats = None
-        if not args.no_baselines:
+        if {"loss_gain_cs", "loss_gain_2nd", "frozen"} <= set(errors):
             s_new = score(errors["loss_gain_cs"], bnd)
             beats = all(s_new < score(errors[b], bnd) for b in ("loss_gain_2nd", "frozen"))
         scenes.append({"name": name, "ok": bool(ok), "beats_baselines": beats,

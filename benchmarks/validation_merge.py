@@ -2,10 +2,11 @@
 
     python benchmarks/validation_merge.py A.json B.json [--curves A.npz B.npz OUT.npz] > OUT.json
 
-A scene in a later line replaces the same scene of an earlier one; each scene keeps the number
-of runs its calibration saw (``n_train_runs``, from its line's ``n_runs`` minus its seeds), so a
-scene validated before the family was complete says so. The strains and quantities of all
-lines must agree.
+A scene in a later line replaces the same scene of an earlier one, unless the later line has no
+``loss_gain_cs`` (``model_validation.py --laws`` without it): then its laws are added to the scene.
+Each scene keeps the number of runs its ``loss_gain_cs`` calibration saw (``n_train_runs``, from
+its line's ``n_runs`` minus its seeds), so a scene validated before the family was complete says
+so. The strains and quantities of all lines must agree.
 """
 
 from __future__ import annotations
@@ -38,7 +39,12 @@ def main() -> None:
     for p in parts:
         for s in p["scenes"]:
             s = dict(s, n_train_runs=s.get("n_train_runs", p["n_runs"] - len(s["seeds"])))
-            scenes[s["name"]] = s
+            old = scenes.get(s["name"])
+            if old is not None and "loss_gain_cs" not in s["errors"]:  # more laws, same scene
+                for key in ("errors", "messages", "drive_seconds"):
+                    old[key] = {**old.get(key, {}), **s.get(key, {})}
+            else:
+                scenes[s["name"]] = s
     merged = dict(first, scenes=list(scenes.values()), n_scenes=len(scenes),
                   n_ok=sum(s["ok"] for s in scenes.values()),
                   n_runs=max(p["n_runs"] for p in parts),
