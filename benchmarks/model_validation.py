@@ -128,9 +128,9 @@ def frozen_card(run):
 
 
 def run_calibrated_card(law: str, train_file: str, run, cache: dict):
-    """``law`` (``loss_gain_2nd``, ``loss_gain_plastic_2nd``: laws calibrated on one run by
-    ``granfab.compare.calibrate``) calibrated on ``train_file`` (cached), from the seed's
-    initial state."""
+    """``law`` (``loss_gain_2nd``, ``loss_gain``, ``loss_gain_plastic_2nd``: laws calibrated on
+    one run by ``granfab.compare.calibrate``) calibrated on ``train_file`` (cached), from the
+    seed's initial state."""
     from granfab.compare.calibrate import calibrate
     from granfab.driver.card import bind
     from granfab.laws import get_law
@@ -156,8 +156,8 @@ def main() -> None:
     ap.add_argument("--no-baselines", action="store_true", help="only loss_gain_cs")
     ap.add_argument("--laws", default="loss_gain_cs,loss_gain_2nd,frozen",
                     help="laws to drive, comma separated: loss_gain_cs (fitted without the "
-                         "scene), loss_gain_2nd and loss_gain_plastic_2nd (calibrated on one "
-                         "training run of the nearest friction), frozen")
+                         "scene), loss_gain_2nd, loss_gain (binned) and loss_gain_plastic_2nd "
+                         "(calibrated on one training run of the nearest friction), frozen")
     ap.add_argument("--max-nfev", type=int, default=60, help="least-squares evaluations a fit")
     ap.add_argument("--cards", default=None, help="keep the held-out cards in this folder")
     ap.add_argument("--curves", default=None, help="write every curve to this .npz file")
@@ -202,7 +202,7 @@ def main() -> None:
     wanted = [w.strip() for w in args.laws.split(",") if w.strip()]
     if args.no_baselines:
         wanted = ["loss_gain_cs"]
-    known = ("loss_gain_cs", "loss_gain_2nd", "loss_gain_plastic_2nd", "frozen")
+    known = ("loss_gain_cs", "loss_gain_2nd", "loss_gain", "loss_gain_plastic_2nd", "frozen")
     if not wanted or set(wanted) - set(known):
         sys.exit(f"model_validation: --laws must name some of {', '.join(known)}")
     for name, test, given_card in tasks:
@@ -237,7 +237,7 @@ def main() -> None:
         near = min({r.mu for r in train}, key=lambda m: abs(m - mu))
         train_same_mu = [f for f in runs if f not in test and scene_of(f)
                          and runs[f].mu == near and runs[f].kind != "critical"]
-        for law in ("loss_gain_2nd", "loss_gain_plastic_2nd"):
+        for law in ("loss_gain_2nd", "loss_gain", "loss_gain_plastic_2nd"):
             if law in wanted:
                 laws[law] = lambda f, t=train_same_mu, law=law: run_calibrated_card(
                     law, str(t[0]), runs[f], lg2_cache)
