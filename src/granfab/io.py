@@ -5,7 +5,9 @@ Layout::
     /            attrs: schema = "granfab.drive/1", granfab_version, created (ISO 8601),
                         law, integrator, model_card (TOML text), path (TOML/CSV text or a
                         description), status, message, n_points, versions of numpy/numba/h5py,
-                        counters as JSON, state_names, parameter_names
+                        counters as JSON, state_names, parameter_names, imposed (the
+                        quantities the path gave rather than the law predicted, comma
+                        separated: "stress,p,q,eta" when every stress was imposed, else "")
     /series/     strain (K,3), stress (K,3), p, q, eta, Z, a_c, theta_c, ... (the law's outputs
                  and state variables, run-file names), n_steps, n_rhs, err_est, segment;
                  a drive over P points stores (P, K, ...) arrays
@@ -39,7 +41,7 @@ SCHEMA_VERSION = 1
 SCHEMA = f"{SCHEMA_FAMILY}/{SCHEMA_VERSION}"
 REQUIRED_SERIES = ("strain", "stress", "p", "q", "n_steps", "n_rhs", "err_est")
 
-__all__ = ["SCHEMA", "DriveFile", "open_run", "read_drive", "write_drive"]
+__all__ = ["SCHEMA", "DriveFile", "imposed_quantities", "open_run", "read_drive", "write_drive"]
 
 
 def _versions() -> dict[str, str]:
@@ -55,6 +57,23 @@ def _jsonable(v: Any) -> Any:
     if isinstance(v, np.integer | np.floating):
         return v.item()
     return v
+
+
+#: the quantities a path imposes when it gives the whole stress (a measured-stress drive)
+STRESS_QUANTITIES = ("stress", "p", "q", "eta")
+
+
+def imposed_quantities(path) -> tuple[str, ...]:
+    """The series a load path gives rather than leaves to the law: the stress and what derives
+    from it (p, q, eta) when every segment imposes the whole stress (a measured path followed in
+    strain and stress, or three stress controls); else none."""
+    from granfab_dem.loadpath import ControlKind
+
+    segments = getattr(path, "segments", ())
+    whole = segments and all(
+        seg.given_stress is not None or all(c.kind is ControlKind.STRESS for c in seg.controls)
+        for seg in segments)
+    return STRESS_QUANTITIES if whole else ()
 
 
 def write_drive(file: str | Path, result, card_text: str = "", path_text: str = "",
@@ -77,6 +96,7 @@ def write_drive(file: str | Path, result, card_text: str = "", path_text: str = 
                    else int(np.max(np.asarray(result.status)))),
         "message": result.message,
         "n_points": P,
+        "imposed": ",".join(imposed_quantities(result.path)),
         "counters": json.dumps({k: _jsonable(v) for k, v in result.counters.items()}),
         "state_names": json.dumps(list(result.law.state_names)),
         "parameter_names": json.dumps(list(result.law.parameter_names)),

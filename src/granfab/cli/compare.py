@@ -249,11 +249,12 @@ def run_compare(args) -> int:
         with open_run(args.run) as run:
             dem = {k: np.asarray(run.series(k)) for k in ("strain", "stress", "Z", "a_c")}
         dem["strain"] = dem["strain"] - dem["strain"][0]
-    models, metrics, stopped = {}, {}, {}
+    models, metrics, stopped, imposed = {}, {}, {}, {}
     for file in args.drives:
         d = read_drive(file)
         label = f"{d.law} ({Path(file).stem})"
         models[label] = d.series
+        imposed[label] = tuple(q for q in str(d.attrs.get("imposed", "")).split(",") if q)
         measures = change_error_measures(dem, d.series, CHECK_STRAINS)
         metrics[label] = {
             "change_error": {q: m["relative"] for q, m in measures.items()},
@@ -266,8 +267,9 @@ def run_compare(args) -> int:
             metrics[label]["stopped"] = {
                 "message": stopped[label],
                 "axial_strain": float(np.asarray(d.series["strain"])[-1, 0])}
-    plot_model_vs_dem(dem, models, args.out, title=Path(args.run).name, stopped=stopped,
-                      dem_band=band, dem_label=dem_label)
+    plot_model_vs_dem(dem, models, args.out, title=f"{Path(args.run).name}: model against DEM",
+                      stopped=stopped, dem_band=band, dem_label=dem_label, imposed=imposed,
+                      errors={k: m["change_error"] for k, m in metrics.items()})
     if args.json:
         print(json.dumps(_finite({"figure": args.out, "metrics": metrics})))
     else:
@@ -310,7 +312,8 @@ def run_work_precision(args) -> int:
     if args.until is not None:
         path = until_axial_strain(path, args.until)
     wp = work_precision(bind(law, params, y0), path, repeats=args.repeats)
-    plot_work_precision(wp, args.out, title=f"{mc.law} on {Path(args.path).name}")
+    plot_work_precision(wp, args.out, title=f"{mc.law} on {Path(args.path).name}",
+                        tolerance=args.tolerance)
     pick = cheapest(wp, args.tolerance)
     if args.json:
         print(json.dumps(_finite({"figure": args.out, "tolerance": args.tolerance,

@@ -79,7 +79,7 @@ def run(args) -> int:
     from granfab.compiling import engine_notice
     from granfab.driver import drive
     from granfab.driver.card import bind
-    from granfab.io import write_drive
+    from granfab.io import imposed_quantities, write_drive
     from granfab.laws import get_law
 
     out = Path(args.out)
@@ -165,13 +165,17 @@ def run(args) -> int:
         reach[label] = float(models[label]["strain"][-1, 0])
         metrics[label] = {"change_error": change_errors(dem, models[label], (2e-4, 1e-3)),
                           "path_error": path_errors(dem, models[label]),
-                          "reached_eps_a": reach[label], "status": res.message}
+                          "reached_eps_a": reach[label], "status": res.message,
+                          "success": bool(res.success)}
         if not res.success:
             _say(f"   {label}: stopped at eps_a = {reach[label]:.3g}: {res.message}")
     summary["metrics"] = metrics
 
     _say("5/6 model against DEM")
-    plot_model_vs_dem(dem, models, out / "compare.png", title=f"{scene_file.name}: model vs DEM")
+    plot_model_vs_dem(dem, models, out / "compare.png", title=f"{scene_file.name}: model vs DEM",
+                      stopped={k: m["status"] for k, m in metrics.items() if not m["success"]},
+                      imposed={k: imposed_quantities(p) for k, (_, p, _) in drives.items()},
+                      errors={k: m["change_error"] for k, m in metrics.items()})
     summary["compare_figure"] = str(out / "compare.png")
 
     eps_wp = min(5e-4, reach["loss_gain_2nd, strain + lateral stress"])
@@ -180,7 +184,8 @@ def run(args) -> int:
     wp_path = from_series(dem["strain"][sel], dem["stress"][sel], name="DEM path (start)")
     wp = work_precision(card, wp_path, repeats=1 if args.quick else 3,
                         steps=(1, 2, 4, 8) if args.quick else (1, 2, 4, 8, 16, 32))
-    plot_work_precision(wp, out / "work_precision.png", title="loss_gain_2nd, DEM path")
+    plot_work_precision(wp, out / "work_precision.png", title="loss_gain_2nd, DEM path",
+                        tolerance=1e-4)
     summary["work_precision"] = {"figure": str(out / "work_precision.png"), "eps_a_end": eps_wp,
                                  "cheapest_1e-4": cheapest(wp, 1e-4),
                                  "omissions": wp.omissions}

@@ -47,10 +47,9 @@ def _knob(row: dict[str, Any]) -> str:
 def plot_dem_resolution(rows: Sequence[dict[str, Any]], out: str | Path,
                         title: str | None = None) -> Path:
     """Error against wall time of the loading, one curve per swept key, values annotated."""
-    from granfab.compare.plots import _pyplot, finish_figure
+    from granfab.compare.figstyle import figure_legend, finish, panels
 
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    fig, (ax,) = panels(1, width=6.4, height=4.4)
     knobs = list(dict.fromkeys(_knob(r) for r in rows if not r["reference"]))
     for knob in knobs:
         pts = sorted((r for r in rows if not r["reference"] and _knob(r) == knob),
@@ -67,5 +66,5 @@ def plot_dem_resolution(rows: Sequence[dict[str, Any]], out: str | Path,
     ax.set_xlabel("wall time of the loading [s]")
     ax.set_ylabel(f"error of ΔZ, Δa_c, η at ε_a = {ref['check_strain']:g}")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(frameon=False, fontsize=7)
-    return finish_figure(fig, out, title, ax=ax)
+    figure_legend(fig, [ax], ncol=2, fontsize=7)
+    return finish(fig, out, title)

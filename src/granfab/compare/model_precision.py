@@ -170,13 +170,10 @@ def summary(mp: ModelPrecision) -> list[dict[str, Any]]:
 def plot_model_precision(mp: ModelPrecision, out: str | Path, title: str | None = None) -> Path:
     """One panel per strain range: worst error over the runs (in bounds) against the median
     time of a drive; one marker per card, one line per (card, method); failures at the top."""
-    from granfab.compare.plots import _pyplot, finish_figure
+    from granfab.compare.figstyle import figure_legend, finish, panels
 
-    plt = _pyplot()
     rows = summary(mp)
-    fig, axes = plt.subplots(1, len(mp.ranges), figsize=(4.2 * len(mp.ranges), 4.0),
-                             sharey=True, squeeze=False)
-    axes = axes[0]
+    fig, axes = panels(len(mp.ranges), height=4.0, sharey=True)
     cards = list(dict.fromkeys(r["card"] for r in rows))
     markers = "osD^vP*X"
     finite = [s for r in rows for s in r["score"].values() if math.isfinite(s) and s > 0]
@@ -200,9 +197,7 @@ def plot_model_precision(mp: ModelPrecision, out: str | Path, title: str | None 
         ax.set_xlabel("wall time of one drive [s] (median)")
         ax.grid(alpha=0.3, which="both")
     axes[0].set_ylabel("worst |model − DEM| / validation bound\n(ΔZ, Δa_c, η, ε_v; runs)")
-    handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=min(4, len(labels)), frameon=False,
-               fontsize=7, bbox_to_anchor=(0.5, -0.02 - 0.03 * math.ceil(len(labels) / 4)))
-    fig.text(0.01, 0.01, f"dashed: the validation bound; points at {cap:g}: the drive stopped "
-             "before the range's end", fontsize=7)
-    return finish_figure(fig, out, title)
+    figure_legend(fig, axes, ncol=4, fontsize=7)
+    return finish(fig, out, title, notes=[
+        f"dashed: the validation bound; points at {cap:g}: the drive stopped before the "
+        "range's end; numbers by the points: steps or rtol"])

@@ -227,12 +227,10 @@ def plot_peer(runs: Sequence[tuple[str, Mapping[str, np.ndarray]]],
     """One panel a quantity against the axial strain: each run as a line, the peer as
     markers; written atomically. ``log_strain``: a logarithmic strain axis (the rows at zero
     strain are left out of the picture), which shows the first 1e-3 as wide as the rest."""
-    from granfab.compare.plots import _pyplot, finish_figure
+    from granfab.compare.figstyle import figure_legend, finish, panels
 
-    plt = _pyplot()
-    fig, axes = plt.subplots(1, len(quantities), figsize=(4.6 * len(quantities), 3.8),
-                             squeeze=False)
-    for ax, q in zip(axes[0], quantities, strict=True):
+    fig, axes = panels(len(quantities), width=4.6, height=3.8)
+    for ax, q in zip(axes, quantities, strict=True):
         shown = (lambda e: e > 0) if log_strain else (lambda e: np.isfinite(e))
         m = shown(np.asarray(peer["strain"]))
         ax.plot(peer["strain"][m], peer[q][m], "o", ms=3.5, mfc="none", color="k",
@@ -245,5 +243,5 @@ def plot_peer(runs: Sequence[tuple[str, Mapping[str, np.ndarray]]],
         ax.set_xlabel(strain_label)
         ax.set_ylabel(q.replace("q_over_p", "q/p"))
         ax.grid(alpha=0.3)
-    axes[0][0].legend(fontsize=8)
-    return finish_figure(fig, out, title)
+    figure_legend(fig, axes)
+    return finish(fig, out, title)

@@ -1,7 +1,7 @@
 """Model-vs-DEM figures: eta, Z and a_c against axial strain, DEM as markers, models as lines.
 
-matplotlib is imported lazily with the Agg backend, so importing granfab never needs a display;
-figures are written atomically (a killed command leaves no half-written PNG).
+Drawn in the project's figure style (:mod:`granfab.compare.figstyle`: a title, one legend for
+all panels outside them, PNG and PDF side by side, each written atomically).
 """
 
 from __future__ import annotations
@@ -11,35 +11,10 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
-from granfab_dem import atomic
 
+from granfab.compare.figstyle import figure_legend, finish, label_axes, panels
 from granfab.compare.metrics import derived_series
 from granfab.glossary import quantity
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def save_figure(fig, path: str | Path, dpi: int = 130) -> Path:
-    """Write ``fig`` to ``path`` atomically; the format comes from the final suffix
-    (an unsupported suffix is an InputError naming --out)."""
-    return atomic.save_figure(fig, path, dpi=dpi, bbox_inches="tight")
-
-
-def finish_figure(fig, out: str | Path, title: str | None = None, ax=None) -> Path:
-    """Title (on ``ax`` if given, else the figure), tight layout, atomic save, close."""
-    if title:
-        (ax.set_title if ax is not None else fig.suptitle)(title)
-    fig.tight_layout()
-    path = save_figure(fig, out)
-    _pyplot().close(fig)
-    return path
 
 
 def plot_model_vs_dem(
@@ -53,45 +28,101 @@ def plot_model_vs_dem(
     stopped: Mapping[str, str] | None = None,
     dem_band: Mapping[str, np.ndarray] | None = None,
     dem_label: str = "DEM",
+    imposed: Mapping[str, Sequence[str]] | None = None,
+    errors: Mapping[str, Mapping[str, Mapping[str, float]]] | None = None,
 ) -> Path:
-    """One panel per quantity against ``x``; the DEM curve (if any) as points, each model a line.
+    """One panel per quantity against ``x``; the DEM curve (if any) as points, each model a line
+    (one colour per model in every panel), one legend for all panels under them.
 
     ``stopped`` maps a model's label to why its drive stopped before the path's end: its curve
-    ends in a cross, the legend says "stopped early" and the reasons are noted under the axes.
+    ends in a cross, the legend says "stopped early" and the reasons are noted under the figure.
+    ``imposed`` maps a model's label to the quantities its drive was given, not predicted (a
+    measured-stress drive imposes the DEM's stress, hence eta): they are drawn grey and dashed
+    and the legend says "imposed". ``errors`` (``{label: {quantity: {strain: relative error of
+    the change}}}``, as :func:`granfab.compare.metrics.change_errors` gives) are written under
+    the figure. With a DEM curve the y range of each panel is the DEM's range (and band) plus a
+    margin, so that a far-off model (the frozen baseline) does not squash the DEM.
     ``dem_band`` (standard errors of the DEM series, e.g. an ensemble's) is drawn as a shaded
     band of ± one standard error around the DEM points.
     """
     stopped = dict(stopped or {})
-    plt = _pyplot()
-    fig, axes = plt.subplots(1, len(quantities), figsize=(4.2 * len(quantities), 3.6))
-    axes = np.atleast_1d(axes)
+    imposed = {k: set(v) for k, v in (imposed or {}).items()}
+    fig, axes = panels(len(quantities))
     dem_d = derived_series(dem) if dem is not None else None
+    colours = {label: f"C{i % 10}" for i, label in enumerate(models)}
     for ax, name in zip(axes, quantities, strict=True):
+        y_range = None
         if dem_d is not None and name in dem_d:
             ax.plot(dem_d[x], dem_d[name], "o", ms=3, color="0.25", label=dem_label, zorder=3)
             se = _band(dem_band, name, dem_d[name]) if dem_band is not None else None
+            lo, hi = dem_d[name], dem_d[name]
             if se is not None:
                 ax.fill_between(dem_d[x], dem_d[name] - se, dem_d[name] + se, color="0.6",
                                 alpha=0.35, lw=0, label=f"{dem_label} ± standard error")
+                lo, hi = dem_d[name] - se, dem_d[name] + se
+            y_range = _padded_range(lo, hi)
         for label, series in models.items():
             s = derived_series(series)
-            if name in s:
-                early = label in stopped
-                (line,) = ax.plot(s[x], s[name], "-", lw=1.8,
-                                  label=f"{label}, stopped early (x)" if early else label)
-                if early and len(s[x]):
-                    ax.plot(s[x][-1], s[name][-1], "x", ms=9, mew=2, color=line.get_color())
-        ax.set_xlabel(quantity(x).axis_label)
-        ax.set_ylabel(quantity(name).axis_label)
+            if name not in s:
+                continue
+            early = label in stopped
+            if name in imposed.get(label, ()):
+                ax.plot(s[x], s[name], "--", lw=1.2, color="0.55", zorder=2,
+                        label=f"{quantity(name).label} imposed from the DEM (measured stress), "
+                        "not a prediction")
+                continue
+            ax.plot(s[x], s[name], "-", lw=1.8, color=colours[label],
+                    label=f"{label}, stopped early (x)" if early else label)
+            if early and len(s[x]):
+                ax.plot(s[x][-1], s[name][-1], "x", ms=9, mew=2, color=colours[label],
+                        zorder=4)
+        label_axes(ax, x, name)
+        if y_range is not None:
+            ax.set_ylim(*y_range)
         if log_x:
             ax.set_xscale("log")
         ax.grid(alpha=0.3)
         ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 3))
-    axes[0].legend(frameon=False, fontsize=8)
+    figure_legend(fig, axes, ncol=2)
+    lines = error_notes(errors, imposed) if errors else []
     if stopped:
-        fig.text(0.01, -0.02, "\n".join(stopped_notes(models, stopped, x)), fontsize=7,
-                 va="top", family="monospace")
-    return finish_figure(fig, out, title)
+        lines += stopped_notes(models, stopped, x)
+    if y_range is not None:
+        lines.append("y ranges: the DEM's plus a margin; a model leaving it runs off the panel")
+    return finish(fig, out, title, notes=lines)
+
+
+def _padded_range(lo: np.ndarray, hi: np.ndarray, margin: float = 0.25) -> tuple | None:
+    """``(min, max)`` of the finite values, widened by ``margin`` of their span on both sides
+    (None when nothing is finite; a flat curve gets a span of 10 % of its value, or 1)."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    lo, hi = lo[np.isfinite(lo)], hi[np.isfinite(hi)]
+    if not lo.size or not hi.size:
+        return None
+    a, b = float(lo.min()), float(hi.max())
+    span = b - a if b > a else (0.1 * abs(a) or 1.0)
+    return a - margin * span, b + margin * span
+
+
+def error_notes(errors: Mapping[str, Mapping[str, Mapping[str, float]]],
+                imposed: Mapping[str, set] | None = None) -> list[str]:
+    """Lines of the relative errors of the changes, ``(Δ model - Δ DEM) / Δ DEM``, a line per
+    model: each quantity at each check strain (an imposed quantity is marked "imposed")."""
+    imposed = imposed or {}
+    strains = list(dict.fromkeys(a for e in errors.values() for q in e.values() for a in q))
+    lines = ["error of the change from the start, (Δ model − Δ DEM) / Δ DEM, at ε_a = "
+             + ", ".join(strains) + ":"]
+    for label, per_q in errors.items():
+        parts = []
+        for q, at in per_q.items():
+            if q in imposed.get(label, ()):
+                parts.append(f"{q} imposed")
+                continue
+            vals = ["  -  " if not np.isfinite(at.get(a, np.nan)) else f"{at[a]:+.0%}"
+                    for a in strains]
+            parts.append(f"Δ{q} " + " ".join(vals))
+        lines.append(f"  {label}: " + "; ".join(parts))
+    return lines
 
 
 def _band(band: Mapping[str, np.ndarray], name: str, values: np.ndarray) -> np.ndarray | None:
@@ -106,9 +137,7 @@ def plot_ensemble(ens, out: str | Path, title: str | None = None,
                   quantities: Sequence[str] = ("eta", "Z", "a_c")) -> Path:
     """The samples of an ensemble (thin lines), their mean and its ± standard-error band,
     one panel per quantity against the axial strain."""
-    plt = _pyplot()
-    fig, axes = plt.subplots(1, len(quantities), figsize=(4.2 * len(quantities), 3.6))
-    axes = np.atleast_1d(axes)
+    fig, axes = panels(len(quantities))
     n = len(ens.seeds)
     samples = [derived_series({k: np.asarray(v)[i] for k, v in ens.series.items()})
                for i in range(n)]
@@ -124,14 +153,11 @@ def plot_ensemble(ens, out: str | Path, title: str | None = None,
             ax.fill_between(x, mean - se, mean + se, color="C0", alpha=0.3, lw=0,
                             label="mean ± standard error")
         ax.plot(x, mean, "-", lw=1.8, color="C0", label=f"mean of {n}")
-        ax.set_xlabel(quantity("axial_strain").axis_label)
-        ax.set_ylabel(quantity(name).axis_label)
+        label_axes(ax, "axial_strain", name)
         ax.grid(alpha=0.3)
         ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 3))
-    handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=len(labels), frameon=False,
-               fontsize=8, bbox_to_anchor=(0.5, -0.06))
-    return finish_figure(fig, out, title)
+    figure_legend(fig, axes)
+    return finish(fig, out, title)
 
 
 def stopped_notes(models: Mapping[str, Mapping[str, np.ndarray]], stopped: Mapping[str, str],

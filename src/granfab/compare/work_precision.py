@@ -63,14 +63,17 @@ def _error(end: Mapping[str, float], ref_end: Mapping[str, float],
     return max(errs)
 
 
-def _timed(run, repeats: int) -> tuple[Any, float]:
+def _timed(run, repeats: int) -> tuple[Any, dict[str, float]]:
+    """The result of ``run`` after a warm-up, and its timings: the median of ``repeats`` runs
+    (``seconds``) with their spread (``seconds_min``, ``seconds_max``)."""
     result = run()  # warm-up: compiles or loads the cached kernels
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         result = run()
         times.append(time.perf_counter() - t0)
-    return result, statistics.median(times)
+    return result, {"seconds": statistics.median(times), "seconds_min": min(times),
+                    "seconds_max": max(times)}
 
 
 def work_precision(
@@ -100,7 +103,8 @@ def work_precision(
     other = "adaptive" if reference == "reference" else "reference"
     ref, ref_s = _timed(lambda: drive(card, path, integrator=reference, rtol=1e-10), 1)
     ref_end, ref_start = _end_values(ref), _start_values(ref)
-    wp.reference = {"method": f"{reference} at rtol 1e-10", "seconds": ref_s, "end": ref_end}
+    wp.reference = {"method": f"{reference} at rtol 1e-10", "seconds": ref_s["seconds"],
+                    "end": ref_end}
     try:
         check, _ = _timed(lambda: drive(card, path, integrator=other, rtol=1e-10), 1)
         wp.reference[f"{other}_difference"] = _error(_end_values(check), ref_end, ref_start)
@@ -113,7 +117,7 @@ def work_precision(
         for knob, value in knobs:
             kwargs = {"rtol": value} if knob == "rtol" else {"steps": int(value)}
             try:
-                res, seconds = _timed(
+                res, timing = _timed(
                     lambda kw=kwargs, m=method: drive(card, path, integrator=m, **kw), repeats)
             except UnstableError as exc:
                 wp.omissions.append({"method": method, knob: value, "reason": str(exc)})
@@ -124,7 +128,7 @@ def work_precision(
                                      "reason": "non-finite end values"})
                 continue
             wp.points.append({
-                "method": method, knob: value, "seconds": seconds,
+                "method": method, knob: value, **timing,
                 "n_rhs": int(np.sum(res.counters.get("n_rhs", 0))),
                 "n_rejected": int(np.sum(res.counters.get("n_rejected", 0))),
                 "error": err, "stiff": bool(res.stiff),
@@ -138,33 +142,72 @@ def cheapest(wp: WorkPrecision, tolerance: float) -> dict[str, Any] | None:
     return min(ok, key=lambda p: (p["seconds"], p["n_rhs"])) if ok else None
 
 
-def plot_work_precision(wp: WorkPrecision, out: str | Path, title: str | None = None) -> Path:
-    """Error against wall time and against law evaluations, one curve per method; the
-    omissions are listed under the axes."""
-    from granfab.compare.plots import _pyplot, finish_figure
+def _setting(p: dict[str, Any]) -> str:
+    """A point's accuracy knob in words: ``"8 steps"`` or ``"rtol 1e-4"``."""
+    return f"{p['steps']} steps" if "steps" in p else f"rtol {p['rtol']:g}"
 
-    plt = _pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
+
+#: the y label of both panels: what the error of a point is
+ERROR_LABEL = ("max over Z, a_c, η of |end value − reference's|\n"
+               "/ |reference's change from the start|")
+
+
+def plot_work_precision(wp: WorkPrecision, out: str | Path, title: str | None = None,
+                        tolerance: float | None = None) -> Path:
+    """Error against wall time (median of the repeats, bars from the fastest to the slowest)
+    and against law evaluations, one curve per method, each point labelled with its steps or
+    rtol; the reference's own uncertainty as a floor, the ``tolerance`` as a line and the
+    cheapest setting within it (:func:`cheapest`) ringed; omissions listed under the figure."""
+    from granfab.compare.figstyle import figure_legend, finish, panels
+
+    fig, axes = panels(2, width=5.4, height=4.4)
     methods = list(dict.fromkeys(p["method"] for p in wp.points))
-    for m in methods:
+    for i, m in enumerate(methods):
         pts = [p for p in wp.points if p["method"] == m]
         err = np.maximum([p["error"] for p in pts], 1e-16)
-        axes[0].loglog([p["seconds"] for p in pts], err, "o-", ms=4, label=m)
-        axes[1].loglog([p["n_rhs"] for p in pts], err, "o-", ms=4, label=m)
-    axes[0].set_xlabel("wall time per path [s] (median)")
+        secs = np.array([p["seconds"] for p in pts])
+        spread = np.array([[p["seconds"] - p.get("seconds_min", p["seconds"]) for p in pts],
+                           [p.get("seconds_max", p["seconds"]) - p["seconds"] for p in pts]])
+        colour = f"C{i % 10}"
+        axes[0].errorbar(secs, err, xerr=spread, fmt="o-", ms=4, color=colour, capsize=2,
+                         lw=1.2, label=m)
+        axes[1].plot([p["n_rhs"] for p in pts], err, "o-", ms=4, color=colour, label=m)
+        for ax, xs in ((axes[0], secs), (axes[1], [p["n_rhs"] for p in pts])):
+            for p, xv, yv in zip(pts, xs, err, strict=True):
+                ax.annotate(_setting(p).replace(" steps", "").replace("rtol ", ""), (xv, yv),
+                            textcoords="offset points", xytext=(3, 3), fontsize=6,
+                            color=colour)
+    axes[0].set_xlabel("wall time per path [s] (median of the repeats; bar: min to max)")
     axes[1].set_xlabel("law evaluations per path")
     floor = wp.reference.get("adaptive_difference") or wp.reference.get("reference_difference")
+    pick = cheapest(wp, tolerance) if tolerance else None
+    shown = [max(p["error"], 1e-16) for p in wp.points] + ([floor] if floor else [])
+    bottom = min(shown) / 3 if shown else 1e-16
     for ax in axes:
-        ax.set_ylabel("end error of Z, a_c, eta / their change")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_ylabel(ERROR_LABEL)
         ax.grid(alpha=0.3, which="both")
         if floor:
-            ax.axhline(floor, color="0.5", ls=":", lw=1, label="reference uncertainty")
-    axes[0].legend(frameon=False, fontsize=8)
-    if wp.omissions:
-        lines = [f"omitted: {o['method']} at "
-                 + ", ".join(f"{k}={v}" for k, v in o.items() if k not in ("method", "reason"))
-                 + f" — {o['reason'][:90]}" for o in wp.omissions[:6]]
-        if len(wp.omissions) > 6:
-            lines.append(f"... and {len(wp.omissions) - 6} more")
-        fig.text(0.01, -0.02, "\n".join(lines), fontsize=7, va="top", family="monospace")
-    return finish_figure(fig, out, title)
+            ax.axhspan(bottom, floor, color="0.85", alpha=0.5, lw=0, zorder=0,
+                       label=f"below the reference's own uncertainty ({floor:.1g}): "
+                       "not resolved")
+        if tolerance:
+            ax.axhline(tolerance, color="C3", ls="--", lw=1, label=f"tolerance {tolerance:g}")
+        ax.set_ylim(bottom=bottom)
+    if pick is not None:
+        axes[0].plot(pick["seconds"], max(pick["error"], 1e-16), "o", ms=12, mfc="none",
+                     mec="k", mew=1.5, label=f"cheapest within the tolerance: {pick['method']}, "
+                     f"{_setting(pick)}")
+        axes[1].plot(pick["n_rhs"], max(pick["error"], 1e-16), "o", ms=12, mfc="none", mec="k",
+                     mew=1.5)
+    figure_legend(fig, axes, ncol=3)
+    lines = ["numbers by the points: fixed steps per segment, or the adaptive scheme's rtol"]
+    if tolerance and pick is None:
+        lines.append(f"no setting reaches the tolerance {tolerance:g}")
+    lines += [f"omitted: {o['method']} at "
+              + ", ".join(f"{k}={v}" for k, v in o.items() if k not in ("method", "reason"))
+              + f" — {o['reason'][:90]}" for o in wp.omissions[:6]]
+    if len(wp.omissions) > 6:
+        lines.append(f"... and {len(wp.omissions) - 6} more")
+    return finish(fig, out, title, notes=lines)
