@@ -116,3 +116,40 @@ def test_compare_has_one_legend_the_errors_and_the_stopped_note(compare_figure):
     notes = "\n".join(t.get_text() for t in fig.texts)
     assert "+25%" in notes and "eta imposed" in notes and "short: stopped" in notes
     assert fig._suptitle.get_text() == "run.h5: model against DEM"
+
+
+def _synthetic_wp():
+    from granfab.compare.work_precision import WorkPrecision
+
+    wp = WorkPrecision(reference={"adaptive_difference": 1e-11})
+    for n, e in ((2, 1e-2), (4, 1e-3), (8, 1e-4), (16, 1e-5)):
+        wp.points.append({"method": "heun", "steps": n, "seconds": 1e-3 * n,
+                          "seconds_min": 0.9e-3 * n, "seconds_max": 1.2e-3 * n,
+                          "n_rhs": 2 * n, "n_rejected": 0, "error": e, "stiff": False})
+    for r, e in ((1e-3, 3e-4), (1e-6, 2e-7)):
+        wp.points.append({"method": "adaptive", "rtol": r, "seconds": 5e-3, "n_rhs": 40,
+                          "seconds_min": 4e-3, "seconds_max": 6e-3, "n_rejected": 1,
+                          "error": e, "stiff": False})
+    return wp
+
+
+def test_work_precision_points_are_labelled_and_the_cheapest_is_marked(tmp_path, monkeypatch):
+    from granfab.compare.work_precision import cheapest, plot_work_precision
+
+    kept = []
+    monkeypatch.setattr(pyplot(), "close", kept.append)
+    wp = _synthetic_wp()
+    plot_work_precision(wp, tmp_path / "wp.png", title="t", tolerance=2e-4)
+    fig = kept[0]
+    assert (tmp_path / "wp.pdf").is_file()
+    texts = {t.get_text() for t in fig.axes[0].texts}
+    assert {"2", "4", "8", "16", "0.001", "1e-06"} <= texts  # steps and rtol by the points
+    pick = cheapest(wp, 2e-4)
+    assert (pick["method"], pick["rtol"]) == ("adaptive", 1e-6)  # 5 ms; heun needs 8 ms
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert any(lb.startswith("cheapest within the tolerance: ") for lb in labels)
+    assert "tolerance 0.0002" in labels
+    assert "max over Z, a_c, η" in fig.axes[0].get_ylabel()
+    ring = [ln for ln in fig.axes[0].get_lines() if ln.get_label().startswith("cheapest")]
+    assert ring and ring[0].get_xdata()[0] == pick["seconds"]
+    assert all(ax.get_legend() is None for ax in fig.axes)

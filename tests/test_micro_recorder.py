@@ -68,3 +68,31 @@ def test_show_cli_writes_a_picture(run_file, tmp_path):
         assert np.array_equal(info["gained_dir"], r.hist("gained_dir_net")[8])
     with pytest.raises(InputError):
         show_run(run_file, 0.0, 0.0001, tmp_path / "c.png")
+
+
+def test_show_labels_the_axial_direction_scales_the_forces_and_clips_bonds(run_file, tmp_path,
+                                                                           monkeypatch):
+    """dem show: the roses say which direction is axial, the legend gives a force scale, the
+    bonds are clipped to the cell, and a PDF is written beside the PNG."""
+    from granfab_dem.figstyle import pyplot
+    from granfab_dem.show import ROSE_NOTE, show_run
+    from matplotlib.collections import LineCollection
+
+    kept = []
+    monkeypatch.setattr(pyplot(), "close", kept.append)
+    show_run(run_file, 0.0, 0.016, tmp_path / "s.png")
+    assert (tmp_path / "s.pdf").read_bytes()[:4] == b"%PDF"
+    fig = kept[0]
+    packing, *roses = fig.axes
+    assert len(roses) == 3
+    for rose in roses:
+        assert "x = axial" in [t.get_text() for t in rose.get_xticklabels()]
+        assert all(t.get_bbox_patch() is not None for t in rose.get_yticklabels())
+    bonds = [c for c in packing.collections if isinstance(c, LineCollection)]
+    assert bonds and all(c.get_clip_path() is not None for c in bonds)
+    scale = packing.get_legend()
+    assert "normal force" in scale.get_title().get_text()
+    widths = [h.get_linewidth() for h in scale.legend_handles]
+    assert widths == sorted(widths) and widths[0] < widths[-1]
+    assert ROSE_NOTE in [t.get_text() for t in fig.texts]
+    assert fig._suptitle.get_text().startswith("syn.h5: contacts lost and gained")

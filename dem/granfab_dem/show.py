@@ -22,6 +22,7 @@ subparsers (called by :mod:`granfab.cli.dem`).
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 
@@ -30,6 +31,13 @@ from granfab_dem.errors import InputError
 LOST_COLOUR = "#d62728"
 GAINED_COLOUR = "#1f77b4"
 CHAIN_COLOUR = "#222222"
+#: what the roses show, in words (under them)
+ROSE_NOTE = ("Roses: contacts per direction of the branch vector (mirrored: a direction\n"
+             "and its opposite are one), x = axial (compressed), y = lateral.\n"
+             "Losses and gains: the share of each bin (the bins sum to 1).\n"
+             "net (bars): contacts at A missing at B, or at B missing at A;\n"
+             "path (outline): every break or formation seen at the outputs\n"
+             "between A and B, including ones undone later.")
 
 
 def nearest_outputs(strain_axial, candidates, a: float, b: float) -> tuple[int, int]:
@@ -107,12 +115,12 @@ def _rose(ax, edges, counts, colour, title):
            edgecolor="white", linewidth=0.5)
     ax.set_title(title, fontsize=9, pad=12)
     ax.set_xticks(np.deg2rad([0, 45, 90, 135, 180, 225, 270, 315]))
-    ax.set_xticklabels(["x", "", "y", "", "", "", "", ""], fontsize=8)
+    ax.set_xticklabels(["x = axial", "", "y = lateral", "", "", "", "", ""], fontsize=7)
     from matplotlib.ticker import MaxNLocator
 
     ax.yaxis.set_major_locator(MaxNLocator(3))
     ax.set_rlabel_position(112.5)
-    ax.tick_params(axis="y", labelsize=6, colors="0.35")
+    ax.tick_params(axis="y", labelsize=6, colors="0.2")
 
 
 def _outline(ax, edges, counts, colour):
@@ -122,9 +130,15 @@ def _outline(ax, edges, counts, colour):
     ax.step(th, np.concatenate([c, c[:1]]), where="post", color=colour, lw=0.8, alpha=0.7)
 
 
+def chain_width(xi, max_width: float = 3.0):
+    """Line width [pt] of a force chain carrying ``xi = f_n / <f_n>`` (clipped to 0..4)."""
+    return np.clip(xi, 0.0, 4.0) * (max_width / 4.0) + 0.15
+
+
 def draw_packing(ax, snap, lost_pairs, gained_pairs, *, max_width: float = 3.0):
     """Disks, force chains (width ~ f_n/<f_n>), lost and gained contacts on one axes."""
     from matplotlib.collections import EllipseCollection, LineCollection, PolyCollection
+    from matplotlib.patches import Polygon
 
     H = np.asarray(snap["cell"], dtype=float)
     r = np.asarray(snap["radii"], dtype=float)
@@ -132,6 +146,7 @@ def draw_packing(ax, snap, lost_pairs, gained_pairs, *, max_width: float = 3.0):
     seg, xw = _segments(snap, pairs)
     corners = np.array([[0, 0], [1, 0], [1, 1], [0, 1]]) @ H.T
     ax.add_collection(PolyCollection([corners], facecolor="none", edgecolor="0.4", lw=0.8))
+    frame = Polygon(corners, closed=True, transform=ax.transData)  # bonds end at the cell
     disks = EllipseCollection(2 * r, 2 * r, np.zeros_like(r), offsets=xw,
                               offset_transform=ax.transData, units="xy",
                               facecolor="#e8e4d8", edgecolor="#9a9484", linewidth=0.2)
@@ -141,17 +156,26 @@ def draw_packing(ax, snap, lost_pairs, gained_pairs, *, max_width: float = 3.0):
         mean = fn[fn > 0].mean() if np.any(fn > 0) else 1.0
         xi = np.clip(fn / mean, 0.0, 4.0)
         grey = np.clip(0.75 - 0.25 * xi, 0.0, 0.75)  # strong chains dark, weak ones light
-        ax.add_collection(LineCollection(seg, linewidths=xi * (max_width / 4.0) + 0.15,
-                                         colors=np.stack([grey] * 3, axis=1),
-                                         capstyle="round", zorder=2))
-    # event lines thinner in large systems so that the packing stays readable
-    lw_event = float(np.clip(2.2 * np.sqrt(1000.0 / max(len(r), 1)), 0.7, 2.2))
+        chains = LineCollection(seg, linewidths=chain_width(xi, max_width),
+                                colors=np.stack([grey] * 3, axis=1), capstyle="round", zorder=2)
+        ax.add_collection(chains)
+        chains.set_clip_path(frame)
+    # event lines thinner and translucent in large systems so that the disks stay visible
+    dilute = float(np.sqrt(1000.0 / max(len(r), 1)))
+    lw_event = float(np.clip(2.2 * dilute, 0.4, 2.2))
+    alpha = float(np.clip(dilute, 0.45, 1.0))
     for p, colour in ((lost_pairs, LOST_COLOUR), (gained_pairs, GAINED_COLOUR)):
         if len(p):
             s, _ = _segments(snap, np.asarray(p, dtype=np.int64).reshape(-1, 2))
-            ax.add_collection(LineCollection(s, linewidths=lw_event, colors=colour, zorder=3))
-            ends = s.reshape(-1, 2)
-            ax.plot(ends[:, 0], ends[:, 1], "o", ms=lw_event, color=colour, zorder=3)
+            events = LineCollection(s, linewidths=lw_event, colors=colour, alpha=alpha,
+                                    zorder=3)
+            ax.add_collection(events)
+            events.set_clip_path(frame)
+            if len(r) <= 2000:  # the end dots only where they stay apart
+                ends = s.reshape(-1, 2)
+                (dots,) = ax.plot(ends[:, 0], ends[:, 1], "o", ms=lw_event, color=colour,
+                                  alpha=alpha, zorder=3)
+                dots.set_clip_path(frame)
     pad = 0.03 * float(np.max(np.abs(corners)))
     ax.set_xlim(corners[:, 0].min() - pad, corners[:, 0].max() + pad)
     ax.set_ylim(corners[:, 1].min() - pad, corners[:, 1].max() + pad)
@@ -164,14 +188,10 @@ def draw_packing(ax, snap, lost_pairs, gained_pairs, *, max_width: float = 3.0):
 
 def show_run(run_path, a: float, b: float, out, *, dpi: int = 150) -> dict:
     """Draw the figure described in the module docstring; return what was drawn (for tests)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from granfab_dem.atomic import save_figure
+    from granfab_dem.figstyle import pyplot, save_side_by_side
     from granfab_dem.runreader import open_run
 
+    plt = pyplot()
     with open_run(run_path) as run:
         strain = np.asarray(run.series("strain"))
         ka, kb = nearest_outputs(strain[:, 0], run.snapshot_indices, a, b)
@@ -215,11 +235,18 @@ def show_run(run_path, a: float, b: float, out, *, dpi: int = 150) -> dict:
     ax.set_title(title, fontsize=10)
     from matplotlib.lines import Line2D
 
-    ax.legend(handles=[
-        Line2D([], [], color=CHAIN_COLOUR, lw=2, label="force chains at B (width ~ f_n)"),
-        Line2D([], [], color=LOST_COLOUR, lw=2, label=f"lost A->B ({len(lost)})"),
-        Line2D([], [], color=GAINED_COLOUR, lw=2, label=f"gained A->B ({len(gained)})"),
-    ], loc="upper left", bbox_to_anchor=(0.0, -0.005), ncol=3, fontsize=8, frameon=False)
+    events = ax.legend(handles=[
+        Line2D([], [], color=LOST_COLOUR, lw=2,
+               label=f"lost from A to B ({len(lost)}): in contact at A, not at B"),
+        Line2D([], [], color=GAINED_COLOUR, lw=2,
+               label=f"gained from A to B ({len(gained)}): in contact at B, not at A"),
+    ], loc="upper left", bbox_to_anchor=(0.0, -0.005), fontsize=8, frameon=False)
+    ax.add_artist(events)
+    ax.legend(handles=[Line2D([], [], color=CHAIN_COLOUR, lw=float(chain_width(xi)),
+                              label=f"{xi:g} <f_n>") for xi in (0.5, 1, 2, 4)],
+              loc="upper right", bbox_to_anchor=(1.0, -0.005), ncol=2, fontsize=8,
+              frameon=False, title="force chains at B, width ~ normal force f_n:",
+              title_fontsize=8)
     _rose(fig.add_subplot(grid[0, 1], projection="polar"), edges, contacts_dir, "0.45",
           f"contacts at B ({int(contacts_dir.sum())}), per bin")
     def _share(h):
@@ -228,13 +255,20 @@ def show_run(run_path, a: float, b: float, out, *, dpi: int = 150) -> dict:
     for row, net, path, colour, what in ((1, lost_dir, lost_path, LOST_COLOUR, "losses"),
                                          (2, gained_dir, gained_path, GAINED_COLOUR, "gains")):
         rax = fig.add_subplot(grid[row, 1], projection="polar")
-        title = f"{what} A->B, share per bin: net {int(net.sum())}"
+        title = f"{what} from A to B: net {int(net.sum())}"
         if path is not None:
-            title += f",\npath {int(path.sum())} (outline)"
+            title += f", path {int(path.sum())}"
             _outline(rax, edges, _share(path), colour)
         _rose(rax, edges, _share(net), colour, title)
+    fig.text(0.74, 0.06, ROSE_NOTE, fontsize=7, va="top", ha="left", wrap=False)
+    fig.suptitle(f"{Path(run_path).name}: contacts lost and gained from A (axial strain "
+                 f"{ea:.3g}) to B ({eb:.3g})", fontsize=11)
+    fig.canvas.draw()  # tick labels exist now: give the rose's radial ones a backing
+    for rose in fig.axes[1:]:
+        for t in rose.get_yticklabels():
+            t.set_bbox({"facecolor": "white", "alpha": 0.75, "lw": 0, "pad": 0.6})
     try:
-        save_figure(fig, out, dpi=dpi, bbox_inches="tight")  # InputError for a bad suffix
+        save_side_by_side(fig, out, dpi=dpi)  # PNG and PDF; InputError for a bad suffix
     finally:
         plt.close(fig)
     return {"from": ka, "to": kb, "n_lost": int(len(lost)), "n_gained": int(len(gained)),
