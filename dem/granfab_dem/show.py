@@ -135,8 +135,15 @@ def chain_width(xi, max_width: float = 3.0):
     return np.clip(xi, 0.0, 4.0) * (max_width / 4.0) + 0.15
 
 
-def draw_packing(ax, snap, lost_pairs, gained_pairs, *, max_width: float = 3.0):
-    """Disks, force chains (width ~ f_n/<f_n>), lost and gained contacts on one axes."""
+def widest_chain(n_disks: int) -> float:
+    """Width [pt] of the strongest chains: 3 up to about 1700 disks, thinner beyond (down to
+    1.5) so that many chains do not hide the disks."""
+    return 3.0 * float(np.clip(1.3 * np.sqrt(1000.0 / max(n_disks, 1)), 0.5, 1.0))
+
+
+def draw_packing(ax, snap, lost_pairs, gained_pairs, *, max_width: float | None = None):
+    """Disks, force chains (width ~ f_n/<f_n>, :func:`chain_width`; ``max_width`` default
+    :func:`widest_chain`), lost and gained contacts on one axes."""
     from matplotlib.collections import EllipseCollection, LineCollection, PolyCollection
     from matplotlib.patches import Polygon
 
@@ -144,6 +151,7 @@ def draw_packing(ax, snap, lost_pairs, gained_pairs, *, max_width: float = 3.0):
     r = np.asarray(snap["radii"], dtype=float)
     pairs = np.asarray(snap.get("contacts", np.zeros((0, 2))), dtype=np.int64).reshape(-1, 2)
     seg, xw = _segments(snap, pairs)
+    max_width = widest_chain(len(r)) if max_width is None else max_width
     corners = np.array([[0, 0], [1, 0], [1, 1], [0, 1]]) @ H.T
     ax.add_collection(PolyCollection([corners], facecolor="none", edgecolor="0.4", lw=0.8))
     frame = Polygon(corners, closed=True, transform=ax.transData)  # bonds end at the cell
@@ -242,7 +250,8 @@ def show_run(run_path, a: float, b: float, out, *, dpi: int = 150) -> dict:
                label=f"gained from A to B ({len(gained)}): in contact at B, not at A"),
     ], loc="upper left", bbox_to_anchor=(0.0, -0.005), fontsize=8, frameon=False)
     ax.add_artist(events)
-    ax.legend(handles=[Line2D([], [], color=CHAIN_COLOUR, lw=float(chain_width(xi)),
+    widest = widest_chain(len(np.asarray(snap_b["radii"])))
+    ax.legend(handles=[Line2D([], [], color=CHAIN_COLOUR, lw=float(chain_width(xi, widest)),
                               label=f"{xi:g} <f_n>") for xi in (0.5, 1, 2, 4)],
               loc="upper right", bbox_to_anchor=(1.0, -0.005), ncol=2, fontsize=8,
               frameon=False, title="force chains at B, width ~ normal force f_n:",

@@ -36,4 +36,4 @@ def label_axes(ax, x: str, y: str) -> None:
     """Both axis labels of ``ax`` from the glossary (:func:`axis_label`; the y label wrapped
     narrower, it runs along the panel's height)."""
     ax.set_xlabel(axis_label(x))
-    ax.set_ylabel(axis_label(y, width=30))
+    ax.set_ylabel(axis_label(y, width=36))
