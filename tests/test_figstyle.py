@@ -153,3 +153,14 @@ def test_work_precision_points_are_labelled_and_the_cheapest_is_marked(tmp_path,
     ring = [ln for ln in fig.axes[0].get_lines() if ln.get_label().startswith("cheapest")]
     assert ring and ring[0].get_xdata()[0] == pick["seconds"]
     assert all(ax.get_legend() is None for ax in fig.axes)
+
+
+def test_a_measured_stress_path_imposes_the_stress_and_the_run_control_does_not():
+    from granfab_dem.loadpath import from_series
+
+    from granfab.io import imposed_quantities
+
+    strain = np.array([[0, 0, 0], [1e-4, -3e-5, 0], [2e-4, -6e-5, 0]])
+    stress = np.array([[1e5, 1e5, 0], [1.1e5, 1e5, 0], [1.2e5, 1e5, 0]])
+    assert "eta" in imposed_quantities(from_series(strain, stress, "measured"))
+    assert imposed_quantities(from_series(strain, stress)) == ()

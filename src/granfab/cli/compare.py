@@ -399,13 +399,31 @@ def _numbers(text: str, key: str, kind=float) -> list:
     return values
 
 
+def _sweep_progress(total: int, what: str):
+    """A callback printing one line on stderr per finished run of a sweep (a sweep of large
+    scenes runs for many minutes): runs done, elapsed time, and an estimate of the rest."""
+    import time
+
+    t0 = time.perf_counter()
+    print(f"granfab chart dem-resolution: {total} runs of {what}", file=sys.stderr, flush=True)
+
+    def say(done: int, _n, label: str) -> None:
+        spent = time.perf_counter() - t0
+        left = spent / done * (total - done)
+        print(f"granfab chart dem-resolution: {done}/{total} runs done ({label}), {spent:.0f} s"
+              f" so far, about {left:.0f} s to go", file=sys.stderr, flush=True)
+
+    return say
+
+
 def run_dem_resolution(args) -> int:
     from granfab_dem.resolution import resolution_sweep
-    from granfab_dem.scene import load_scene
+    from granfab_dem.scene import load_scene, parse_scene
 
     from granfab.compare.dem_resolution import (
-        cheapest_resolution,
+        noise_floor,
         plot_dem_resolution,
+        recommendation,
         resolution_errors,
     )
 
@@ -420,18 +438,29 @@ def run_dem_resolution(args) -> int:
     settings += [{"engine.dt_safety": s} for s in safeties[1:]]
     settings += [{"loading.inertial_number": i} for i in inertial if i != finest_i]
     settings += [{"particles.n": n} for n in sizes]
-    rows = resolution_errors(resolution_sweep(scene, settings, check_strain=args.check_strain))
-    plot_dem_resolution(rows, args.out, title=f"DEM resolution: {Path(args.scene).name}")
-    pick = cheapest_resolution(rows, args.tolerance)
+    other = parse_scene(scene.text, source=scene.source, seed=scene.seed + 1)
+    n_runs = len(settings) + 1
+    say = _sweep_progress(n_runs, f"{scene.particles.n} disks to eps_a = "
+                          f"{scene.loading.axial_strain:g}")
+    swept = resolution_sweep(scene, settings, check_strain=args.check_strain, progress=say)
+    noise = resolution_sweep(other, settings[:1], check_strain=args.check_strain,
+                             progress=lambda k, n, what: say(len(settings) + k, n_runs,
+                                                             f"noise floor, seed {other.seed}"))
+    rows = resolution_errors(swept, noise={**noise[0], "seed": other.seed})
+    plot_dem_resolution(rows, args.out, title=f"DEM resolution: {Path(args.scene).name}",
+                        tolerance=args.tolerance)
+    pick, why = recommendation(rows, args.tolerance)
     if args.json:
         print(json.dumps(_finite({"figure": args.out, "tolerance": args.tolerance,
-                                  "cheapest": pick, "rows": rows})))
+                                  "noise_floor": noise_floor(rows), "cheapest": pick,
+                                  "recommendation": why, "rows": rows})))
     else:
         from granfab.cli.tables import cell, table
 
         print(table(["setting", "seconds", "steps", "error", "reference"],
-                    [[cell(r["setting"]), r["seconds"], r["steps"], r["error"], r["reference"]]
-                     for r in rows]))
-        print(f"cheapest within {args.tolerance:g}: {cell(pick['setting']) if pick else 'none'}")
+                    [[cell(r["setting"]) + (f" (seed {r['seed']})" if r.get("noise_row") else ""),
+                      r["seconds"], r["steps"], r["error"], r["reference"]] for r in rows]))
+        print(f"noise floor (the finest on seed {other.seed}): {noise_floor(rows):.3g}")
+        print(f"cheapest within {args.tolerance:g}: {why}")
         print(f"wrote {args.out}")
     return 0
