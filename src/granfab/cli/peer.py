@@ -81,7 +81,9 @@ def run_compare_peer(args) -> int:
     if args.out is not None:
         plot_peer(curves, peer, quantities, args.out,
                   peer_label=args.peer_label or Path(peer_path).stem,
-                  strain_label=f"axial strain ({args.strain})", log_strain=args.log_strain)
+                  strain_label=f"axial strain ({args.strain})", log_strain=args.log_strain,
+                  title=", ".join(label for label, _ in curves) + " against "
+                  + (args.peer_label or Path(peer_path).stem))
     if args.json:
         print(json.dumps({"peer": str(peer_path), "strain": args.strain,
                           "swap_axes": bool(args.swap_axes), "figure": args.out,

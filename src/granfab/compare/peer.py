@@ -227,7 +227,8 @@ def plot_peer(runs: Sequence[tuple[str, Mapping[str, np.ndarray]]],
     """One panel a quantity against the axial strain: each run as a line, the peer as
     markers; written atomically. ``log_strain``: a logarithmic strain axis (the rows at zero
     strain are left out of the picture), which shows the first 1e-3 as wide as the rest."""
-    from granfab.compare.figstyle import figure_legend, finish, panels
+    from granfab.compare.figstyle import axis_label, figure_legend, finish, panels
+    from granfab.glossary import GLOSSARY
 
     fig, axes = panels(len(quantities), width=4.6, height=3.8)
     for ax, q in zip(axes, quantities, strict=True):
@@ -241,7 +242,8 @@ def plot_peer(runs: Sequence[tuple[str, Mapping[str, np.ndarray]]],
         if log_strain:
             ax.set_xscale("log")
         ax.set_xlabel(strain_label)
-        ax.set_ylabel(q.replace("q_over_p", "q/p"))
+        ax.set_ylabel(axis_label(q, width=36) if q in GLOSSARY
+                      else q.replace("q_over_p", "q/p: stress ratio (deviator / mean stress)"))
         ax.grid(alpha=0.3)
     figure_legend(fig, axes)
     return finish(fig, out, title)

@@ -63,7 +63,13 @@ def _error(end: Mapping[str, float], ref_end: Mapping[str, float],
     return max(errs)
 
 
-def _timed(run, repeats: int) -> tuple[Any, dict[str, float]]:
+def _timed(run, repeats: int) -> tuple[Any, float]:
+    """The result of ``run`` after a warm-up, and the median time of ``repeats`` runs."""
+    result, timing = _timings(run, repeats)
+    return result, timing["seconds"]
+
+
+def _timings(run, repeats: int) -> tuple[Any, dict[str, float]]:
     """The result of ``run`` after a warm-up, and its timings: the median of ``repeats`` runs
     (``seconds``) with their spread (``seconds_min``, ``seconds_max``)."""
     result = run()  # warm-up: compiles or loads the cached kernels
@@ -103,8 +109,7 @@ def work_precision(
     other = "adaptive" if reference == "reference" else "reference"
     ref, ref_s = _timed(lambda: drive(card, path, integrator=reference, rtol=1e-10), 1)
     ref_end, ref_start = _end_values(ref), _start_values(ref)
-    wp.reference = {"method": f"{reference} at rtol 1e-10", "seconds": ref_s["seconds"],
-                    "end": ref_end}
+    wp.reference = {"method": f"{reference} at rtol 1e-10", "seconds": ref_s, "end": ref_end}
     try:
         check, _ = _timed(lambda: drive(card, path, integrator=other, rtol=1e-10), 1)
         wp.reference[f"{other}_difference"] = _error(_end_values(check), ref_end, ref_start)
@@ -117,7 +122,7 @@ def work_precision(
         for knob, value in knobs:
             kwargs = {"rtol": value} if knob == "rtol" else {"steps": int(value)}
             try:
-                res, timing = _timed(
+                res, timing = _timings(
                     lambda kw=kwargs, m=method: drive(card, path, integrator=m, **kw), repeats)
             except UnstableError as exc:
                 wp.omissions.append({"method": method, knob: value, "reason": str(exc)})
