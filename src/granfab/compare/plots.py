@@ -87,7 +87,7 @@ def plot_model_vs_dem(
     lines = error_notes(errors, imposed) if errors else []
     if stopped:
         lines += stopped_notes(models, stopped, x)
-    if y_range is not None:
+    if dem_d is not None:
         lines.append("y ranges: the DEM's plus a margin; a model leaving it runs off the panel")
     return finish(fig, out, title, notes=lines)
 
