@@ -164,3 +164,19 @@ def test_a_measured_stress_path_imposes_the_stress_and_the_run_control_does_not(
     stress = np.array([[1e5, 1e5, 0], [1.1e5, 1e5, 0], [1.2e5, 1e5, 0]])
     assert "eta" in imposed_quantities(from_series(strain, stress, "measured"))
     assert imposed_quantities(from_series(strain, stress)) == ()
+
+
+def test_a_narrow_log_axis_gets_a_few_plain_ticks_instead_of_crowded_minor_labels():
+    from granfab_dem.figstyle import readable_log_ticks
+
+    fig, (ax,) = panels(1)
+    ax.loglog([3.0e-3, 3.7e-3], [1.0, 100.0])
+    readable_log_ticks(ax)
+    fig.canvas.draw()
+    lo, hi = ax.get_xlim()
+    shown = [t.get_text() for t in ax.get_xticklabels()
+             if t.get_text() and lo <= t.get_position()[0] <= hi]
+    assert 2 <= len(shown) <= 5 and all("10^" not in s for s in shown)
+    assert not [t for t in ax.xaxis.get_minorticklabels() if t.get_text()]
+    assert ax.yaxis.get_minor_locator().__class__.__name__ != "NullLocator"  # two decades: kept
+    pyplot().close(fig)

@@ -93,6 +93,21 @@ def figure_legend(fig, axes: Sequence[Any], ncol: int | None = None, fontsize: f
                       bbox_to_anchor=(0.5, 0.0), **kwargs)
 
 
+def readable_log_ticks(ax) -> None:
+    """On a logarithmic axis spanning less than a decade, four plain ticks (``3.2e-03``)
+    instead of matplotlib's labelled minor ticks, which overlap there."""
+    from matplotlib.ticker import FuncFormatter, MaxNLocator, NullFormatter, NullLocator
+
+    for axis, scale, lim in ((ax.xaxis, ax.get_xscale(), ax.get_xlim()),
+                             (ax.yaxis, ax.get_yscale(), ax.get_ylim())):
+        lo, hi = sorted(lim)
+        if scale == "log" and lo > 0 and hi / lo < 10.0:
+            axis.set_major_locator(MaxNLocator(4))
+            axis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:.2g}"))
+            axis.set_minor_locator(NullLocator())
+            axis.set_minor_formatter(NullFormatter())
+
+
 def _place_notes(fig, lines: Sequence[str], fontsize: float = 7) -> None:
     """Lines of text under the figure (below the legend), left-aligned in a fixed-width font:
     what a figure must say in words (why a curve stops, the errors) without covering data.
@@ -116,11 +131,15 @@ def _place_notes(fig, lines: Sequence[str], fontsize: float = 7) -> None:
 
 def finish(fig, out: str | os.PathLike[str], title: str | None = None, ax=None,
            notes: Sequence[str] = (), dpi: int = 130) -> Path:
-    """Title (on ``ax`` if given, else the figure), layout, ``notes`` (lines of words) under
+    """Title (on ``ax`` if given, else the figure), readable log ticks
+    (:func:`readable_log_ticks`), layout, ``notes`` (lines of words) under
     the figure and its legend, both files saved (:func:`save_side_by_side`), figure closed;
     returns ``out``."""
     if title:
         (ax.set_title if ax is not None else fig.suptitle)(title)
+    for each in fig.axes:
+        if each.name == "rectilinear":
+            readable_log_ticks(each)
     if fig.get_layout_engine() is None:
         fig.tight_layout()
     if notes:
