@@ -12,7 +12,8 @@
   ones drawn on the left; an outline adds the path counts, summed from the per-interval
   ``/hist/lost_dir`` and ``gained_dir`` rows (breaks and re-formations seen at output points).
 
-matplotlib is imported lazily with the Agg backend; the figure is written atomically. When a
+Drawn in the project's figure style (:mod:`granfab_dem.figstyle`: a title naming the run, the
+roses explained in words, PNG and PDF written side by side, each atomically). When a
 snapshot lies far from the strain asked for (more than a tenth of ``|B - A|``) the command warns
 on standard error and names the strains of the snapshots the run has.
 :func:`register_show` adds ``granfab dem show RUN.h5 --from A --to B -o FIG.png`` to the ``dem``
