@@ -308,11 +308,12 @@ def run_compare(args) -> int:
         with open_run(args.run) as run:
             dem = {k: np.asarray(run.series(k)) for k in ("strain", "stress", "Z", "a_c")}
         dem["strain"] = dem["strain"] - dem["strain"][0]
-    models, metrics, stopped = {}, {}, {}
+    models, metrics, stopped, imposed = {}, {}, {}, {}
     for file in args.drives:
         d = read_drive(file)
         label = f"{d.law} ({Path(file).stem})"
         models[label] = d.series
+        imposed[label] = tuple(q for q in str(d.attrs.get("imposed", "")).split(",") if q)
         measures = change_error_measures(dem, d.series, CHECK_STRAINS)
         metrics[label] = {
             "change_error": {q: m["relative"] for q, m in measures.items()},
@@ -325,8 +326,9 @@ def run_compare(args) -> int:
             metrics[label]["stopped"] = {
                 "message": stopped[label],
                 "axial_strain": float(np.asarray(d.series["strain"])[-1, 0])}
-    plot_model_vs_dem(dem, models, args.out, title=Path(args.run).name, stopped=stopped,
-                      dem_band=band, dem_label=dem_label)
+    plot_model_vs_dem(dem, models, args.out, title=f"{Path(args.run).name}: model against DEM",
+                      stopped=stopped, dem_band=band, dem_label=dem_label, imposed=imposed,
+                      errors={k: m["change_error"] for k, m in metrics.items()})
     if args.json:
         print(json.dumps(_finite({"figure": args.out, "metrics": metrics})))
     else:
@@ -369,7 +371,8 @@ def run_work_precision(args) -> int:
     if args.until is not None:
         path = until_axial_strain(path, args.until)
     wp = work_precision(bind(law, params, y0), path, repeats=args.repeats)
-    plot_work_precision(wp, args.out, title=f"{mc.law} on {Path(args.path).name}")
+    plot_work_precision(wp, args.out, title=f"{mc.law} on {Path(args.path).name}",
+                        tolerance=args.tolerance)
     pick = cheapest(wp, args.tolerance)
     if args.json:
         print(json.dumps(_finite({"figure": args.out, "tolerance": args.tolerance,
@@ -455,13 +458,31 @@ def _numbers(text: str, key: str, kind=float) -> list:
     return values
 
 
+def _sweep_progress(total: int, what: str):
+    """A callback printing one line on stderr per finished run of a sweep (a sweep of large
+    scenes runs for many minutes): runs done, elapsed time, and an estimate of the rest."""
+    import time
+
+    t0 = time.perf_counter()
+    print(f"granfab chart dem-resolution: {total} runs of {what}", file=sys.stderr, flush=True)
+
+    def say(done: int, _n, label: str) -> None:
+        spent = time.perf_counter() - t0
+        left = spent / done * (total - done)
+        print(f"granfab chart dem-resolution: {done}/{total} runs done ({label}), {spent:.0f} s"
+              f" so far, about {left:.0f} s to go", file=sys.stderr, flush=True)
+
+    return say
+
+
 def run_dem_resolution(args) -> int:
     from granfab_dem.resolution import resolution_sweep
-    from granfab_dem.scene import load_scene
+    from granfab_dem.scene import load_scene, parse_scene
 
     from granfab.compare.dem_resolution import (
-        cheapest_resolution,
+        noise_floor,
         plot_dem_resolution,
+        recommendation,
         resolution_errors,
     )
 
@@ -476,19 +497,30 @@ def run_dem_resolution(args) -> int:
     settings += [{"engine.dt_safety": s} for s in safeties[1:]]
     settings += [{"loading.inertial_number": i} for i in inertial if i != finest_i]
     settings += [{"particles.n": n} for n in sizes]
-    rows = resolution_errors(resolution_sweep(scene, settings, check_strain=args.check_strain))
-    plot_dem_resolution(rows, args.out, title=f"DEM resolution: {Path(args.scene).name}")
-    pick = cheapest_resolution(rows, args.tolerance)
+    other = parse_scene(scene.text, source=scene.source, seed=scene.seed + 1)
+    n_runs = len(settings) + 1
+    say = _sweep_progress(n_runs, f"{scene.particles.n} disks to eps_a = "
+                          f"{scene.loading.axial_strain:g}")
+    swept = resolution_sweep(scene, settings, check_strain=args.check_strain, progress=say)
+    noise = resolution_sweep(other, settings[:1], check_strain=args.check_strain,
+                             progress=lambda k, n, what: say(len(settings) + k, n_runs,
+                                                             f"noise floor, seed {other.seed}"))
+    rows = resolution_errors(swept, noise={**noise[0], "seed": other.seed})
+    plot_dem_resolution(rows, args.out, title=f"DEM resolution: {Path(args.scene).name}",
+                        tolerance=args.tolerance)
+    pick, why = recommendation(rows, args.tolerance)
     if args.json:
         print(json.dumps(_finite({"figure": args.out, "tolerance": args.tolerance,
-                                  "cheapest": pick, "rows": rows})))
+                                  "noise_floor": noise_floor(rows), "cheapest": pick,
+                                  "recommendation": why, "rows": rows})))
     else:
         from granfab.cli.tables import cell, table
 
         print(table(["setting", "seconds", "steps", "error", "reference"],
-                    [[cell(r["setting"]), r["seconds"], r["steps"], r["error"], r["reference"]]
-                     for r in rows]))
-        print(f"cheapest within {args.tolerance:g}: {cell(pick['setting']) if pick else 'none'}")
+                    [[cell(r["setting"]) + (f" (seed {r['seed']})" if r.get("noise_row") else ""),
+                      r["seconds"], r["steps"], r["error"], r["reference"]] for r in rows]))
+        print(f"noise floor (the finest on seed {other.seed}): {noise_floor(rows):.3g}")
+        print(f"cheapest within {args.tolerance:g}: {why}")
         print(f"wrote {args.out}")
     return 0
 
@@ -555,7 +587,7 @@ def run_stability(args) -> int:
     smap = stability_map(card, paths, integrators, steps, args.tolerance, quantities,
                          args.cutbacks)
     files = plot_stability_map(smap, out, title=f"{card.law.name} ({Path(args.card).name}): "
-                               "where the integrators fail", also=(twin.suffix,))
+                               "where the integrators fail")
     if args.json:
         print(json.dumps(_finite({"figure": [str(f) for f in files], "card": args.card,
                                   **smap.as_dict()})))
@@ -590,8 +622,7 @@ def run_dem_stability(args) -> int:
             raise InputError("must be a positive number", key=key, value=v, allowed="> 0")
     scene = load_scene(args.scene)
     smap = dem_stability(scene, safeties, dampings, args.energy_tolerance, args.kinetic_ratio)
-    files = plot_dem_stability(smap, out, title=f"DEM stability: {Path(args.scene).name}",
-                               also=(twin.suffix,))
+    files = plot_dem_stability(smap, out, title=f"DEM stability: {Path(args.scene).name}")
     if args.json:
         print(json.dumps(_finite({"figure": [str(f) for f in files], **smap})))
         return 0

@@ -131,15 +131,15 @@ COLOURS = {"bounded": "#4daf4a", "energy drift": "#ff7f00", "not quasi-static": 
 LETTERS = {"bounded": "", "energy drift": "E", "not quasi-static": "Q", "unstable": "U"}
 
 
-def plot_dem_stability(smap: dict[str, Any], out: str | Path, title: str | None = None,
-                       also: Sequence[str] = (".pdf",)) -> list[Path]:
+def plot_dem_stability(smap: dict[str, Any], out: str | Path,
+                       title: str | None = None) -> list[Path]:
     """Safety across, damping up, cells coloured by outcome (legend under the axes)."""
     from matplotlib.colors import BoundaryNorm, ListedColormap
     from matplotlib.patches import Patch
 
-    from granfab.compare.plots import _pyplot, save_figure
+    from granfab.compare.figstyle import pyplot, save_side_by_side
 
-    plt = _pyplot()
+    plt = pyplot()
     S, D = smap["safeties"], smap["dampings"]
     fig, ax = plt.subplots(figsize=(1.0 * len(S) + 2.5, 0.6 * len(D) + 2.0))
     codes = np.zeros((len(D), len(S)))
@@ -165,10 +165,6 @@ def plot_dem_stability(smap: dict[str, Any], out: str | Path, title: str | None 
                         for o in present],
                loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=len(present),
                frameon=False, fontsize=8)
-    out = Path(out)
-    written = [save_figure(fig, out)]
-    for suffix in also:
-        if suffix.lower() != out.suffix.lower():
-            written.append(save_figure(fig, out.with_suffix(suffix)))
+    written = save_side_by_side(fig, out)  # PNG and PDF
     plt.close(fig)
     return written

@@ -171,14 +171,12 @@ def plot_model_precision(mp: ModelPrecision, out: str | Path, title: str | None 
     """One column per strain range: worst error over the runs (in bounds) against the median
     time of a drive (top row) and against the law evaluations of a drive (bottom row); one
     marker per card, one line per (card, method); failures at the top of each panel."""
-    from granfab.compare.plots import _pyplot, finish_figure
-
-    plt = _pyplot()
-    from matplotlib.ticker import NullFormatter
+    from granfab.compare.figstyle import figure_legend, finish, pyplot
 
     rows = summary(mp)
     n = len(mp.ranges)
-    fig, grid = plt.subplots(2, n, figsize=(4.2 * n, 7.0), sharey=True, squeeze=False)
+    fig, grid = pyplot().subplots(2, n, figsize=(4.2 * n, 7.0), sharey=True, squeeze=False,
+                                  layout="constrained")
     cards = list(dict.fromkeys(r["card"] for r in rows))
     markers = "osD^vP*X"
     finite = [s for r in rows for s in r["score"].values() if math.isfinite(s) and s > 0]
@@ -201,14 +199,15 @@ def plot_model_precision(mp: ModelPrecision, out: str | Path, title: str | None 
                         ax.annotate(f"{r[knob]:g}", (x, y), textcoords="offset points",
                                     xytext=(3, 3), fontsize=6)
             ax.axhline(1.0, color="0.4", ls="--", lw=1)
-            ax.xaxis.set_minor_formatter(NullFormatter())  # minor labels overlap on log axes
             ax.set_title(f"to ε_a = {end:g}", fontsize=9)
             ax.set_xlabel(xlabel)
             ax.grid(alpha=0.3, which="both")
         grid[row][0].set_ylabel("worst |model − DEM| / validation bound\n(ΔZ, Δa_c, η, ε_v; runs)")
-    handles, labels = grid[0][0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=min(4, len(labels)), frameon=False,
-               fontsize=7, bbox_to_anchor=(0.5, -0.02 - 0.02 * math.ceil(len(labels) / 4)))
-    fig.text(0.01, 0.005, f"dashed: the validation bound; points at {cap:g}: the drive stopped "
-             "before the range's end", fontsize=7)
-    return finish_figure(fig, out, title)
+    from matplotlib.ticker import NullFormatter
+
+    for ax in grid[1]:  # law evaluations span decades: the minor labels would overlap
+        ax.xaxis.set_minor_formatter(NullFormatter())
+    figure_legend(fig, list(grid.ravel()), ncol=4, fontsize=7)
+    return finish(fig, out, title, notes=[
+        f"dashed: the validation bound; points at {cap:g}: the drive stopped before the "
+        "range's end; numbers by the points: steps or rtol"])

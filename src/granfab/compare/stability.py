@@ -288,17 +288,17 @@ def _edges(steps: Sequence[float]) -> np.ndarray:
     return 10.0 ** np.concatenate([[s[0] - (mid[0] - s[0])], mid, [s[-1] + (s[-1] - mid[-1])]])
 
 
-def plot_stability_map(smap: StabilityMap, out: str | Path, title: str | None = None,
-                       also: Sequence[str] = (".pdf",)) -> list[Path]:
+def plot_stability_map(smap: StabilityMap, out: str | Path,
+                       title: str | None = None) -> list[Path]:
     """One panel per integrator: steps across, paths down, cells coloured by outcome with the
-    outcome's letter; the legend under the panels. Written to ``out`` and beside it with each
-    suffix of ``also``; returns the files written."""
+    outcome's letter; the legend under the panels. Written to ``out`` and its PNG/PDF twin;
+    returns the files written."""
     from matplotlib.colors import BoundaryNorm, ListedColormap
     from matplotlib.patches import Patch
 
-    from granfab.compare.plots import _pyplot, save_figure
+    from granfab.compare.figstyle import pyplot, save_side_by_side
 
-    plt = _pyplot()
+    plt = pyplot()
     n = len(smap.integrators)
     ncols = min(3, n)
     nrows = math.ceil(n / ncols)
@@ -341,10 +341,6 @@ def plot_stability_map(smap: StabilityMap, out: str | Path, title: str | None = 
                ncol=len(handles), frameon=False, fontsize=8,
                title=f"end error tolerance {smap.tolerance:g}; step cut-backs off",
                title_fontsize=8)
-    out = Path(out)
-    written = [save_figure(fig, out)]
-    for suffix in also:
-        if suffix.lower() != out.suffix.lower():
-            written.append(save_figure(fig, out.with_suffix(suffix)))
+    written = save_side_by_side(fig, out)  # PNG and PDF
     plt.close(fig)
     return written
