@@ -52,11 +52,9 @@ def table(line: dict) -> str:
 
 
 def figures(line: dict, curves: dict, out: Path) -> list[Path]:
-    import matplotlib
+    from granfab.compare.figstyle import figure_legend, finish, pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     grid = curves["grid"]
     names = [sc["name"] for sc in line["scenes"]]
     ncol = 4
@@ -64,7 +62,7 @@ def figures(line: dict, curves: dict, out: Path) -> list[Path]:
     written = []
     for q in line["quantities"]:
         fig, axes = plt.subplots(nrow, ncol, figsize=(3.2 * ncol, 2.4 * nrow), squeeze=False,
-                                 sharex=True)
+                                 sharex=True, layout="constrained")
         for ax, name in zip(axes.flat, names):
             dem = curves.get(f"{name}/dem_{q}")
             if dem is None:
@@ -87,13 +85,11 @@ def figures(line: dict, curves: dict, out: Path) -> list[Path]:
                               label="DEM mean of the seeds (band: ± standard error)")]
         handles += [plt.Line2D([], [], color=f"C{k}", ls=ls, label=lab)
                     for k, (ls, lab) in enumerate(STYLE.values())]
-        fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=8, frameon=False)
-        fig.suptitle(f"{LABELS[q]} against axial strain ε_a: each scene predicted by a card "
-                     "calibrated without it", fontsize=10)
-        fig.tight_layout(rect=(0, 0.04, 1, 0.96))
+        figure_legend(fig, [], ncol=4, fontsize=8,
+                      extra=[(h, h.get_label()) for h in handles])
         path = out / f"validation-{q}.png"
-        fig.savefig(path, dpi=90)
-        plt.close(fig)
+        finish(fig, path, f"{LABELS[q]} against axial strain ε_a: each scene predicted by a "
+               "card calibrated without it", dpi=90)
         written.append(path)
     return written
 

@@ -94,13 +94,10 @@ def finish(raw: Path, name: str) -> None:
 
 def plot(out: Path = FIGURE) -> None:
     """Main curves of the reference runs against axial strain (log axis)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from granfab_dem.figstyle import figure_legend, finish, pyplot
     from granfab_dem.runreader import open_run
 
-    fig, axes = plt.subplots(2, 3, figsize=(13, 7), constrained_layout=True)
+    fig, axes = pyplot().subplots(2, 3, figsize=(13, 7), layout="constrained")
     style = {"biaxial_dense": ("#1f77b4", "dense (prepared at mu = 0)"),
              "biaxial_loose": ("#d62728", "loose (prepared at mu = 0.5)")}
     for name in NAMES:
@@ -135,10 +132,10 @@ def plot(out: Path = FIGURE) -> None:
         ax.set_xscale("log")
         ax.set_xlabel("axial strain eps_xx")
         ax.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=9)
+    figure_legend(fig, list(axes.flat), fontsize=9)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    finish(fig, out, "the two bundled reference runs (N = 4000, drained biaxial, mu = 0.5)",
+           dpi=110)
     print(f"wrote {out}")
     dense = HERE / "biaxial_dense.h5"
     if dense.exists():
