@@ -129,11 +129,23 @@ def frozen_card(run):
 
 def run_calibrated_card(law: str, train_file: str, run, cache: dict):
     """``law`` (``loss_gain_2nd``, ``loss_gain``, ``loss_gain_plastic_2nd``: laws calibrated on
-    one run by ``granfab.compare.calibrate``) calibrated on ``train_file`` (cached), from the
-    seed's initial state."""
-    from granfab.compare.calibrate import calibrate
+    one run by ``granfab.compare.calibrate``; ``loss_only``: ``loss_gain``'s calibration with the
+    gains dropped) calibrated on ``train_file`` (cached), from the seed's initial state."""
     from granfab.driver.card import bind
     from granfab.laws import get_law
+
+    cal = _calibration("loss_gain" if law == "loss_only" else law, train_file, run, cache)
+    target = get_law(law if law == "loss_only" else cal.law, **dict(cal.options))
+    used = getattr(target, "used_parameters", None)  # a configured law may take fewer
+    names = set(used()) if used is not None else {prm.name for prm in target.parameters}
+    initial = {"stress": run.initial["stress"], "Z": run.initial["Z"], "a_c": run.initial["a_c"],
+               "theta_c": run.initial["theta_c"]}
+    return bind(target, {k: v for k, v in cal.parameters.items() if k in names}, initial)
+
+
+def _calibration(law: str, train_file: str, run, cache: dict):
+    """``granfab.compare.calibrate`` of ``law`` on ``train_file``, cached."""
+    from granfab.compare.calibrate import calibrate
 
     if (law, train_file) not in cache:
         z_cs = None
@@ -143,10 +155,7 @@ def run_calibrated_card(law: str, train_file: str, run, cache: dict):
             tables, _, _ = measured_material(cache["runs"])
             z_cs = float(np.interp(run.mu, tables["mu"], tables["Z_cs"]))
         cache[(law, train_file)] = calibrate(train_file, law=law, z_cs=z_cs)
-    cal = cache[(law, train_file)]
-    initial = {"stress": run.initial["stress"], "Z": run.initial["Z"], "a_c": run.initial["a_c"],
-               "theta_c": run.initial["theta_c"]}
-    return bind(get_law(cal.law, **dict(cal.options)), dict(cal.parameters), initial)
+    return cache[(law, train_file)]
 
 
 def main() -> None:
@@ -156,8 +165,9 @@ def main() -> None:
     ap.add_argument("--no-baselines", action="store_true", help="only loss_gain_cs")
     ap.add_argument("--laws", default="loss_gain_cs,loss_gain_2nd,frozen",
                     help="laws to drive, comma separated: loss_gain_cs (fitted without the "
-                         "scene), loss_gain_2nd, loss_gain (binned) and loss_gain_plastic_2nd "
-                         "(calibrated on one training run of the nearest friction), frozen")
+                         "scene), loss_gain_2nd, loss_gain (binned), loss_only (its losses "
+                         "alone) and loss_gain_plastic_2nd (calibrated on one training run of "
+                         "the nearest friction), frozen")
     ap.add_argument("--max-nfev", type=int, default=60, help="least-squares evaluations a fit")
     ap.add_argument("--cards", default=None, help="keep the held-out cards in this folder")
     ap.add_argument("--curves", default=None, help="write every curve to this .npz file")
@@ -202,7 +212,8 @@ def main() -> None:
     wanted = [w.strip() for w in args.laws.split(",") if w.strip()]
     if args.no_baselines:
         wanted = ["loss_gain_cs"]
-    known = ("loss_gain_cs", "loss_gain_2nd", "loss_gain", "loss_gain_plastic_2nd", "frozen")
+    known = ("loss_gain_cs", "loss_gain_2nd", "loss_gain", "loss_only", "loss_gain_plastic_2nd",
+             "frozen")
     if not wanted or set(wanted) - set(known):
         sys.exit(f"model_validation: --laws must name some of {', '.join(known)}")
     for name, test, given_card in tasks:
@@ -237,7 +248,7 @@ def main() -> None:
         near = min({r.mu for r in train}, key=lambda m: abs(m - mu))
         train_same_mu = [f for f in runs if f not in test and scene_of(f)
                          and runs[f].mu == near and runs[f].kind != "critical"]
-        for law in ("loss_gain_2nd", "loss_gain", "loss_gain_plastic_2nd"):
+        for law in ("loss_gain_2nd", "loss_gain", "loss_only", "loss_gain_plastic_2nd"):
             if law in wanted:
                 laws[law] = lambda f, t=train_same_mu, law=law: run_calibrated_card(
                     law, str(t[0]), runs[f], lg2_cache)
