@@ -210,3 +210,24 @@ def test_ensembles_are_inputs_of_compare_calibrate_and_a_figure(ensemble, tmp_pa
                  "-o", str(tmp_path / "cal.toml"), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert [r["run"] for r in summary["runs"]] == [str(p) for p in complete_samples(out)]
+
+
+def test_model_precision_judges_against_the_ensemble_mean(ensemble, tmp_path):
+    """An ensemble as the truth of the model-precision chart: each sample is driven, the
+    model's mean is held against the samples' mean (not against one sample)."""
+    from granfab.compare.model_precision import model_precision
+    from granfab.driver.card import load_card
+    from granfab.ensemble import complete_samples
+
+    _, out = ensemble
+    card = tmp_path / "frozen.toml"
+    card.write_text('law = "frozen"\n[parameters]\nK = 5.0e7\nG = 3.0e7\n[initial]\n'
+                    "stress = [1.0e5, 1.0e5, 0.0]\nZ = 3.9\na_c = 0.0\ntheta_c = 0.0\n")
+    cards = {"frozen": load_card(card)}
+    settings = (("rk4", "steps", 1),)
+    on_mean = model_precision(cards, [out], settings, ranges=(4e-4,), repeats=1).points[0]
+    on_one = model_precision(cards, [complete_samples(out)[0]], settings, ranges=(4e-4,),
+                             repeats=1).points[0]
+    assert on_mean["run"] == "ens.h5 (mean of 2)" and on_mean["status"] == "ok"
+    assert all(np.isfinite(v) for v in on_mean["errors"]["0.0004"].values())
+    assert on_mean["errors"]["0.0004"]["dZ"] != on_one["errors"]["0.0004"]["dZ"]

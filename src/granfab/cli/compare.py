@@ -108,7 +108,8 @@ def register(sub) -> None:
     w.set_defaults(func=run_work_precision)
     m = chart.add_parser("model-precision",
                          help="error against the DEM versus cost, for cards and integrators")
-    m.add_argument("runs", nargs="+", metavar="RUN", help="DEM run file(s): the truth")
+    m.add_argument("runs", nargs="+", metavar="RUN",
+                   help="DEM run or ensemble file(s): the truth (an ensemble's samples' mean)")
     m.add_argument("--cards", nargs="+", required=True, help="model card TOML(s) to compare")
     m.add_argument("-o", "--out", required=True, help="figure to write (PNG)")
     m.add_argument("--settings", default="rk4:1,4;adaptive:1e-4",

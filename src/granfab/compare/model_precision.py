@@ -95,13 +95,43 @@ def _timed_drive(card, path, method: str, knob: str, value: float, repeats: int)
                   repeats)
 
 
+def _truth(run_file: str | Path) -> tuple[dict[str, np.ndarray], list[Path], str]:
+    """(the DEM's changes, the run files to drive, a label): a run file is its own truth; an
+    ensemble file's truth is the mean of its samples over the rows every sample reached, and
+    each complete sample is driven along its own control."""
+    from granfab.ensemble import complete_samples, dem_band, is_ensemble_file, read_ensemble
+
+    if is_ensemble_file(run_file):
+        ens = read_ensemble(run_file)
+        mean, _ = dem_band(ens)
+        samples = complete_samples(run_file)
+        return _changes(mean), samples, f"{Path(run_file).name} (mean of {len(samples)})"
+    return dem_changes(run_file), [Path(run_file)], Path(run_file).name
+
+
+def _mean_model(models: Sequence[dict[str, np.ndarray]], ea: np.ndarray) -> dict:
+    """The mean of the samples' model curves at the DEM's strains ``ea``, up to where every
+    drive reached (a drive that stopped ends the mean there)."""
+    reach = min(float(np.max(m["ea"])) for m in models)
+    rows = ea <= reach * (1 + 1e-9)
+    out = {"ea": ea[rows]}
+    for q in QUANTITIES:
+        if all(q in m for m in models):
+            order = [np.argsort(m["ea"], kind="stable") for m in models]
+            out[q] = np.mean([np.interp(ea[rows], m["ea"][o], m[q][o])
+                              for m, o in zip(models, order, strict=True)], axis=0)
+    return out
+
+
 def model_precision(cards: Mapping[str, Any], runs: Sequence[str | Path],
                     settings: Sequence[tuple[str, str, float]] = DEFAULT_SETTINGS,
                     ranges: Sequence[float] = RANGES, control: str = "run",
                     repeats: int = 3, extrapolate: bool = False,
                     progress=None) -> ModelPrecision:
     """Drive every card (a label -> :class:`~granfab.driver.card.DriveCard` mapping) along
-    every run with every integrator setting; one point per (card, setting, run).
+    every run with every integrator setting; one point per (card, setting, run). A run may be
+    an ensemble file: the truth is then its samples' mean, and the model's curve the mean of
+    its drives along each sample (the time and law evaluations are per drive, averaged).
     ``extrapolate`` lets a card's tabulated parameters leave their measured range."""
     from granfab.compare.metrics import derived_series
     from granfab.driver.card import for_run
@@ -119,27 +149,31 @@ def model_precision(cards: Mapping[str, Any], runs: Sequence[str | Path],
     mp = ModelPrecision(tuple(ranges))
     total = len(cards) * len(runs) * len(settings)
     for run_file in runs:
-        dem = dem_changes(run_file)
-        path = resolve_path(run_file, control=control)
+        dem, samples, name = _truth(run_file)
+        paths = [resolve_path(f, control=control) for f in samples]
         for label, card in cards.items():
-            bound = for_run(card, run_file, extrapolate)
+            bound = [for_run(card, f, extrapolate) for f in samples]
             for method, knob, value in settings:
-                point = {"card": label, "law": bound.law.name, "run": Path(run_file).name,
+                point = {"card": label, "law": bound[0].law.name, "run": name,
                          "control": control, "method": method, knob: value}
                 try:
-                    result, seconds = _timed_drive(bound, path, method, knob, value, repeats)
+                    drives = [_timed_drive(c, pth, method, knob, value, repeats)
+                              for c, pth in zip(bound, paths, strict=True)]
                 except UnstableError as exc:
                     point.update(status="failed", message=str(exc), seconds=math.nan,
                                  n_rhs=0, errors={f"{e:g}": {} for e in ranges},
                                  score={f"{e:g}": math.inf for e in ranges})
                     mp.points.append(point)
                     continue
-                model = _changes(derived_series(result.series()))
+                models = [_changes(derived_series(r.series())) for r, _ in drives]
+                model = models[0] if len(models) == 1 else _mean_model(models, dem["ea"])
                 errors = range_errors(dem, model, ranges, judged)
+                stopped = [r for r, _ in drives if not r.success]
                 point.update(
-                    status="ok" if result.success else "stopped",
-                    message="" if result.success else str(result.message),
-                    seconds=seconds, n_rhs=int(np.sum(result.counters.get("n_rhs", 0))),
+                    status="stopped" if stopped else "ok",
+                    message=str(stopped[0].message) if stopped else "",
+                    seconds=float(np.mean([t for _, t in drives])),
+                    n_rhs=int(np.mean([np.sum(r.counters.get("n_rhs", 0)) for r, _ in drives])),
                     errors=errors,
                     score={e: (max(v.values()) if v else math.nan) for e, v in errors.items()})
                 mp.points.append(point)
