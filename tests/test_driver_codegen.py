@@ -53,7 +53,10 @@ def test_an_explicit_integrator_compiles_only_its_family():
                 initial=card[1])
     mod = kernels_for(_FROZEN, "explicit")
     assert "EXPLICIT_METHODS, OTHER_METHODS = True, False" in Path(mod.__file__).read_text()
-    assert mod.substep.signatures  # what rk4 needs was compiled ...
+    # what rk4 needs was compiled (here, or loaded from numba's disk cache when another test
+    # process compiled it first: the entry point then holds the code and the helpers it inlined
+    # keep no signatures of their own) ...
+    assert mod.drive_point.signatures
     assert not mod.backward_euler.signatures  # ... and the other family's code never was
     assert not mod.adaptive_segment.signatures and not mod.sloan_error.signatures
     assert res.success and len(res.y) == 6
