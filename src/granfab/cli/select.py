@@ -56,25 +56,11 @@ def register(sub) -> None:
 
 
 def _scene(target: str):
-    from granfab_dem.scene import load_scene, parse_scene
+    from granfab_dem.scene import parse_scene
 
-    from granfab.driver.paths import is_hdf5
+    from granfab.compare.select import scene_text
 
-    path = Path(target)
-    if not path.is_file():
-        raise InputError("no such file", key="target", value=target,
-                         allowed="a scene TOML or a run file")
-    if is_hdf5(path):
-        import h5py
-
-        with h5py.File(path, "r") as f:
-            text = f.attrs.get("scene")
-        if text is None:
-            raise InputError("this HDF5 file holds no scene text", key="target", value=target,
-                             allowed="a run file written by granfab dem run")
-        return parse_scene(text.decode() if isinstance(text, bytes) else str(text),
-                           source=target)
-    return load_scene(target)
+    return parse_scene(scene_text(target), source=target, base=Path(target).parent)
 
 
 def _run_for_integrator(args, pick) -> str | None:

@@ -47,10 +47,13 @@ def dem_changes(run_file: str | Path) -> dict[str, np.ndarray]:
 
     with open_run(run_file) as run:
         s = {k: np.asarray(run.series(k), float) for k in ("strain", "stress", "Z", "a_c")}
-    return _changes(s)
+    return changes_from_start(s)
 
 
-def _changes(s: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+def changes_from_start(s: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Axial strain ``ea`` and dZ, da_c, eta = q/p, eps_v (compression positive), each measured
+    from the first row, of a series with ``strain``, ``stress`` and (if it has them) ``Z``,
+    ``a_c``: a DEM run's or a drive's."""
     eps = s["strain"] - s["strain"][0]
     st = s["stress"]
     p = 0.5 * (st[:, 0] + st[:, 1])
@@ -105,7 +108,7 @@ def _truth(run_file: str | Path) -> tuple[dict[str, np.ndarray], list[Path], str
         ens = read_ensemble(run_file)
         mean, _ = dem_band(ens)
         samples = complete_samples(run_file)
-        return _changes(mean), samples, f"{Path(run_file).name} (mean of {len(samples)})"
+        return changes_from_start(mean), samples, f"{Path(run_file).name} (mean of {len(samples)})"
     return dem_changes(run_file), [Path(run_file)], Path(run_file).name
 
 
@@ -133,7 +136,6 @@ def model_precision(cards: Mapping[str, Any], runs: Sequence[str | Path],
     an ensemble file: the truth is then its samples' mean, and the model's curve the mean of
     its drives along each sample (the time and law evaluations are per drive, averaged).
     ``extrapolate`` lets a card's tabulated parameters leave their measured range."""
-    from granfab.compare.metrics import derived_series
     from granfab.driver.card import for_run
     from granfab.driver.paths import resolve_path
 
@@ -165,7 +167,7 @@ def model_precision(cards: Mapping[str, Any], runs: Sequence[str | Path],
                                  score={f"{e:g}": math.inf for e in ranges})
                     mp.points.append(point)
                     continue
-                models = [_changes(derived_series(r.series())) for r, _ in drives]
+                models = [changes_from_start(r.series()) for r, _ in drives]
                 model = models[0] if len(models) == 1 else _mean_model(models, dem["ea"])
                 errors = range_errors(dem, model, ranges, judged)
                 stopped = [r for r, _ in drives if not r.success]

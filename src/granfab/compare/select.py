@@ -94,8 +94,11 @@ def key_of_scene_text(text: str, source: str) -> SceneKey:
     return SceneKey(density, float(contact.get("mu", 0.5)), kappa)
 
 
-def key_of(path: str | Path) -> SceneKey:
-    """The :class:`SceneKey` of a scene TOML or of a run file (its stored scene text)."""
+def scene_text(path: str | Path) -> str:
+    """The scene TOML text of a scene file, or the one a DEM run file stores (InputError if
+    the file is missing or is an HDF5 file that is not a run)."""
+    from granfab_dem.runfile import open_run
+
     from granfab.driver.paths import is_hdf5
 
     p = Path(path)
@@ -103,16 +106,14 @@ def key_of(path: str | Path) -> SceneKey:
         raise InputError("no such file", key="scene", value=str(path),
                          allowed="a scene TOML or a run file")
     if is_hdf5(p):
-        import h5py
+        with open_run(p) as run:
+            return run.scene_text
+    return p.read_text()
 
-        with h5py.File(p, "r") as f:
-            text = f.attrs.get("scene")
-        if text is None:
-            raise InputError("this HDF5 file holds no scene text", key="scene", value=str(path),
-                             allowed="a run file written by granfab dem run")
-        return key_of_scene_text(text.decode() if isinstance(text, bytes) else str(text),
-                                 str(path))
-    return key_of_scene_text(p.read_text(), str(path))
+
+def key_of(path: str | Path) -> SceneKey:
+    """The :class:`SceneKey` of a scene TOML or of a run file (its stored scene text)."""
+    return key_of_scene_text(scene_text(path), str(path))
 
 
 def load_evidence(path: str | Path) -> dict[str, Any]:
@@ -210,17 +211,11 @@ def select_model(evidence: dict[str, Any], key: SceneKey, strain: float, toleran
             "out_of_sample": True}
 
 
-def _changes(result, strain: float) -> dict[str, float]:
-    """dZ, da_c, eta and eps_v of a drive at its last row (the path ends at ``strain``)."""
-    from granfab.compare.metrics import derived_series
+def _changes(result) -> dict[str, float]:
+    """dZ, da_c, eta and eps_v of a drive at its last row (the path ends at the asked strain)."""
+    from granfab.compare.model_precision import changes_from_start
 
-    s = derived_series(result.series())
-    out = {"eta": float(s["eta"][-1]),
-           "eps_v": float(s["volumetric_strain"][-1] - s["volumetric_strain"][0])}
-    for q, name in (("dZ", "Z"), ("da_c", "a_c")):
-        if name in s:
-            out[q] = float(s[name][-1] - s[name][0])
-    return out
+    return {q: float(v[-1]) for q, v in changes_from_start(result.series()).items() if q != "ea"}
 
 
 def cheapest_integrator(card: Any, run_file: str | Path, strain: float, tolerance: float,
@@ -242,7 +237,7 @@ def cheapest_integrator(card: Any, run_file: str | Path, strain: float, toleranc
     card = for_run(card, run_file)
     path = until_axial_strain(resolve_path(run_file), strain)
     method, knob, value = reference
-    ref = _changes(drive(card, path, integrator=method, **{knob: value}), strain)
+    ref = _changes(drive(card, path, integrator=method, **{knob: value}))
     tried = []
     for method, knob, value in settings:
         try:
@@ -252,7 +247,7 @@ def cheapest_integrator(card: Any, run_file: str | Path, strain: float, toleranc
         except UnstableError as exc:
             tried.append({"method": method, knob: value, "ok": False, "reason": str(exc)})
             continue
-        end = _changes(result, strain)
+        end = _changes(result)
         errors = {q: abs(end[q] - ref[q]) for q in quantities if q in ref}
         ok = all(e <= bound for e in errors.values())
         tried.append({"method": method, knob: value, "seconds": seconds,
