@@ -127,14 +127,16 @@ def frozen_card(run):
                  "a_c": run.initial["a_c"], "theta_c": run.initial["theta_c"]})
 
 
-def run_calibrated_card(law: str, train_file: str, run, cache: dict):
+def run_calibrated_card(law: str, train_file: str, run, cache: dict, tables: dict | None):
     """``law`` (``loss_gain_2nd``, ``loss_gain``, ``loss_gain_plastic_2nd``: laws calibrated on
     one run by ``granfab.compare.calibrate``; ``loss_only``: ``loss_gain``'s calibration with the
-    gains dropped) calibrated on ``train_file`` (cached), from the seed's initial state."""
+    gains dropped) calibrated on ``train_file`` (cached), from the seed's initial state;
+    ``tables``: the family's measured tables over friction (the plastic law's Z_cs)."""
     from granfab.driver.card import bind
     from granfab.laws import get_law
 
-    cal = _calibration("loss_gain" if law == "loss_only" else law, train_file, run, cache)
+    cal = _calibration("loss_gain" if law == "loss_only" else law, train_file, run, cache,
+                       tables)
     target = get_law(law if law == "loss_only" else cal.law, **dict(cal.options))
     used = getattr(target, "used_parameters", None)  # a configured law may take fewer
     names = set(used()) if used is not None else {prm.name for prm in target.parameters}
@@ -143,16 +145,13 @@ def run_calibrated_card(law: str, train_file: str, run, cache: dict):
     return bind(target, {k: v for k, v in cal.parameters.items() if k in names}, initial)
 
 
-def _calibration(law: str, train_file: str, run, cache: dict):
+def _calibration(law: str, train_file: str, run, cache: dict, tables: dict | None):
     """``granfab.compare.calibrate`` of ``law`` on ``train_file``, cached."""
     from granfab.compare.calibrate import calibrate
 
     if (law, train_file) not in cache:
         z_cs = None
         if "plastic" in law:  # its Z_cs: the family's critical-state runs at this friction
-            from granfab_models.cs_calibration import measured_material
-
-            tables, _, _ = measured_material(cache["runs"])
             z_cs = float(np.interp(run.mu, tables["mu"], tables["Z_cs"]))
         cache[(law, train_file)] = calibrate(train_file, law=law, z_cs=z_cs)
     return cache[(law, train_file)]
@@ -201,7 +200,7 @@ def main() -> None:
     card_dir = Path(args.cards or tempfile.mkdtemp(prefix="granfab_validation_"))
     card_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
-    lg2_cache: dict = {"runs": list(runs.values())}
+    lg2_cache: dict = {}
     scenes = []
     all_curves: dict = {}
     tasks = [(name, by_scene[name], None) for name in held]
@@ -216,6 +215,11 @@ def main() -> None:
              "frozen")
     if not wanted or set(wanted) - set(known):
         sys.exit(f"model_validation: --laws must name some of {', '.join(known)}")
+    tables = None
+    if "loss_gain_plastic_2nd" in wanted:  # measured once: the critical-state tables over mu
+        from granfab_models.cs_calibration import measured_material
+
+        tables = measured_material([runs[f] for f in runs if scene_of(f)])[0]
     for name, test, given_card in tasks:
         train = [runs[f] for f in runs if f not in test and scene_of(f)]
         t_fit = time.time()
@@ -251,7 +255,7 @@ def main() -> None:
         for law in ("loss_gain_2nd", "loss_gain", "loss_only", "loss_gain_plastic_2nd"):
             if law in wanted:
                 laws[law] = lambda f, t=train_same_mu, law=law: run_calibrated_card(
-                    law, str(t[0]), runs[f], lg2_cache)
+                    law, str(t[0]), runs[f], lg2_cache, tables)
         if "frozen" in wanted:
             laws["frozen"] = lambda f: frozen_card(runs[f])
         errors, messages, costs = {}, {}, {}
