@@ -8,12 +8,22 @@ function would have to be compiled; :func:`notice_if_cold` prints
     granfab: compiling <what> (first use, about N s)
 
 to standard error, on a terminal or not, when it would.
+
+Two processes never compile the same generated driver module: whoever starts one first holds a
+lock file beside it (the process id inside, :func:`locked`) until its compiled code is in
+numba's cache, and the other, when it reaches that module, waits for the lock to go
+(:func:`wait_for_compile`) and then loads the cache. A lock whose process has died is ignored.
+:mod:`granfab.driver.background` uses this to share a command's compiles with the other core.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
 
 #: Compile CPU seconds on a cold cache, rough figures from benchmarks/cold_start.py (dem-run:
 #: 36 s of CPU cold, 5.5 s warm; a cold demo spent about 250 s of CPU compiling the engine, four
@@ -53,3 +63,66 @@ def engine_notice() -> bool:
     from granfab_dem import step
 
     return notice_if_cold("the DEM engine", ENGINE_SECONDS, step.advance)
+
+
+#: How long a process waits for another one's compile before compiling itself [s].
+WAIT_SECONDS = 900.0
+
+
+def lock_path(module) -> Path:
+    """The lock file that says a process is compiling the generated module ``module``."""
+    return Path(module.__file__).with_suffix(".compiling")
+
+
+def _holder(lock: Path) -> int:
+    """The live process (not this one) holding ``lock``, or 0."""
+    try:
+        pid = int(lock.read_text().strip() or 0)
+    except (OSError, ValueError):
+        return 0
+    if pid <= 0 or pid == os.getpid():
+        return 0
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return 0
+    except PermissionError:  # alive, another user's
+        return pid
+    return pid
+
+
+def wait_for_compile(module, what: str, timeout: float = WAIT_SECONDS) -> float:
+    """Wait while another live process compiles ``module``; return the seconds waited.
+
+    Says so on stderr once, so a pause is never silent."""
+    lock = lock_path(module)
+    pid = _holder(lock)
+    if not pid:
+        return 0.0
+    print(f"granfab: waiting for {what}, being compiled by process {pid}", file=sys.stderr,
+          flush=True)
+    t0 = time.perf_counter()
+    while _holder(lock) and time.perf_counter() - t0 < timeout:
+        time.sleep(0.1)
+    return time.perf_counter() - t0
+
+
+@contextlib.contextmanager
+def locked(module) -> Iterator[bool]:
+    """Hold the compile lock of ``module``; yields False when a live process holds it."""
+    lock = lock_path(module)
+    if lock.exists() and not _holder(lock):
+        with contextlib.suppress(OSError):
+            lock.unlink()  # left by a process that died
+    try:
+        fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+    except FileExistsError:
+        yield False
+        return
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(str(os.getpid()))
+        yield True
+    finally:
+        with contextlib.suppress(OSError):
+            lock.unlink()

@@ -65,7 +65,21 @@ def _run_dem(scene, out: Path, progress) -> Path:
     return run_file
 
 
+#: The driver modules the demo needs as (law, integrator family), in the order the second core
+#: compiles them while the first runs the DEM (granfab.driver.background); the first core then
+#: takes what is left, from the other end.
+COMPILE_JOBS = (("loss_gain_2nd", "explicit"), ("loss_gain_2nd", "other"), ("frozen", "explicit"),
+                ("loss_gain_plastic_2nd", "explicit"))
+
+
 def run(args) -> int:
+    from granfab.driver.background import CompileJob, background
+
+    with background(CompileJob(law, fam) for law, fam in COMPILE_JOBS):
+        return _run(args)
+
+
+def _run(args) -> int:
     from granfab_dem.loadpath import from_series
     from granfab_dem.runfile import open_run
     from granfab_dem.scene import load_scene
@@ -78,6 +92,7 @@ def run(args) -> int:
     from granfab.compare.work_precision import cheapest, plot_work_precision, work_precision
     from granfab.compiling import engine_notice
     from granfab.driver import drive
+    from granfab.driver.background import CompileJob, compile_jobs
     from granfab.driver.card import bind
     from granfab.io import imposed_quantities, write_drive
     from granfab.laws import get_law
@@ -105,6 +120,7 @@ def run(args) -> int:
         run_file = _run_dem(scene, out, bar)
     finally:
         bar.close()
+    compile_jobs(CompileJob(law, fam) for law, fam in COMPILE_JOBS[::-1])
     with open_run(run_file) as r:
         eps = np.asarray(r.series("strain"))[:, 0]
         Z = np.asarray(r.series("Z"))

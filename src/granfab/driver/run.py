@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from granfab_dem.loadpath import LoadPath
 
-from granfab.compiling import DRIVER_SECONDS, notice_if_cold
+from granfab.compiling import DRIVER_SECONDS, notice_if_cold, wait_for_compile
 from granfab.driver import _kernels as kn
 from granfab.driver.bounds import error_floors, state_bounds
 from granfab.driver.card import DriveCard, bind, for_run, load_card
@@ -76,7 +76,9 @@ def _failure_message(result: DriveResult, step: int, seg: int, cause: str) -> st
 def _warm(mod, method: int, law, n_params: int, parallel: bool) -> float:
     """Compile (or load from cache) the kernel for these argument types; return the seconds.
 
-    On a cold cache it first says so on stderr (:func:`granfab.compiling.notice_if_cold`)."""
+    On a cold cache it first says so on stderr (:func:`granfab.compiling.notice_if_cold`), or
+    waits for another process that is compiling the same module."""
+    wait_for_compile(mod, f"the {law.name} driver")
     notice_if_cold(f"the {law.name} driver", DRIVER_SECONDS,
                    mod.drive_points if parallel else mod.drive_point)
     t0 = time.perf_counter()
@@ -104,6 +106,16 @@ def _warm(mod, method: int, law, n_params: int, parallel: bool) -> float:
                         np.zeros(kn.N_COUNTERS, np.int64), np.zeros(kn.N_INFO, np.int64),
                         np.zeros(kn.N_FINFO), np.zeros(n), np.zeros(kn.N_CTL))
     return time.perf_counter() - t0
+
+
+def warm_module(mod, law, methods: str, parallel: bool = False) -> float:
+    """Compile (or load) driver module ``mod`` of ``law`` for integrator family ``methods``,
+    as a first drive would; return the seconds."""
+    from granfab.driver import _kernels
+
+    method = _kernels.RK4 if methods == "explicit" else _kernels.BACKWARD_EULER
+    n_params = len(law.pack_parameters())
+    return _warm(mod, method, law, n_params, parallel)
 
 
 def _points_arrays(card: DriveCard, points: Any) -> tuple[np.ndarray, np.ndarray]:
