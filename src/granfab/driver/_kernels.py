@@ -55,6 +55,11 @@ STEP_TOO_SMALL = 6
 BUFFER_FULL = 7
 MIXED_NOT_CONVERGED = 8
 
+#: False as a value read at run time, for the law's ``stress_given`` argument where the driver
+#: knows it is False: a literal ``False`` there would make numba compile the law's rate kernel a
+#: second time, for the argument type Literal[bool](False) beside bool (about 10 s per law)
+NOT_GIVEN = np.zeros(1, dtype=np.bool_)
+
 # control modes of a segment
 MIXED = 0
 GIVEN = 1  # strain and stress both imposed (the law's stress_given mode)
@@ -220,7 +225,7 @@ def tangent(params, y, deps, D, tmp, tmp2, zero, d, cnt, first):
             for i in range(3):
                 d[i] = 0.0
             d[j] = 1.0
-            st = law_rate(params, y, d, zero, False, tmp2)
+            st = law_rate(params, y, d, zero, NOT_GIVEN[0], tmp2)
             cnt[C_RHS] += 1
             if st != 0:
                 return st
@@ -229,7 +234,7 @@ def tangent(params, y, deps, D, tmp, tmp2, zero, d, cnt, first):
         return 0
     for i in range(3):
         d[i] = deps[i]
-    st = law_rate(params, y, d, zero, False, tmp)
+    st = law_rate(params, y, d, zero, NOT_GIVEN[0], tmp)
     cnt[C_RHS] += 1
     if st != 0:
         return st
@@ -237,7 +242,7 @@ def tangent(params, y, deps, D, tmp, tmp2, zero, d, cnt, first):
     for j in range(3):
         h = 1e-7 * dn
         d[j] = deps[j] + h
-        st = law_rate(params, y, d, zero, False, tmp2)
+        st = law_rate(params, y, d, zero, NOT_GIVEN[0], tmp2)
         cnt[C_RHS] += 1
         d[j] = deps[j]
         if st != 0:
@@ -356,7 +361,7 @@ def mixed_rate(params, y, X, mode, out, W, aux, cnt, opt, finfo):
         deps[0] = d0
         deps[1] = d1
         deps[2] = d2
-        st = law_rate(params, y, deps, gs, False, out)
+        st = law_rate(params, y, deps, gs, NOT_GIVEN[0], out)
         cnt[C_RHS] += 1
         if st != 0:
             aux[A_LAW_STATUS] = st
@@ -1176,7 +1181,7 @@ def kernel_loop(params, y, deps, n):
         nudge = 1.0 + 1e-12 * (k & 1)
         for i in range(3):
             d[i] = deps[i] * nudge
-        st = law_rate(params, y, d, zero, False, out)
+        st = law_rate(params, y, d, zero, NOT_GIVEN[0], out)
         acc += out[y.shape[0] - 1] + st
     return acc
 
