@@ -47,7 +47,7 @@ def test_run_file_identities(run_file):
 
 
 def test_show_cli_writes_a_picture(run_file, tmp_path):
-    from granfab_dem.show import register_show
+    from granfab.cli.show import register_show
 
     parser = argparse.ArgumentParser()
     dem_sub = parser.add_subparsers()

@@ -365,6 +365,37 @@ def resume_scene(scene, out, *, programs=None, load_path: str = "", progress=Non
     return sim, rec
 
 
+def programs_for(scene, path_file: str | None = None) -> list[ctl.ControlProgram]:
+    """The loading programs of a run: the load-path file's, when given, else the scene's."""
+    if path_file:
+        return programs_from_path_file(path_file, loading_rate(scene), scene)
+    return loading_programs(scene)
+
+
+def run_or_resume(scene, out, *, resume: bool = False, packing_file: str | None = None,
+                  path_file: str | None = None, load_path: str | None = None, progress=None,
+                  stop=None, on_start=None):
+    """A run of ``scene`` into ``out``: fresh (:func:`run_scene`), or with ``resume`` continued
+    from its checkpoint (:func:`resume_scene`; the packing is then the checkpoint's).
+
+    ``path_file``: follow this load-path file instead of the scene's loading; ``load_path``: the
+    run-file attribute naming it. ``on_start()`` is called once the checks have passed, just
+    before the engine starts (a notice that kernels compile). Returns (simulation, recorder), or
+    None when ``resume`` finds ``out`` a complete run of this scene with nothing to resume
+    (InputError when it is a complete run of another scene or seed).
+    """
+    if resume and complete_run(out, scene):
+        return None
+    programs = programs_for(scene, path_file)
+    if on_start is not None:
+        on_start()
+    if resume:
+        return resume_scene(scene, out, programs=programs, load_path=load_path or "",
+                            progress=progress, stop=stop)
+    return run_scene(scene, out, programs=programs, packing_file=packing_file,
+                     load_path=load_path, progress=progress, stop=stop)
+
+
 def complete_run(out, scene) -> bool:
     """True if ``out`` is a complete run of this scene text and seed with no checkpoint left
     to resume (``--resume`` then has nothing to do); InputError if it is complete but of

@@ -14,15 +14,13 @@
 
 Drawn in the project's figure style (:mod:`granfab_dem.figstyle`: a title naming the run, the
 roses explained in words, PNG and PDF written side by side, each atomically). When a
-snapshot lies far from the strain asked for (more than a tenth of ``|B - A|``) the command warns
-on standard error and names the strains of the snapshots the run has.
-:func:`register_show` adds ``granfab dem show RUN.h5 --from A --to B -o FIG.png`` to the ``dem``
-subparsers (called by :mod:`granfab.cli.dem`).
+snapshot lies far from the strain asked for (more than a tenth of ``|B - A|``) the returned
+``warnings`` say so and name the strains of the snapshots the run has. The command line
+(``granfab dem show``) is :mod:`granfab.cli.show`.
 """
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -284,41 +282,3 @@ def show_run(run_path, a: float, b: float, out, *, dpi: int = 150) -> dict:
     return {"from": ka, "to": kb, "n_lost": int(len(lost)), "n_gained": int(len(gained)),
             "lost_dir": lost_dir, "gained_dir": gained_dir, "lost_path": lost_path,
             "gained_path": gained_path, "warnings": snapped}
-
-
-def register_show(dem_sub):
-    """Add the ``show`` subcommand to the ``dem`` subparsers; return its parser."""
-    p = dem_sub.add_parser(
-        "show",
-        help="draw force chains and the contacts lost and gained between two strains",
-        description="Draw the packing at the snapshot nearest axial strain B with force chains "
-        "(width ~ f_n), the contacts lost and gained since the snapshot nearest A, and polar "
-        "histograms of contacts, losses and gains.",
-    )
-    p.add_argument("run", metavar="RUN.h5", help="run file written by `granfab dem run`")
-    p.add_argument("--from", dest="strain_from", type=float, required=True, metavar="A",
-                   help="axial strain of the first snapshot (nearest is used)")
-    p.add_argument("--to", dest="strain_to", type=float, required=True, metavar="B",
-                   help="axial strain of the second snapshot (nearest is used)")
-    p.add_argument("-o", "--out", required=True, metavar="FIG.png", help="figure to write")
-    p.add_argument("--dpi", type=int, default=150, help="resolution (default 150)")
-    p.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
-    p.set_defaults(func=run_show)
-    return p
-
-
-def run_show(args) -> int:
-    """Command-line action of ``granfab dem show``; returns the exit status."""
-    import sys
-
-    info = show_run(args.run, args.strain_from, args.strain_to, args.out, dpi=args.dpi)
-    for text in info["warnings"]:
-        print(f"granfab dem show: warning: {text}", file=sys.stderr)
-    summary = {"figure": str(args.out), "from_output": info["from"], "to_output": info["to"],
-               "n_lost": info["n_lost"], "n_gained": info["n_gained"]}
-    if args.json:
-        print(json.dumps(summary))
-    else:
-        print(f"wrote {args.out}: outputs {info['from']} -> {info['to']}, "
-              f"{info['n_lost']} lost, {info['n_gained']} gained")
-    return 0

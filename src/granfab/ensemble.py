@@ -65,17 +65,15 @@ def run_sample(scene_text: str, source: str, base: str | None, seed: int,
     """
     from granfab_dem.interrupts import StopRequest
     from granfab_dem.runfile import checkpoint_path
-    from granfab_dem.runner import resume_scene, run_scene
+    from granfab_dem.runner import run_or_resume
     from granfab_dem.scene import parse_scene
 
     scene = parse_scene(scene_text, source=source, seed=seed,
                         base=Path(base) if base else None)
     try:
         with StopRequest() as stop:
-            if resume and checkpoint_path(run_file).exists():
-                resume_scene(scene, run_file, stop=stop)
-            else:
-                run_scene(scene, run_file, stop=stop)
+            run_or_resume(scene, run_file, resume=resume and checkpoint_path(run_file).exists(),
+                          stop=stop)
     except UnstableError as exc:
         return "unstable", str(exc)
     return "complete", ""

@@ -6,20 +6,21 @@
 a blow-up leaves a valid file (status "unstable") and exits 3; Ctrl-C or SIGTERM writes a
 checkpoint first and the message gives the ``--resume`` command (``--resume`` on a complete run
 says so and exits 0). ``bench`` prints one JSON line of throughput figures. ``compare-peer``
-holds run files against another code's curve (:mod:`granfab.cli.peer`). ``show`` is added by
-the microstatistics module if it is installed. Every output is checked by
+holds run files against another code's curve (:mod:`granfab.cli.peer`), ``show`` draws a run
+(:mod:`granfab.cli.show`). Starting or resuming is the runner's
+(:func:`granfab_dem.runner.run_or_resume`). Every output is checked by
 :mod:`granfab.cli.outputs` before anything runs.
 """
 
 from __future__ import annotations
 
 import json
-import sys
-import time
 
 from granfab.cli.outputs import check_output, claim_output
 from granfab.cli.peer import register_compare_peer
+from granfab.cli.show import register_show
 from granfab.compiling import engine_notice
+from granfab.workflow import ProgressBar
 
 
 def register(sub) -> None:
@@ -50,37 +51,8 @@ def register(sub) -> None:
     pb.add_argument("--json", action="store_true")
     pb.set_defaults(func=run_bench)
     register_compare_peer(dsub)
-    try:
-        from granfab_dem import show
-    except ImportError:
-        show = None
-    if show is not None and hasattr(show, "register_show"):
-        show.register_show(dsub).set_defaults(func=run_show)
+    register_show(dsub)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
-
-
-class _Progress:
-    """A one-line progress bar on standard error when it is a terminal."""
-
-    def __init__(self, enabled: bool) -> None:
-        self.enabled = enabled and sys.stderr.isatty()
-        self.last = 0.0
-
-    def __call__(self, done, total, what: str) -> None:
-        if not self.enabled:
-            return
-        now = time.monotonic()
-        if now - self.last < 0.2:
-            return
-        self.last = now
-        frac = min(1.0, done / total) if total else 0.0
-        bar = "#" * int(30 * frac)
-        sys.stderr.write(f"\r{what[:30]:<30} [{bar:<30}] {100 * frac:5.1f}%")
-        sys.stderr.flush()
-
-    def close(self) -> None:
-        if self.enabled:
-            sys.stderr.write("\n")
 
 
 def run_prepare(args) -> int:
@@ -91,7 +63,7 @@ def run_prepare(args) -> int:
     scene = load_scene(args.scene, seed=args.seed)
     claim_output(args.out, "packing", inputs=(args.scene, scene.packing.file))
     engine_notice()
-    bar = _Progress(not args.no_progress)
+    bar = ProgressBar(not args.no_progress)
     try:
         sim, info = initial_simulation(scene, progress=bar, force_prepare=True)
     finally:
@@ -115,46 +87,31 @@ def run_prepare(args) -> int:
 
 def run_run(args) -> int:
     from granfab_dem.interrupts import Interrupted, StopRequest
-    from granfab_dem.runner import (
-        complete_run,
-        loading_programs,
-        loading_rate,
-        programs_from_path_file,
-        resume_scene,
-        run_scene,
-    )
+    from granfab_dem.runner import run_or_resume
     from granfab_dem.scene import load_scene
 
     scene = load_scene(args.scene, seed=args.seed)
     inputs = (args.scene, args.packing, args.path, scene.packing.file)
     if args.resume:
         check_output(args.out, "run", inputs=inputs)  # the interrupted run it continues
-        if complete_run(args.out, scene):
-            print(json.dumps({"out": str(args.out), "status": "already complete"}) if args.json
-                  else f"{args.out}: already complete, nothing to resume")
-            return 0
     else:
         claim_output(args.out, "run", inputs=inputs)
-    if args.path:
-        programs = programs_from_path_file(args.path, loading_rate(scene), scene)
-    else:
-        programs = loading_programs(scene)
-    engine_notice()
-    bar = _Progress(not args.no_progress)
+    bar = ProgressBar(not args.no_progress)
     try:
         with StopRequest() as stop:
-            if args.resume:
-                sim, rec = resume_scene(scene, args.out, programs=programs,
-                                        load_path=args.path or "", progress=bar, stop=stop)
-            else:
-                sim, rec = run_scene(scene, args.out, programs=programs,
-                                     packing_file=args.packing, load_path=args.path or "",
-                                     progress=bar, stop=stop)
+            done = run_or_resume(scene, args.out, resume=args.resume, packing_file=args.packing,
+                                 path_file=args.path, load_path=args.path or "", progress=bar,
+                                 stop=stop, on_start=engine_notice)
     except Interrupted as exc:
         raise Interrupted(exc.where, exc.checkpoint, exc.signum,
                           hint=_how_to_continue(args, exc.resumable)) from None
     finally:
         bar.close()
+    if done is None:
+        print(json.dumps({"out": str(args.out), "status": "already complete"}) if args.json
+              else f"{args.out}: already complete, nothing to resume")
+        return 0
+    sim, rec = done
     last = rec.last
     if args.json:
         print(json.dumps({"out": str(args.out), "status": "complete", "outputs": rec.index,
@@ -179,14 +136,6 @@ def _how_to_continue(args, resumable: bool) -> str:
     if resumable:
         return "resume with: " + shlex.join([*words, "--resume"])
     return "start again with: " + shlex.join(words)
-
-
-def run_show(args) -> int:
-    """``granfab dem show``: the engine's picture, its output checked like every command's."""
-    from granfab_dem.show import run_show as show
-
-    claim_output(args.out, "figure", inputs=(args.run,))
-    return show(args)
 
 
 def run_bench(args) -> int:

@@ -102,10 +102,9 @@ def run(args) -> int:
                          value=[args.card, args.path], allowed="granfab drive CARD PATH -o OUT")
     if not args.out:
         raise InputError("needs an output file", key="-o", value=None, allowed="-o DRIVE.h5")
-    from granfab.driver import drive
     from granfab.driver.card import for_run, load_card
     from granfab.driver.paths import is_hdf5, resolve_path
-    from granfab.io import write_drive
+    from granfab.workflow import drive_to_file
 
     if args.steps is not None and args.steps < 1:
         raise InputError("must be a whole number of steps", key="--steps", value=args.steps,
@@ -123,17 +122,10 @@ def run(args) -> int:
     case = out.with_name(out.name + ".case.json")
     _say(args, f"{card.law.name} along {path.name!r} with {args.integrator} (compiling on "
                "first use)")
-    failure = None
-    try:
-        extra = {"dense_output": True} if args.dense else {}
-        res = drive(card, path, args.integrator, rtol=args.rtol, steps=args.steps,
-                    case_file=str(case), **extra)
-    except UnstableError as exc:
-        if getattr(exc, "result", None) is None:
-            raise
-        failure, res = exc, exc.result
-    path_text = path.text or Path(args.path).name
-    write_drive(out, res, card_text=card.text, path_text=path_text)
+    extra = {"dense_output": True} if args.dense else {}
+    res, failure = drive_to_file(card, path, out, args.integrator,
+                                 card_text=card.text, path_text=path.text or Path(args.path).name,
+                                 rtol=args.rtol, steps=args.steps, case_file=str(case), **extra)
     _say(args, f"{len(res.y)} rows, {res.counters['n_rhs']} rate evaluations, "
                f"{res.run_seconds:.3g} s (+{res.compile_seconds:.3g} s compile/load) -> {out}")
     summary = _summary(res, str(out))

@@ -28,6 +28,7 @@ SUBCOMMAND_MODULES = (
     "granfab.cli.laws",
     "granfab.cli.drive",
     "granfab.cli.compare",
+    "granfab.cli.charts",
     "granfab.cli.ensemble",
     "granfab.cli.select",
 )

@@ -77,16 +77,17 @@ def _run_for_integrator(args, pick) -> str | None:
 
 
 def run(args) -> int:
-    from granfab.cli.compare import _finite, _numbers
+    from granfab.cli.arguments import numbers
     from granfab.compare import select
+    from granfab.workflow import json_safe
 
     quantities = select.quantities_from(args.quantities)
     if args.dem:
         scene = _scene(args.target)
         out = select.select_dem(scene, args.strain, args.tolerance, quantities,
-                                sorted(_numbers(args.safety, "--safety")),
-                                sorted(_numbers(args.inertial, "--inertial")),
-                                _numbers(args.n, "--n", int))
+                                sorted(numbers(args.safety, "--safety")),
+                                sorted(numbers(args.inertial, "--inertial")),
+                                numbers(args.n, "--n", int))
         _report_dem(out, args.json)
         return 0
     evidence_path = args.evidence or str(_checkout() / "models" / "cards"
@@ -121,7 +122,7 @@ def run(args) -> int:
                 out["integrator"] = {"note": f"the card {Path(card).name} refuses the run: "
                                              f"{exc}", "card": card, "run": run_file}
     if args.json:
-        print(json.dumps(_finite(out)))
+        print(json.dumps(json_safe(out)))
         return 0
     _report_model(out)
     return 0
@@ -163,10 +164,10 @@ def _report_model(out) -> None:
 
 
 def _report_dem(out, as_json: bool) -> None:
-    from granfab.cli.compare import _finite
+    from granfab.workflow import json_safe
 
     if as_json:
-        print(json.dumps(_finite(out)))
+        print(json.dumps(json_safe(out)))
         return
     from granfab.cli.tables import cell, table
 
