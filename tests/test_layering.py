@@ -3,6 +3,8 @@
 * the engine (granfab_dem) imports nothing of granfab or granfab_models;
 * the core (granfab) imports nothing of granfab_models (plugins are found by entry point);
 * sympy is imported only by the derivation modules ``granfab.theory.derive*``;
+* argparse only by the command line ``granfab.cli`` (and the kernel generator's own
+  ``python -m granfab.theory.generate``): the engine and the plugins are functions;
 * module-level imports form no circle, and within one package no module leans on one that
   leans back on it, even through imports deferred into functions.
 """
@@ -21,6 +23,8 @@ PACKAGES = {
     "granfab_models": ROOT / "models" / "granfab_models",
 }
 FLOOR = {"granfab_dem": 0, "granfab": 1, "granfab_models": 2}
+#: the modules that may build a command line (argparse)
+COMMAND_LINES = ("granfab.cli.", "granfab.theory.generate")
 
 
 def _module_name(package: str, path: Path) -> str:
@@ -81,6 +85,27 @@ def test_no_import_runs_up_a_floor(package, name, path):
             assert FLOOR[top] <= FLOOR[package], f"{name} imports {mod}, a floor above it"
         if top == "sympy":
             assert name.startswith("granfab.theory.derive"), f"{name} imports sympy at run time"
+        if top == "argparse":
+            assert name.startswith(COMMAND_LINES), f"{name} builds a command line"
+
+
+PARSER_CALLS = {"add_parser", "add_subparsers", "add_argument", "add_argument_group"}
+
+
+def _parser_calls(path: Path) -> set[str]:
+    """The argparse-building methods a module calls (``sub.add_parser(...)`` and the like)."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    return {node.func.attr for node in ast.walk(tree)
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+            and node.func.attr in PARSER_CALLS}
+
+
+@pytest.mark.parametrize(("package", "name", "path"), MODULES, ids=[m[1] for m in MODULES])
+def test_only_the_command_line_builds_parsers(package, name, path):
+    """A parser handed in (``register(subparsers)``) is argparse too: outside the command line
+    no module adds commands or options."""
+    if not name.startswith(COMMAND_LINES):
+        assert not _parser_calls(path), f"{name} builds a command line ({_parser_calls(path)})"
 
 
 def _import_graph(top_level_only: bool, same_package: bool) -> dict[str, set[str]]:
@@ -158,6 +183,12 @@ def test_the_rule_checker_catches_a_violation(tmp_path):
     bad = tmp_path / "bad.py"
     bad.write_text("def f():\n    from granfab.laws import get_law\n")
     assert "granfab.laws" in set(_imports("granfab_dem.bad", bad, top_level_only=False))
+    parser = tmp_path / "parser.py"
+    parser.write_text("import argparse\n")
+    assert "argparse" in set(_imports("granfab_dem.show", parser, top_level_only=False))
+    assert not "granfab_dem.show".startswith(COMMAND_LINES)
+    parser.write_text("def register(sub):\n    sub.add_parser('show').add_argument('run')\n")
+    assert _parser_calls(parser) == {"add_parser", "add_argument"}
     rel = tmp_path / "rel.py"
     rel.write_text("from .protocol import X\n")
     assert "granfab.laws.protocol" in set(_imports("granfab.laws.rel", rel, top_level_only=True))
