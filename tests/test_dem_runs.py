@@ -198,6 +198,41 @@ def test_checkpoint_restart_is_bitwise_exact(prepared):
     assert np.array_equal(ca.key, cb.key) and np.array_equal(ca.ft, cb.ft)
 
 
+def _fields(sim) -> dict:
+    """Every field of a simulation, arrays and buffers as comparable values."""
+    out = {}
+    for name, value in vars(sim).items():
+        if name == "_buffers":
+            value = ("PairBuffers", value.capacity)
+        elif name == "rng":
+            value = value.bit_generator.state
+        elif hasattr(value, "_fields"):  # the contact table: a record of arrays
+            value = {f: getattr(value, f).tolist() for f in value._fields}
+        elif isinstance(value, np.ndarray):
+            value = (value.dtype.str, value.tolist())
+        out[name] = value
+    return out
+
+
+def test_a_restart_has_every_field_of_the_simulation_it_continues(prepared):
+    """One derivation for a fresh start and a restart: the rebuilt simulation has the same
+    fields with the same values (buffers sized alike), not only the same trajectory."""
+    from granfab_dem.packings import read_packing_h5
+    from granfab_dem.simulation import Simulation
+
+    scene, _, _, path = prepared
+    pk, _ = read_packing_h5(path)
+    a = Simulation.from_packing(scene, pk)
+    a.advance(50)
+    a.set_friction(0.3)
+    a.set_damping(0.05)
+    b = Simulation.from_checkpoint(scene, *a.state_dict())
+    fa, fb = _fields(a), _fields(b)
+    assert set(fa) == set(fb)
+    for name in fa:
+        assert fa[name] == fb[name], name
+
+
 def test_load_path_file_drives_the_cell(prepared, tmp_path):
     """A granfab.path/1 file: isochoric then drained segments map onto the control programs."""
     from granfab_dem.loadpath import load_path

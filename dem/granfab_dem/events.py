@@ -173,6 +173,8 @@ class ChatterFilter:
     where they were in contact.
     """
 
+    STATE = ("keys", "i", "j", "normal", "fn")
+
     def __init__(self) -> None:
         self.keys = np.zeros(0, dtype=np.int64)
         self.i = np.zeros(0, dtype=np.int64)
@@ -222,6 +224,15 @@ class ChatterFilter:
     def _select(self, keep: np.ndarray) -> None:
         self.keys, self.i, self.j = self.keys[keep], self.i[keep], self.j[keep]
         self.normal, self.fn = self.normal[keep], self.fn[keep]
+
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """The pending contacts, for an exact restart (copies, by attribute name)."""
+        return {name: np.array(getattr(self, name)) for name in self.STATE}
+
+    def load_state(self, arrays) -> None:
+        """Restore what :meth:`state_dict` saved."""
+        for name in self.STATE:
+            setattr(self, name, np.array(arrays[name]))
 
 
 class IntervalEvents(NamedTuple):
@@ -312,6 +323,21 @@ class NetTracker:
         self.inv = 1.0 / float(n_particles)
         self.slid = np.zeros(first.n, dtype=bool)
         self.nn0 = nn_voigt(first.normal)
+
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """Output 0's contacts (``first_<field>``) and the sticky slip flags (``slid``)."""
+        from granfab_dem.checkpoint import prefixed, record_arrays
+
+        return {**prefixed("first_", record_arrays(self.first)), "slid": np.array(self.slid)}
+
+    @classmethod
+    def from_state(cls, arrays, n_particles: int) -> NetTracker:
+        """The tracker :meth:`state_dict` saved (bitwise)."""
+        from granfab_dem.checkpoint import record_from, unprefixed
+
+        tracker = cls(record_from(ContactSet, unprefixed("first_", arrays)), n_particles)
+        tracker.slid = np.array(arrays["slid"])
+        return tracker
 
     def update(self, cur: ContactSet, *, mu: float, k_t: float | None, c_r: float) -> NetSplit:
         """Mark slips seen in ``cur`` and return the net split of ``cur`` against output 0.

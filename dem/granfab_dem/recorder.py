@@ -130,44 +130,47 @@ class MicroRecorder:
         self._rattler0 = None
 
     def state_dict(self) -> tuple[dict, dict]:
-        """What survives between output points, for an exact restart: (arrays, JSON attrs)."""
+        """What survives between output points, for an exact restart: (arrays, JSON attrs).
+
+        Arrays: the previous output's contacts and what was measured there (``prev_``), the
+        chatter filter's pending contacts (``chatter_``), the cumulative fabric parts
+        (``cum_``), the net tracker's state (``net_``) and the rattlers of output 0."""
+        from granfab_dem.checkpoint import prefixed, record_arrays
+
         arrays: dict = {}
         if self._prev is not None:
-            for name, value in self._prev._asdict().items():
-                arrays["prev_" + name] = np.asarray(value)
+            arrays.update(prefixed("prev_", record_arrays(self._prev)))
             arrays.update(prev_positions=self._prev_positions, prev_H=self._prev_H,
                           prev_rattler=self._prev_rattler, prev_fn_bin=self._prev_fn_bin)
-        for name in ("keys", "i", "j", "normal", "fn"):
-            arrays["chatter_" + name] = getattr(self._chatter, name)
-        for name, value in self._cum.items():
-            arrays["cum_" + name] = value
+        arrays.update(prefixed("chatter_", self._chatter.state_dict()))
+        arrays.update(prefixed("cum_", self._cum))
         if self._net is not None:
-            for name, value in self._net.first._asdict().items():
-                arrays["net0_" + name] = np.asarray(value)
-            arrays.update(net_slid=self._net.slid, net_rattler0=self._rattler0)
+            arrays.update(prefixed("net_", self._net.state_dict()))
+            arrays["net_rattler0"] = self._rattler0
         attrs = {"has_prev": self._prev is not None, "counts": dict(self._counts),
                  "gross": list(self._gross)}
         return {k: np.array(v, copy=True) for k, v in arrays.items()}, attrs
 
     def load_state(self, arrays: dict, attrs: dict) -> None:
-        """Restore what :meth:`state_dict` saved (bitwise)."""
+        """Restore what :meth:`state_dict` saved (bitwise). A checkpoint written before the
+        net tracker had its own state holds output 0's contacts as ``net0_<field>``."""
+        from granfab_dem.checkpoint import prefixed, record_from, unprefixed
+
         self.reset()
         if attrs["has_prev"]:
-            self._prev = ContactSet(*[np.array(arrays["prev_" + f]) for f in ContactSet._fields])
+            self._prev = record_from(ContactSet, unprefixed("prev_", arrays))
             self._prev_positions = np.array(arrays["prev_positions"])
             self._prev_H = np.array(arrays["prev_H"])
             self._prev_rattler = np.array(arrays["prev_rattler"])
             self._prev_fn_bin = np.array(arrays["prev_fn_bin"])
-        for name in ("keys", "i", "j", "normal", "fn"):
-            setattr(self._chatter, name, np.array(arrays["chatter_" + name]))
+        self._chatter.load_state(unprefixed("chatter_", arrays))
         for name in self._cum:
             self._cum[name] = np.array(arrays["cum_" + name])
         self._counts = {k: int(v) for k, v in attrs["counts"].items()}
         self._gross = [int(v) for v in attrs["gross"]]
         if "net_slid" in arrays:
-            first = ContactSet(*[np.array(arrays["net0_" + f]) for f in ContactSet._fields])
-            self._net = NetTracker(first, self.n_particles)
-            self._net.slid = np.array(arrays["net_slid"])
+            net = {**prefixed("first_", unprefixed("net0_", arrays)), **unprefixed("net_", arrays)}
+            self._net = NetTracker.from_state(net, self.n_particles)
             self._rattler0 = np.array(arrays["net_rattler0"])
 
     def edges(self) -> dict:

@@ -24,6 +24,7 @@ import numpy as np
 
 from granfab_dem import cell as cellmod
 from granfab_dem import control as ctl
+from granfab_dem.checkpoint import LoopPosition, prefixed, unprefixed
 from granfab_dem.errors import InputError
 from granfab_dem.health import HealthLimits, HealthMonitor
 from granfab_dem.prepare import prepare_rate, relax
@@ -31,7 +32,7 @@ from granfab_dem.runfile import RunWriter
 from granfab_dem.step import ACC_OUT_PATH, StepStatus
 
 ENGINE_SERIES_UNITS = {"energy_residual": "J/m", "servo_error": "1"}
-MICRO = "micro_"  # prefix of the MicroRecorder's arrays in a checkpoint
+MICRO = "micro_"  # where the MicroRecorder's arrays sit in a checkpoint
 
 
 def loading_rate(scene) -> float:
@@ -127,13 +128,7 @@ class RunRecorder:
         self.health = HealthMonitor(HealthLimits(energy_balance=closes))
         self.last: dict = {}
         if resume is not None:  # exact restart: the recorder's state comes from the checkpoint
-            arrays, attrs = resume
-            self.index, self.e0 = int(attrs["output_index"]), float(attrs["e0"])
-            self.H0 = np.array(attrs["H0"], dtype=float)
-            self.last = {k: np.asarray(v) if isinstance(v, list) else v
-                         for k, v in attrs["last"].items()}
-            self.rec.load_state({k[len(MICRO):]: v for k, v in arrays.items()
-                                 if k.startswith(MICRO)}, attrs["micro"])
+            self.load_state(*resume)
         self.last_ckpt_step = sim.step_count
         self.last_ckpt_time = time.monotonic()
         if writer is not None:
@@ -175,12 +170,28 @@ class RunRecorder:
         sim.mark_output()
         self.index += 1
 
-    def maybe_checkpoint(self, loop=None, force: bool = False):
+    def state_dict(self) -> tuple[dict, dict]:
+        """The recorder's part of a checkpoint: the microstatistics recorder's arrays (under
+        ``micro_``) and attributes (``micro``), and where the output series stands (the output
+        index, the energy and the cell at the start of loading, the last row written)."""
+        micro_arrays, micro_attrs = self.rec.state_dict()
+        return prefixed(MICRO, micro_arrays), {
+            "output_index": self.index, "e0": self.e0, "H0": self.H0.tolist(),
+            "last": self.last, "micro": micro_attrs}
+
+    def load_state(self, arrays, attrs) -> None:
+        """Restore what :meth:`state_dict` saved."""
+        self.index, self.e0 = int(attrs["output_index"]), float(attrs["e0"])
+        self.H0 = np.array(attrs["H0"], dtype=float)
+        self.last = {k: np.asarray(v) if isinstance(v, list) else v
+                     for k, v in attrs["last"].items()}
+        self.rec.load_state(unprefixed(MICRO, arrays), attrs["micro"])
+
+    def maybe_checkpoint(self, position: LoopPosition | None = None, force: bool = False):
         """Checkpoint when due (scene ``output.checkpoint_every`` / ``checkpoint_seconds``).
 
-        ``loop`` = (program index, next output point, steps left in the program) is where
-        :func:`run_programs` re-enters on resume; None after the last program. Returns the
-        sidecar written, or None.
+        ``position`` is where :func:`run_programs` re-enters on resume; None after the last
+        program. Returns the sidecar written, or None.
         """
         out = self.scene.output
         if self.writer is None:
@@ -194,11 +205,10 @@ class RunRecorder:
             due = True
         if due:
             arrays, attrs = self.sim.state_dict()
-            micro_arrays, micro_attrs = self.rec.state_dict()
-            arrays.update({MICRO + k: v for k, v in micro_arrays.items()})
-            attrs = dict(attrs, output_index=self.index, e0=self.e0, H0=self.H0.tolist(),
-                         last=self.last,
-                         micro=micro_attrs, loop=None if loop is None else list(loop))
+            rec_arrays, rec_attrs = self.state_dict()
+            arrays.update(rec_arrays)
+            attrs = dict(attrs, **rec_attrs,
+                         loop=None if position is None else position.to_json())
             side = self.writer.write_checkpoint(arrays, attrs)
             self.last_ckpt_step = self.sim.step_count
             self.last_ckpt_time = time.monotonic()
@@ -222,7 +232,9 @@ def run_programs(sim, scene, programs, writer=None, progress=None, chunk: int = 
     rate_max = scene.engine.rate_cap * (rate if rate > 0 else loading_rate(scene))
     if resume is not None:
         return _run_loop(sim, scene, programs, RunRecorder(sim, scene, writer, resume=resume),
-                         rate_max, progress, chunk, resume[1]["loop"], resumed=True, stop=stop)
+                         rate_max, progress, chunk,
+                         LoopPosition.from_json(resume[1]["loop"], len(programs)),
+                         resumed=True, stop=stop)
     if scene.loading.relax:
         sim.set_friction(scene.contact.mu)
         pr = scene.prepare
@@ -234,17 +246,18 @@ def run_programs(sim, scene, programs, writer=None, progress=None, chunk: int = 
     sim.reset_loading_counters()
     rec = RunRecorder(sim, scene, writer)
     rec.record()
-    return _run_loop(sim, scene, programs, rec, rate_max, progress, chunk, [0, 0, None],
+    return _run_loop(sim, scene, programs, rec, rate_max, progress, chunk, LoopPosition.start(),
                      resumed=False, stop=stop)
 
 
-def _run_loop(sim, scene, programs, rec, rate_max, progress, chunk, loop, resumed, stop=None):
-    """The stepping loop of :func:`run_programs`, entered at ``loop`` = (program, k, steps left)
-    (None: every program is done, only the final output and checkpoint remain). ``resumed``:
-    the first program is already set in the restored state."""
+def _run_loop(sim, scene, programs, rec, rate_max, progress, chunk, at: LoopPosition, resumed,
+              stop=None):
+    """The stepping loop of :func:`run_programs`, entered at ``at`` (past the last program:
+    only the final output and checkpoint remain). ``resumed``: the first program is already
+    set in the restored state."""
     total = path_length(programs)
     points = output_points(scene.output, total) if total > 0 else np.zeros(0)
-    first, k, resumed_steps = loop if loop is not None else (len(programs), 0, None)
+    first, k, resumed_steps = at
     for index in range(first, len(programs)):
         prog = programs[index]
         if resumed and index == first:
@@ -261,9 +274,9 @@ def _run_loop(sim, scene, programs, rec, rate_max, progress, chunk, loop, resume
         event = False
         while True:
             if stop is not None and stop.requested:
-                side = rec.maybe_checkpoint(loop=(index, k, steps_left), force=True)
+                side = rec.maybe_checkpoint(LoopPosition(index, k, steps_left), force=True)
                 stop.raise_if_requested(f"at step {sim.step_count} of {prog.name!r}", side)
-            rec.maybe_checkpoint(loop=(index, k, steps_left))
+            rec.maybe_checkpoint(LoopPosition(index, k, steps_left))
             if comp >= 0:
                 nxt = points[k] if k < len(points) else math.inf
                 n = chunk if steps_left is None else min(chunk, steps_left)

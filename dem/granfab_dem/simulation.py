@@ -21,6 +21,7 @@ import numba
 import numpy as np
 
 from granfab_dem import cell as cellmod
+from granfab_dem.checkpoint import prefixed, record_arrays, record_from, unprefixed
 from granfab_dem.contact import DampingMode, FrictionCap, LinearParams, mix_damping
 from granfab_dem.contactset import ContactSet, empty_contact_set
 from granfab_dem.control import ControlProgram, Mode, Until, affine_stiffness, check_reachable
@@ -57,8 +58,12 @@ from granfab_dem.table import (
     unwrapped_image,
 )
 
-_TABLE_FIELDS = ContactTable._fields
 PARTICLES_PER_THREAD = 1500
+#: the arrays of a simulation's state (what a checkpoint holds besides the contact table)
+STATE_ARRAYS = ("s", "w", "v", "om", "r", "frc", "tq", "s_ref", "H", "Hdot", "H_ref_inv", "acc",
+                "istate", "ctrl_mode", "ctrl_value", "ctrl_K", "ctrl_rate_max", "ctrl_integral")
+#: where the contact table's arrays sit in a checkpoint
+TABLE_PREFIX = "table_"
 
 
 def threads_for(n: int) -> int:
@@ -95,51 +100,60 @@ class Simulation:
         self.Hdot = np.zeros((2, 2))
         r = np.ascontiguousarray(radii, dtype=np.float64)
         n = r.shape[0]
-        self.n = n
         self.r = r
         self.s = np.ascontiguousarray(np.asarray(positions, dtype=np.float64) @ np.linalg.inv(H).T)
         self.w = np.zeros((n, 2), dtype=np.int64)
         cellmod.wrap(self.s, self.w)
         self.v = np.zeros((n, 2)) if velocities is None else np.array(velocities, dtype=float)
         self.om = np.zeros(n) if spins is None else np.array(spins, dtype=float)
-        rho = scene.particles.density
-        self.m = rho * np.pi * r**2
-        self.inv_m = 1.0 / self.m
-        self.inv_I = 2.0 / (self.m * r**2)
+        self._derive_fields()
         self.frc = np.zeros((n, 2))
         self.tq = np.zeros(n)
         c = scene.contact
-        self.kn = c.kn
-        self.kt = c.kt_ratio * c.kn
         self.mu = c.mu if mu is None else float(mu)
-        self.damping_mode = (DampingMode.CRITICAL_FRACTION if c.damping == "critical_fraction"
-                             else DampingMode.MASS_RATE)
         e = scene.engine
         self.dt = e.dt if e.dt is not None else e.dt_safety * math.sqrt(self.m.min() / self.kn)
-        self.skin = e.skin * float(r.max())
-        self.cutoff = 2.0 * float(r.max()) + self.skin
         self.drag = 0.0
         self.damping_value = c.damping_value
-        self.threads = threads_for(n)
         self.acc = np.zeros(N_ACC)
         self.istate = np.zeros(2, dtype=np.int64)
-        self.part = np.zeros((N_CHUNKS, N_PART))
-        self._pp = np.zeros((n, 8))
         self.ctrl_mode = np.zeros(3, dtype=np.int64)
         self.ctrl_value = np.zeros(3)
-        self.ctrl_gain = np.array([e.servo_gain, e.servo_integral])
-        self.servo_every = int(e.servo_stiffness_every)
         self.ctrl_K = np.full(3, 1.0)
         self.ctrl_rate_max = np.zeros(3)
         self.ctrl_integral = np.zeros(3)
         self.n_rebuilds = 0
         self.program = ControlProgram((Mode.STRAIN_RATE,) * 3, (0.0, 0.0, 0.0), Until())
-        self._buffers = PairBuffers(max(64, 4 * n))
         self.table: ContactTable | None = None
         self.s_ref = self.s.copy()
         self.H_ref_inv = np.linalg.inv(self.H)
         self.rebuild()
         self.compute_forces()
+
+    def _derive_fields(self) -> None:
+        """The fields that follow from the scene and the radii alone, the same for a fresh
+        start and a restart (a checkpoint holds only the state, :data:`STATE_ARRAYS`): masses,
+        inverse inertias, stiffnesses, damping mode, skin and cutoff, thread count, servo
+        gains and schedule, and the work buffers of the step and of the neighbour list."""
+        scene, r = self.scene, self.r
+        n = r.shape[0]
+        self.n = n
+        self.m = scene.particles.density * np.pi * r**2
+        self.inv_m = 1.0 / self.m
+        self.inv_I = 2.0 / (self.m * r**2)
+        c, e = scene.contact, scene.engine
+        self.kn = c.kn
+        self.kt = c.kt_ratio * c.kn
+        self.damping_mode = (DampingMode.CRITICAL_FRACTION if c.damping == "critical_fraction"
+                             else DampingMode.MASS_RATE)
+        self.skin = e.skin * float(r.max())
+        self.cutoff = 2.0 * float(r.max()) + self.skin
+        self.threads = threads_for(n)
+        self.ctrl_gain = np.array([e.servo_gain, e.servo_integral])
+        self.servo_every = int(e.servo_stiffness_every)
+        self.part = np.zeros((N_CHUNKS, N_PART))
+        self._pp = np.zeros((n, 8))
+        self._buffers = PairBuffers(max(64, 4 * n))  # grows on overflow (neighbours.py)
 
     # -- construction --------------------------------------------------------------------------
     @classmethod
@@ -422,18 +436,10 @@ class Simulation:
 
     # -- checkpoints ---------------------------------------------------------------------------
     def state_dict(self) -> tuple[dict[str, np.ndarray], dict]:
-        """Everything an exact restart needs: arrays and JSON-able attributes."""
-        arrays = {
-            "s": self.s, "w": self.w, "v": self.v, "om": self.om, "r": self.r, "frc": self.frc,
-            "tq": self.tq, "s_ref": self.s_ref, "H": self.H, "Hdot": self.Hdot,
-            "H_ref_inv": self.H_ref_inv, "acc": self.acc, "istate": self.istate,
-            "ctrl_mode": self.ctrl_mode, "ctrl_value": self.ctrl_value,
-            "ctrl_K": self.ctrl_K, "ctrl_rate_max": self.ctrl_rate_max,
-            "ctrl_integral": self.ctrl_integral,
-        }
-        arrays = {k: np.array(a) for k, a in arrays.items()}
-        for name in _TABLE_FIELDS:
-            arrays["table_" + name] = np.array(getattr(self.table, name))
+        """Everything an exact restart needs: arrays (:data:`STATE_ARRAYS`, the contact table
+        under ``table_``) and JSON-able attributes; the rest is derived again on restart."""
+        arrays = {k: np.array(getattr(self, k)) for k in STATE_ARRAYS}
+        arrays.update(prefixed(TABLE_PREFIX, record_arrays(self.table)))
         attrs = {
             "step": int(self.istate[0]), "mu": self.mu, "drag": self.drag, "dt": self.dt,
             "damping_value": self.damping_value,
@@ -448,43 +454,28 @@ class Simulation:
         }
         return arrays, attrs
 
+    def load_state(self, arrays, attrs) -> None:
+        """Take the state :meth:`state_dict` saved and derive the rest from the scene."""
+        bg = np.random.PCG64()
+        bg.state = json.loads(attrs["rng_state"])
+        self.rng = np.random.Generator(bg)
+        for k in STATE_ARRAYS:
+            setattr(self, k, np.ascontiguousarray(arrays[k]))
+        self._derive_fields()
+        self.mu, self.drag, self.dt = float(attrs["mu"]), float(attrs["drag"]), float(attrs["dt"])
+        self.damping_value = float(attrs.get("damping_value", self.scene.contact.damping_value))
+        self.n_rebuilds = int(attrs["n_rebuilds"])
+        prog = json.loads(attrs["program"])
+        u = prog["until"]
+        self.program = ControlProgram(tuple(Mode(m) for m in prog["mode"]), tuple(prog["value"]),
+                                      Until(int(u[0]), float(u[1]), int(u[2]), u[3]),
+                                      prog["name"])
+        self.table = record_from(ContactTable, unprefixed(TABLE_PREFIX, arrays))
+
     @classmethod
     def from_checkpoint(cls, scene, arrays, attrs) -> Simulation:
         """Rebuild a simulation exactly as :meth:`state_dict` saw it."""
         sim = cls.__new__(cls)
         sim.scene = scene
-        bg = np.random.PCG64()
-        bg.state = json.loads(attrs["rng_state"])
-        sim.rng = np.random.Generator(bg)
-        for k in ("s", "w", "v", "om", "r", "frc", "tq", "s_ref", "H", "Hdot", "H_ref_inv",
-                  "acc", "istate", "ctrl_mode", "ctrl_value", "ctrl_K", "ctrl_rate_max",
-                  "ctrl_integral"):
-            setattr(sim, k, np.ascontiguousarray(arrays[k]))
-        sim.n = sim.r.shape[0]
-        rho = scene.particles.density
-        sim.m = rho * np.pi * sim.r**2
-        sim.inv_m = 1.0 / sim.m
-        sim.inv_I = 2.0 / (sim.m * sim.r**2)
-        c = scene.contact
-        sim.kn, sim.kt = c.kn, c.kt_ratio * c.kn
-        sim.mu, sim.drag, sim.dt = float(attrs["mu"]), float(attrs["drag"]), float(attrs["dt"])
-        sim.damping_value = float(attrs.get("damping_value", c.damping_value))
-        sim.damping_mode = (DampingMode.CRITICAL_FRACTION if c.damping == "critical_fraction"
-                            else DampingMode.MASS_RATE)
-        sim.skin = scene.engine.skin * float(sim.r.max())
-        sim.cutoff = 2.0 * float(sim.r.max()) + sim.skin
-        sim.part = np.zeros((N_CHUNKS, N_PART))
-        sim._pp = np.zeros((sim.n, 8))
-        sim.threads = threads_for(sim.n)
-        sim.ctrl_gain = np.array([scene.engine.servo_gain, scene.engine.servo_integral])
-        sim.servo_every = int(scene.engine.servo_stiffness_every)
-        sim.n_rebuilds = int(attrs["n_rebuilds"])
-        prog = json.loads(attrs["program"])
-        u = prog["until"]
-        sim.program = ControlProgram(tuple(Mode(m) for m in prog["mode"]), tuple(prog["value"]),
-                                     Until(int(u[0]), float(u[1]), int(u[2]), u[3]),
-                                     prog["name"])
-        sim.table = ContactTable(*[np.ascontiguousarray(arrays["table_" + f])
-                                   for f in _TABLE_FIELDS])
-        sim._buffers = PairBuffers(max(64, int(1.25 * sim.table.n_rows)))
+        sim.load_state(arrays, attrs)
         return sim
