@@ -199,11 +199,14 @@ def test_checkpoint_restart_is_bitwise_exact(prepared):
 
 
 def _fields(sim) -> dict:
-    """Every field of a simulation, arrays and buffers as comparable values."""
+    """Every field of a simulation as comparable values; the work buffers (overwritten by each
+    step before they are read) by their shape and type only."""
     out = {}
     for name, value in vars(sim).items():
         if name == "_buffers":
             value = ("PairBuffers", value.capacity)
+        elif name in ("part", "_pp"):
+            value = (value.dtype.str, value.shape)
         elif name == "rng":
             value = value.bit_generator.state
         elif hasattr(value, "_fields"):  # the contact table: a record of arrays
