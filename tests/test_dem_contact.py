@@ -169,8 +169,8 @@ def test_peculiar_kinematics_leaves_the_affine_motion_out_of_the_contact_law():
     tangent = np.stack([-cs.normal[:, 1], cs.normal[:, 0]], axis=1)
     xi_affine = sim.dt * np.einsum("ij,ij->i", cs.branch @ L.T, tangent)
     assert np.all(np.abs(xi_affine) > 0)
-    assert sim.table.xi[sim.table.fn_el > 0] == pytest.approx(xi_affine, rel=1e-6)
-    assert np.all(sims["peculiar"].table.xi == 0.0)
+    assert sim.table.hist[sim.table.fn_el > 0, 0] == pytest.approx(xi_affine, rel=1e-6)
+    assert np.all(sims["peculiar"].table.hist == 0.0)
     for sim in sims.values():
         sim.advance(2999)
     tot, pec = sims["total"].contact_set(), sims["peculiar"].contact_set()

@@ -1,8 +1,11 @@
-"""Contact laws: small stateless numba kernels with a params/state split.
+"""The linear contact law: spring-dashpot normal force, tangential spring with a Coulomb limit.
 
-A law sees one contact at a time and returns tuples of scalars; it never allocates and never
-touches the contact table. The engine (:mod:`granfab_dem.table`) owns the per-contact history
-``xi`` and calls the law from its pair loop (:mod:`granfab_dem.step`).
+:func:`linear_coulomb` sees one contact at a time and returns tuples of scalars; it never
+allocates. :func:`linear_force` is the same law behind the seam every contact law shares
+(:mod:`granfab_dem.contactlaw`): it reads the pair's dashpot coefficient from ``pair[p, 0]`` and
+the tangential spring elongation ``xi`` from ``hist[p, 0]``, and writes the new ``xi`` back.
+The engine (:mod:`granfab_dem.table`) owns those arrays and calls the law from its pair loop
+(:mod:`granfab_dem.step`); :class:`LinearLaw` declares the rest (parameters, mixing, energy).
 
 Geometry and sign conventions (docs/theory.md, "Conventions"): the normal ``n`` points from ``i``
 to ``j``; the tangent is ``t = (-n_y, n_x)``; ``v_n`` and ``v_t`` are the normal and tangential
@@ -102,6 +105,54 @@ def linear_coulomb(params, overlap, v_n, v_t, xi, dt, c_n):
         xi_new = -ft * inv_kt
         return fn_el, fn, ft, xi_new, True, abs(xi_trial - xi_new)
     return fn_el, fn, ft, xi_trial, False, 0.0
+
+
+@njit(cache=True, inline="always")
+def linear_force(params, pair, hist, p, overlap, v_n, v_t, dt):
+    """:func:`linear_coulomb` for row ``p`` of the contact table: ``c_n = pair[p, 0]``, the
+    history ``xi = hist[p, 0]`` updated in place; returns ``(fn_elastic, fn, ft, sliding, slip,
+    friction energy)``, the last ``|ft| * slip`` [J/m]."""
+    fn_el, fn, ft, xi_new, sliding, slip = linear_coulomb(params, overlap, v_n, v_t, hist[p, 0],
+                                                          dt, pair[p, 0])
+    hist[p, 0] = xi_new
+    return fn_el, fn, ft, sliding, slip, abs(ft) * slip
+
+
+class LinearLaw:
+    """The linear law's declarations for the engine (see :mod:`granfab_dem.contactlaw`)."""
+
+    name = "linear"
+    kernel = ("granfab_dem.contact", "linear_force")
+    history = ("xi",)  # tangential spring elongation [m]
+    pair_columns = ("c_n",)  # normal dashpot coefficient [kg/s]
+
+    def params(self, sim) -> tuple:
+        c = sim.scene.contact
+        cap = FrictionCap.ABSOLUTE if c.friction_cap == "absolute" else FrictionCap.POSITIVE
+        return tuple(LinearParams.make(sim.kn, sim.kt, sim.mu, c.limit_damping, cap))
+
+    def reference_stiffness(self, scene, radii) -> tuple[float, float]:
+        """``(kn, kt)`` [Pa]: the law's own constant stiffnesses."""
+        c = scene.contact
+        return c.kn, c.kt_ratio * c.kn
+
+    def mix(self, sim, pi, pj) -> np.ndarray:
+        """(M, 1): the dashpot coefficient of each pair (:func:`mix_damping`)."""
+        c_n = mix_damping(sim.damping_mode, sim.damping_value, sim.kn, sim.m[pi], sim.m[pj])
+        return c_n.reshape(-1, 1)
+
+    def contact_stiffness(self, sim, on):
+        """Normal and tangential stiffness of the contacts ``on`` (rows of the table)."""
+        return sim.kn, sim.kt
+
+    def elastic_energy(self, sim) -> float:
+        """``sum fn_el^2 / (2 kn) + kt xi^2 / 2`` over the contacts [J/m]."""
+        t = sim.table
+        on = t.fn_el > 0
+        elastic = float(np.sum(0.5 * t.fn_el[on] ** 2) / sim.kn)
+        if sim.kt > 0:
+            elastic += float(0.5 * sim.kt * np.sum(t.hist[on, 0] ** 2))
+        return elastic
 
 
 def mix_damping(mode: DampingMode, value: float, kn: float, m_i, m_j) -> np.ndarray:

@@ -328,7 +328,7 @@ def contact_attrs(scene) -> dict[str, str]:
     """The resolved contact conventions a comparison with another code must match, as run-file
     attributes (the scene text holds them only when they differ from the defaults)."""
     c = scene.contact
-    return {"contact_relative_velocity": c.relative_velocity,
+    return {"contact_law": c.law, "contact_relative_velocity": c.relative_velocity,
             "contact_friction_cap": c.friction_cap,
             "strain_measure": "strain = integral of D dt (logarithmic); "
                               "strain_engineering = 1 - F of the cell"}

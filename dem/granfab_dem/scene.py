@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from granfab_dem.contactlaw import LAW_NAMES
 from granfab_dem.errors import InputError
 from granfab_dem.textfiles import parse_toml, read_text_file
 
@@ -55,6 +56,8 @@ SPEC: dict[str, dict[str, Key]] = {
                        0.0, lo_open=True),
     },
     "contact": {
+        "law": Key(LAW_NAMES, "linear", "-", "contact law: linear spring-dashpot, or "
+                   "Hertz-Mindlin (kn is then the effective modulus E*; docs/dem.md)"),
         "kn": Key(float, NONE, "Pa", "normal stiffness per unit thickness (or give kappa)",
                   0.0, lo_open=True),
         "kappa": Key(float, NONE, "-", "stiffness number kn / prepare.pressure (or give kn)",
@@ -166,6 +169,7 @@ class Particles:
 
 @dataclass(frozen=True)
 class Contact:
+    law: str  # a name of granfab_dem.contactlaw.LAWS
     kn: float  # resolved (from kappa when given)
     kappa: float  # resolved kn / prepare.pressure
     kt_ratio: float
@@ -372,7 +376,8 @@ def parse_scene(text: str, source: str = "<string>", seed: int | None = None,
     pk = t["packing"]
     return Scene(
         particles=Particles(**part),
-        contact=Contact(kn=float(kn), kappa=float(kn / p0), kt_ratio=con["kt_ratio"],
+        contact=Contact(law=con["law"], kn=float(kn), kappa=float(kn / p0),
+                        kt_ratio=con["kt_ratio"],
                         mu=con["mu"], damping=con["damping"], damping_value=con["damping_value"],
                         limit_damping=con["limit_damping"], friction_cap=con["friction_cap"],
                         relative_velocity=con["relative_velocity"]),

@@ -21,10 +21,12 @@ import numba
 import numpy as np
 
 from granfab_dem import cell as cellmod
-from granfab_dem.contact import DampingMode, FrictionCap, LinearParams, mix_damping
+from granfab_dem.contact import DampingMode
+from granfab_dem.contactlaw import contact_law
 from granfab_dem.contactset import ContactSet, empty_contact_set
 from granfab_dem.control import ControlProgram, Mode, Until, affine_stiffness, check_reachable
 from granfab_dem.errors import InputError, UnstableError
+from granfab_dem.lawstep import step_module
 from granfab_dem.neighbours import PairBuffers, build_pairs
 from granfab_dem.step import (
     ACC_BROKEN,
@@ -46,7 +48,6 @@ from granfab_dem.step import (
     N_PART,
     Phase,
     StepStatus,
-    advance,
 )
 from granfab_dem.table import (
     ContactTable,
@@ -109,8 +110,9 @@ class Simulation:
         self.frc = np.zeros((n, 2))
         self.tq = np.zeros(n)
         c = scene.contact
-        self.kn = c.kn
-        self.kt = c.kt_ratio * c.kn
+        self.law = contact_law(c.law)
+        self._step = step_module(self.law)
+        self.kn, self.kt = self.law.reference_stiffness(scene, r)
         self.mu = c.mu if mu is None else float(mu)
         self.damping_mode = (DampingMode.CRITICAL_FRACTION if c.damping == "critical_fraction"
                              else DampingMode.MASS_RATE)
@@ -149,16 +151,15 @@ class Simulation:
                   packing.spins, mu=mu, rng=rng)
         if packing.contact_keys is not None and packing.contact_xi is not None:
             xi = np.asarray(packing.contact_xi, dtype=float).reshape(len(packing.contact_keys), -1)
-            restore_history(sim.table, packing.contact_keys, xi[:, 0])
+            restore_history(sim.table, packing.contact_keys, xi[:, :len(sim.law.history)])
             sim.compute_forces()
         return sim
 
     # -- parameters ----------------------------------------------------------------------------
     @property
     def params(self) -> tuple:
-        c = self.scene.contact
-        cap = FrictionCap.ABSOLUTE if c.friction_cap == "absolute" else FrictionCap.POSITIVE
-        return tuple(LinearParams.make(self.kn, self.kt, self.mu, c.limit_damping, cap))
+        """The contact law's run-wide parameters, as the tuple its kernel receives."""
+        return self.law.params(self)
 
     @property
     def kinematics(self) -> int:
@@ -178,8 +179,7 @@ class Simulation:
         """Change the normal damping value (zeta or gamma_n, the scene's mode) of every pair."""
         self.damping_value = float(value)
         t = self.table
-        t.c_n[:] = mix_damping(self.damping_mode, self.damping_value, self.kn, self.m[t.pi],
-                               self.m[t.pj])
+        t.pair[:] = self.law.mix(self, t.pi, t.pj)
 
     def set_drag(self, rate: float) -> None:
         """Background drag on the fluctuating velocities [1/s] (preparation only)."""
@@ -205,7 +205,8 @@ class Simulation:
     def update_servo_stiffness(self) -> None:
         """Re-estimate the affine stiffness the servo divides by (floor 0.05 kn)."""
         cs = self.contact_set()
-        K = affine_stiffness(cs.normal, cs.branch, self.kn, self.kt, cellmod.area(self.H))
+        kn, kt = self.law.contact_stiffness(self, np.flatnonzero(self.table.fn_el > 0))
+        K = affine_stiffness(cs.normal, cs.branch, kn, kt, cellmod.area(self.H))
         self.ctrl_K[:] = np.maximum(K, 0.05 * self.kn)
 
     # -- neighbour list ------------------------------------------------------------------------
@@ -214,8 +215,8 @@ class Simulation:
         cellmod.wrap(self.s, self.w)
         pi, pj, kx, ky, key = build_pairs(self.s, self.r, self.H, self.skin, self.w,
                                           self._buffers)
-        c_n = mix_damping(self.damping_mode, self.damping_value, self.kn, self.m[pi], self.m[pj])
-        table = new_table(pi, pj, kx, ky, key, c_n, self.n)
+        pair = self.law.mix(self, pi, pj)
+        table = new_table(pi, pj, kx, ky, key, pair, len(self.law.history), self.n)
         if self.table is not None:
             lost = transfer_history(self.table, table)
             if lost:
@@ -233,10 +234,10 @@ class Simulation:
         u = until or Until()
         stop_comp = u.component
         numba.set_num_threads(self.threads)
-        return advance(
+        return self._step.advance(
             self.s, self.v, self.om, self.frc, self.tq, self.r, self.inv_m, self.inv_I,
             self.s_ref, self._pp, self.H, self.Hdot, self.H_ref_inv,
-            t.pi, t.pj, t.kx, t.ky, t.c_n, t.xi, t.fn, t.fn_el, t.ft, t.fx, t.fy, t.slip,
+            t.pi, t.pj, t.kx, t.ky, t.pair, t.hist, t.fn, t.fn_el, t.ft, t.fx, t.fy, t.slip,
             t.sliding, t.i_start, t.j_start, t.j_row,
             self.params, self.kinematics, self.ctrl_mode, self.ctrl_value, self.ctrl_gain,
             self.ctrl_K, self.ctrl_rate_max, self.ctrl_integral, self.acc, self.istate, self.part,
@@ -336,11 +337,7 @@ class Simulation:
 
     def energies(self) -> dict[str, float]:
         """Elastic, kinetic (translational + rotational), boundary work and dissipation [J/m]."""
-        t = self.table
-        on = t.fn_el > 0
-        elastic = float(np.sum(0.5 * t.fn_el[on] ** 2) / self.kn)
-        if self.kt > 0:
-            elastic += float(0.5 * self.kt * np.sum(t.xi[on] ** 2))
+        elastic = self.law.elastic_energy(self)
         kinetic = float(0.5 * np.sum(self.m * np.einsum("ij,ij->i", self.v, self.v))
                         + 0.25 * np.sum(self.m * self.r**2 * self.om**2))
         damp = float(self.acc[ACC_DAMP] + self.acc[ACC_DRAG])
@@ -412,7 +409,7 @@ class Simulation:
         return Packing(cell=self.H.copy(), positions=self.positions(), radii=self.r.copy(),
                        velocities=self.v.copy(), spins=self.om.copy(),
                        density=np.full(self.n, self.scene.particles.density),
-                       contact_keys=hist["contact_keys"], contact_xi=hist["contact_xi"][:, None])
+                       contact_keys=hist["contact_keys"], contact_xi=hist["contact_xi"])
 
     def memory_bytes(self) -> int:
         """Bytes held by the particle arrays, the contact table and the pair buffers."""
@@ -466,7 +463,9 @@ class Simulation:
         sim.inv_m = 1.0 / sim.m
         sim.inv_I = 2.0 / (sim.m * sim.r**2)
         c = scene.contact
-        sim.kn, sim.kt = c.kn, c.kt_ratio * c.kn
+        sim.law = contact_law(c.law)
+        sim._step = step_module(sim.law)
+        sim.kn, sim.kt = sim.law.reference_stiffness(scene, sim.r)
         sim.mu, sim.drag, sim.dt = float(attrs["mu"]), float(attrs["drag"]), float(attrs["dt"])
         sim.damping_value = float(attrs.get("damping_value", c.damping_value))
         sim.damping_mode = (DampingMode.CRITICAL_FRACTION if c.damping == "critical_fraction"

@@ -8,8 +8,9 @@ a stop condition is reached, or the run became unstable. Each step is
    ``s += dt H_mid^-1 v``, ``H += dt Hdot``; the largest fluctuating displacement since the last
    rebuild decides whether the list is still valid (Verlet skin criterion, which also accounts
    for the cell deformation ``|H H_ref^-1 - I| * cutoff``);
-2. pair forces (contact rows, parallel): geometry, the contact law
-   (:func:`granfab_dem.contact.linear_coulomb`) with the relative velocity including the affine
+2. pair forces (contact rows, parallel): geometry, the contact law (``contact_force``, bound
+   per law by :mod:`granfab_dem.lawstep`; this file binds the linear one,
+   :func:`granfab_dem.contact.linear_force`) with the relative velocity including the affine
    part ``L branch``, ``L = Hdot H_mid^-1`` (``kinematics = KINEMATICS_TOTAL``), or without it
    (``KINEMATICS_PECULIAR``: the dashpot and the tangential spring see the particles' own
    velocities only, as a code that remaps positions but not velocities does; the overlap still
@@ -39,7 +40,7 @@ from enum import IntEnum
 import numpy as np
 from numba import njit, prange
 
-from granfab_dem.contact import linear_coulomb
+from granfab_dem.contact import linear_force as contact_force  # CONTACT-LAW
 
 # Threads that wait at the end of a parallel region spin only briefly, then sleep (unless the
 # user chose otherwise): each step has two regions; on a shared, oversubscribed machine threads
@@ -179,7 +180,7 @@ def _gather(k, i_start, j_start, j_row, fx, fy, ft, r):
 def advance(
     s, v, om, frc, tq, r, inv_m, inv_I, s_ref, pp,
     H, Hdot, H_ref_inv,
-    pi, pj, kx, ky, c_n, xi, fn, fn_el, ft, fx, fy, slip, sliding,
+    pi, pj, kx, ky, pair, hist, fn, fn_el, ft, fx, fy, slip, sliding,
     i_start, j_start, j_row,
     params, kinematics, ctrl_mode, ctrl_value, ctrl_gain, ctrl_K, ctrl_rate_max, ctrl_integral,
     acc, istate, part,
@@ -191,6 +192,8 @@ def advance(
     ``kinematics`` (int): KINEMATICS_TOTAL or KINEMATICS_PECULIAR (module docstring).
     ``istate`` (int64): [0] step counter, [1] phase (Phase) on entry and on exit.
     ``part`` (N_CHUNKS, N_PART) float64 scratch for per-chunk partial sums.
+    ``pair`` (M, n_pair) and ``hist`` (M, n_hist) float64: the contact law's per-pair mixed
+    parameters and per-contact history (:mod:`granfab_dem.contactlaw`).
     ``pp`` (N, 8) float64 scratch: packed (s_x, s_y, v_x, v_y, omega, r) rows, so that the pair
     loop touches one cache line per particle.
     All arrays are updated in place. Between two steps that stay inside this call, the gather +
@@ -294,7 +297,8 @@ def advance(
                         ft[p] = 0.0
                         fx[p] = 0.0
                         fy[p] = 0.0
-                        xi[p] = 0.0
+                        for h in range(hist.shape[1]):
+                            hist[p, h] = 0.0
                         sliding[p] = 0
                     continue
                 d = np.sqrt(d2)
@@ -309,20 +313,18 @@ def advance(
                 vry = pp[j, 3] - pp[i, 3] + a10 * lx + a11 * ly
                 vn = vrx * nx + vry * ny
                 vt = -vrx * ny + vry * nx - ri * pp[i, 4] - rj * pp[j, 4]
-                f_el, f_n, f_t, xi_new, sl, dslip = linear_coulomb(
-                    params, ov, vn, vt, xi[p], dtf, c_n[p]
-                )
+                f_el, f_n, f_t, sl, dslip, dfric = contact_force(params, pair, hist, p, ov, vn, vt,
+                                                                 dtf)
                 if fn_el[p] == 0.0:
                     made += 1.0
                 fn_el[p] = f_el
                 fn[p] = f_n
                 ft[p] = f_t
-                xi[p] = xi_new
                 edamp -= (f_n - f_el) * vn
                 if sl:
                     sliding[p] = 1
                     slip[p] += dslip
-                    efric += abs(f_t) * dslip
+                    efric += dfric
                 elif sliding[p] != 0:
                     sliding[p] = 0
                 gx = f_n * nx - f_t * ny

@@ -6,8 +6,11 @@ relative to unwrapped positions), so on a neighbour rebuild the history of persi
 carried over by a sorted merge (:func:`transfer_history`), and contact events can be derived by
 diffing two contact sets.
 
-History carried across rebuilds: ``xi`` (tangential spring elongation [m]), ``slip`` (|plastic
-slip| since the last output [m]) and ``sliding``.
+History carried across rebuilds: ``hist``, the contact law's ``(M, n_hist)`` per-contact
+history (the linear law's one column is the tangential spring elongation ``xi`` [m]; every
+column is copied alike, :mod:`granfab_dem.contactlaw` names them), ``slip`` (|plastic slip| since
+the last output [m]) and ``sliding``. ``pair`` holds the law's ``(M, n_pair)`` parameters mixed
+per pair when the row is made.
 
 Two particle -> row maps let the force gather run in parallel without races, each particle
 summing its own rows: rows are sorted by ``i``, so the rows where particle k is ``i`` are the
@@ -33,8 +36,8 @@ class ContactTable(NamedTuple):
     pj: np.ndarray  # (M,) int32
     kx: np.ndarray  # (M,) int32 image of j relative to the wrapped positions at the last rebuild
     ky: np.ndarray  # (M,) int32
-    c_n: np.ndarray  # (M,) normal dashpot coefficient [kg/s]
-    xi: np.ndarray  # (M,) tangential spring elongation [m] (history)
+    pair: np.ndarray  # (M, n_pair) the contact law's per-pair parameters (linear: c_n [kg/s])
+    hist: np.ndarray  # (M, n_hist) the contact law's history (linear: xi [m])
     fn: np.ndarray  # (M,) total normal force [N/m]
     fn_el: np.ndarray  # (M,) spring part of the normal force [N/m]; > 0 iff in contact
     ft: np.ndarray  # (M,) tangential force on j along t [N/m]
@@ -54,14 +57,15 @@ class ContactTable(NamedTuple):
         return sum(a.nbytes for a in self)
 
 
-def new_table(pi, pj, kx, ky, key, c_n, n_particles: int) -> ContactTable:
-    """A table for the given pairs with empty history."""
+def new_table(pi, pj, kx, ky, key, pair, n_hist: int, n_particles: int) -> ContactTable:
+    """A table for the given pairs, their (M, n_pair) mixed parameters and empty history."""
     m = key.shape[0]
     i_start, j_start, j_row = particle_rows(pi, pj, n_particles)
     z = np.zeros
+    pair = np.ascontiguousarray(pair, dtype=np.float64)
     return ContactTable(
-        key.copy(), pi.copy(), pj.copy(), kx.copy(), ky.copy(), c_n, z(m), z(m), z(m), z(m),
-        z(m), z(m), z(m), np.zeros(m, dtype=np.uint8), i_start,
+        key.copy(), pi.copy(), pj.copy(), kx.copy(), ky.copy(), pair, z((m, n_hist)), z(m), z(m),
+        z(m), z(m), z(m), z(m), np.zeros(m, dtype=np.uint8), i_start,
         j_start, j_row,
     )
 
@@ -102,7 +106,8 @@ def _merge(old_key, new_key):
 
 
 def transfer_history(old: ContactTable, new: ContactTable) -> int:
-    """Copy the history (xi, slip, sliding, forces) of persisting pairs from ``old`` into ``new``.
+    """Copy the history (every ``hist`` column, slip, sliding, forces) of persisting pairs from
+    ``old`` into ``new``.
 
     Returns the number of *contacts* (rows with fn_el > 0) of ``old`` that found no row in
     ``new``; it must be 0 (a contact cannot leave the near list between two force evaluations).
@@ -110,7 +115,7 @@ def transfer_history(old: ContactTable, new: ContactTable) -> int:
     src = _merge(old.key, new.key)
     hit = src >= 0
     s = src[hit]
-    for name in ("xi", "slip", "sliding", "fn", "fn_el", "ft", "fx", "fy"):
+    for name in ("hist", "slip", "sliding", "fn", "fn_el", "ft", "fx", "fy"):
         getattr(new, name)[hit] = getattr(old, name)[s]
     kept = np.zeros(old.n_rows, dtype=bool)
     kept[s] = True
@@ -128,15 +133,15 @@ def unwrapped_image(table: ContactTable) -> np.ndarray:
 def history_arrays(table: ContactTable) -> dict[str, np.ndarray]:
     """The per-contact history of the rows in contact, for checkpoints and prepared packings."""
     on = table.fn_el > 0
-    return {"contact_keys": table.key[on].copy(), "contact_xi": table.xi[on].copy()}
+    return {"contact_keys": table.key[on].copy(), "contact_xi": table.hist[on].copy()}
 
 
 def restore_history(table: ContactTable, keys: np.ndarray, xi: np.ndarray) -> int:
-    """Put tangential history back by key; returns how many keys found no row."""
+    """Put the history rows ``xi`` (M, n_hist) back by key; returns how many keys found no row."""
     order = np.argsort(keys, kind="stable")
     keys = np.asarray(keys, dtype=np.int64)[order]
     xi = np.asarray(xi, dtype=np.float64)[order]
     src = _merge(keys, table.key)
     hit = src >= 0
-    table.xi[hit] = xi[src[hit]]
+    table.hist[hit] = xi[src[hit]]
     return int(keys.shape[0] - np.count_nonzero(hit))
