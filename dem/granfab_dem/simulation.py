@@ -49,6 +49,7 @@ from granfab_dem.step import (
     Phase,
     StepStatus,
 )
+from granfab_dem.steprecords import Cell, Counters, Particles, Servo, StepOptions
 from granfab_dem.table import (
     ContactTable,
     history_arrays,
@@ -235,15 +236,15 @@ class Simulation:
         stop_comp = u.component
         numba.set_num_threads(self.threads)
         return self._step.advance(
-            self.s, self.v, self.om, self.frc, self.tq, self.r, self.inv_m, self.inv_I,
-            self.s_ref, self._pp, self.H, self.Hdot, self.H_ref_inv,
-            t.pi, t.pj, t.kx, t.ky, t.pair, t.hist, t.fn, t.fn_el, t.ft, t.fx, t.fy, t.slip,
-            t.sliding, t.i_start, t.j_start, t.j_row,
-            self.params, self.kinematics, self.ctrl_mode, self.ctrl_value, self.ctrl_gain,
-            self.ctrl_K, self.ctrl_rate_max, self.ctrl_integral, self.acc, self.istate, self.part,
-            self.dt, int(max_steps), self.skin, self.cutoff, self.drag,
-            self.scene.engine.overlap_limit, int(out_comp), float(out_next), int(stop_comp),
-            float(u.strain), float(u.direction),
+            Particles(self.s, self.v, self.om, self.frc, self.tq, self.r, self.inv_m, self.inv_I,
+                      self.s_ref, self._pp),
+            Cell(self.H, self.Hdot, self.H_ref_inv), t, self.params,
+            Servo(self.ctrl_mode, self.ctrl_value, self.ctrl_gain, self.ctrl_K,
+                  self.ctrl_rate_max, self.ctrl_integral),
+            Counters(self.acc, self.istate, self.part),
+            StepOptions(self.dt, int(max_steps), self.skin, self.cutoff, self.drag,
+                        self.scene.engine.overlap_limit, self.kinematics, int(out_comp),
+                        float(out_next), int(stop_comp), float(u.strain), float(u.direction)),
         )
 
     def compute_forces(self) -> None:

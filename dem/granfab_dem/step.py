@@ -109,12 +109,9 @@ def _inv2(a00, a01, a10, a11):
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
-def _kick_drift(k, v, om, frc, tq, inv_m, inv_I, s, s_ref, pp, dt, keep, use_drag,
-                m00, m01, m10, m11, Hn00, Hn01, Hn10, Hn11):
-    """Half kick, optional drag, drift of particle k; returns (|displacement|^2, drag energy).
-
-    Also refreshes k's row of ``pp`` (the packed copy the pair loop reads).
-    """
+def _half_kick(k, v, om, frc, tq, inv_m, inv_I, dt, keep, use_drag):
+    """First half kick and optional drag of particle k; stores and returns (v_x, v_y, omega)
+    and the drag energy."""
     vx = v[k, 0] + 0.5 * dt * frc[k, 0] * inv_m[k]
     vy = v[k, 1] + 0.5 * dt * frc[k, 1] * inv_m[k]
     w = om[k] + 0.5 * dt * tq[k] * inv_I[k]
@@ -128,6 +125,14 @@ def _kick_drift(k, v, om, frc, tq, inv_m, inv_I, s, s_ref, pp, dt, keep, use_dra
     v[k, 0] = vx
     v[k, 1] = vy
     om[k] = w
+    return vx, vy, w, edrag
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _drift(k, s, s_ref, pp, vx, vy, w, dt, move):
+    """Drift of particle k by ``dt`` (``move``: :func:`_next_cell`), refreshing its row of ``pp``
+    (the packed copy the pair loop reads); returns |displacement since the rebuild|^2."""
+    m00, m01, m10, m11, Hn00, Hn01, Hn10, Hn11 = move
     sx = s[k, 0] + dt * (m00 * vx + m01 * vy)
     sy = s[k, 1] + dt * (m10 * vx + m11 * vy)
     s[k, 0] = sx
@@ -141,15 +146,13 @@ def _kick_drift(k, v, om, frc, tq, inv_m, inv_I, s, s_ref, pp, dt, keep, use_dra
     dsy = sy - s_ref[k, 1]
     ux = Hn00 * dsx + Hn01 * dsy
     uy = Hn10 * dsx + Hn11 * dsy
-    return ux * ux + uy * uy, edrag
+    return ux * ux + uy * uy
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
-def _gather_kick(k, i_start, j_start, j_row, fx, fy, ft, r, frc, tq, v, om, inv_m, inv_I, h):
-    """Gather k's net force and torque into ``frc``, ``tq`` and give its velocity and spin the
-    half kick of a step ``h`` (the second half of a step, at a call's end or fused with the
-    next step's first half)."""
-    gx, gy, t = _gather(k, i_start, j_start, j_row, fx, fy, ft, r)
+def _kick(k, frc, tq, v, om, inv_m, inv_I, gx, gy, t, h):
+    """Store k's gathered force and torque and give it the half kick of a step ``h`` (the second
+    half of a step, at a call's end or fused with the next step's first half)."""
     frc[k, 0] = gx
     frc[k, 1] = gy
     tq[k] = t
@@ -176,37 +179,71 @@ def _gather(k, i_start, j_start, j_row, fx, fy, ft, r):
     return gx, gy, -r[k] * t
 
 
-@njit(cache=True, parallel=True, fastmath=FASTMATH)
-def advance(
-    s, v, om, frc, tq, r, inv_m, inv_I, s_ref, pp,
-    H, Hdot, H_ref_inv,
-    pi, pj, kx, ky, pair, hist, fn, fn_el, ft, fx, fy, slip, sliding,
-    i_start, j_start, j_row,
-    params, kinematics, ctrl_mode, ctrl_value, ctrl_gain, ctrl_K, ctrl_rate_max, ctrl_integral,
-    acc, istate, part,
-    dt, max_steps, skin, cutoff, drag, overlap_limit,
-    out_comp, out_next, stop_comp, stop_value, stop_dir,
-):
-    """Run up to ``max_steps`` steps; returns a StepStatus value (see the module docstring).
+@njit(cache=True, fastmath=FASTMATH)
+def advance(pt, cell, table, params, servo, counters, opt):
+    """Run up to ``opt.max_steps`` steps; returns a StepStatus value (see the module docstring).
 
-    ``kinematics`` (int): KINEMATICS_TOTAL or KINEMATICS_PECULIAR (module docstring).
-    ``istate`` (int64): [0] step counter, [1] phase (Phase) on entry and on exit.
-    ``part`` (N_CHUNKS, N_PART) float64 scratch for per-chunk partial sums.
-    ``pair`` (M, n_pair) and ``hist`` (M, n_hist) float64: the contact law's per-pair mixed
-    parameters and per-contact history (:mod:`granfab_dem.contactlaw`).
-    ``pp`` (N, 8) float64 scratch: packed (s_x, s_y, v_x, v_y, omega, r) rows, so that the pair
-    loop touches one cache line per particle.
+    The records (:mod:`granfab_dem.steprecords`): ``pt`` :class:`Particles`, ``cell``
+    :class:`Cell`, ``table`` the :class:`granfab_dem.table.ContactTable` (its ``pair`` and
+    ``hist`` are the contact law's, :mod:`granfab_dem.contactlaw`), ``params`` the law's tuple,
+    ``servo`` :class:`Servo`, ``counters`` :class:`Counters` (``istate`` [0] step counter, [1]
+    phase (Phase) on entry and on exit; ``part`` per-chunk partial sums) and ``opt``
+    :class:`StepOptions` (``kinematics``: KINEMATICS_TOTAL or KINEMATICS_PECULIAR).
     All arrays are updated in place. Between two steps that stay inside this call, the gather +
     second half kick of one step and the first half kick + drift of the next run in one fused
     parallel loop (two parallel regions per step).
     """
-    n = s.shape[0]
-    m = pi.shape[0]
+    H, Hdot, H_ref_inv = cell.H, cell.Hdot, cell.H_ref_inv
+    acc, istate, part = counters.acc, counters.istate, counters.part
+    dt = opt.dt
     C = part.shape[0]
-    keep = 1.0 / (1.0 + drag * dt)
-    use_drag = drag > 0.0
+    keep = 1.0 / (1.0 + opt.drag * dt)
+    use_drag = opt.drag > 0.0
     phase = istate[1]
     if phase != 0:
+        _pack_rows(pt, C, True)
+    else:
+        _pack_rows(pt, C, False)
+        # 1. kick + drift (only at entry; later steps fuse it with the gather)
+        move = _next_cell(H, Hdot, dt)
+        _kick_drift_all(pt, part, dt, keep, use_drag, move)
+        if _cell_and_check(H, move, H_ref_inv, part, acc, opt.skin, opt.cutoff):
+            istate[1] = 1
+            return 1  # StepStatus.REBUILD
+    for it in range(opt.max_steps):
+        # 2. pair forces, with L = Hdot H_mid^-1 of the step just drifted
+        h, L, dtf = _velocity_gradient(H, Hdot, dt, phase)
+        # the affine velocity gradient the contact law sees
+        if opt.kinematics == KINEMATICS_PECULIAR:
+            a = (0.0, 0.0, 0.0, 0.0)
+        else:
+            a = L
+        _pair_forces(pt.pp, table, params, part, h, a, dtf)
+        # 3. bookkeeping (serial, fixed order) and control
+        status = _bookkeeping(cell, servo, counters, opt, h, L, phase, it)
+        if status >= 0:
+            # 4a. gather + second half kick, then return to Python
+            _gather_kick_all(pt, table, C, dtf)
+            istate[1] = 0
+            return status
+        # 4b. fused: gather + second half kick of this step, first half kick + drift of the next
+        move = _next_cell(H, Hdot, dt)
+        _gather_kick_drift_all(pt, table, part, dt, keep, use_drag, move)
+        phase = 0
+        if _cell_and_check(H, move, H_ref_inv, part, acc, opt.skin, opt.cutoff):
+            istate[1] = 1
+            return 1  # StepStatus.REBUILD
+    istate[1] = 0
+    return 0
+
+
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
+def _pack_rows(pt, C, full):
+    """Fill the packed rows ``pp`` the pair loop reads: (s, v, omega, r) when ``full`` (a call
+    that starts after a drift), else the radii only (the kick + drift writes the rest)."""
+    s, v, om, r, pp = pt.s, pt.v, pt.om, pt.r, pt.pp
+    n = s.shape[0]
+    if full:
         for c in prange(C):
             for k in range(c * n // C, (c + 1) * n // C):
                 pp[k, 0] = s[k, 0]
@@ -219,239 +256,282 @@ def advance(
         for c in prange(C):
             for k in range(c * n // C, (c + 1) * n // C):
                 pp[k, 5] = r[k]
-        # 1. kick + drift (only at entry; later steps fuse it with the gather)
-        Hn00 = H[0, 0] + dt * Hdot[0, 0]
-        Hn01 = H[0, 1] + dt * Hdot[0, 1]
-        Hn10 = H[1, 0] + dt * Hdot[1, 0]
-        Hn11 = H[1, 1] + dt * Hdot[1, 1]
-        m00, m01, m10, m11 = _inv2(
-            0.5 * (H[0, 0] + Hn00), 0.5 * (H[0, 1] + Hn01),
-            0.5 * (H[1, 0] + Hn10), 0.5 * (H[1, 1] + Hn11),
-        )
-        for c in prange(C):
-            lo = c * n // C
-            hi = (c + 1) * n // C
-            dmax = 0.0
-            edrag = 0.0
-            for k in range(lo, hi):
-                d2, ed = _kick_drift(k, v, om, frc, tq, inv_m, inv_I, s, s_ref, pp, dt, keep,
-                                     use_drag, m00, m01, m10, m11, Hn00, Hn01, Hn10, Hn11)
-                edrag += ed
-                if d2 > dmax:
-                    dmax = d2
-            part[c, 6] = dmax
-            part[c, 7] = edrag
-        if _cell_and_check(H, Hn00, Hn01, Hn10, Hn11, H_ref_inv, part, acc, skin, cutoff):
-            istate[1] = 1
-            return 1  # StepStatus.REBUILD
-    for it in range(max_steps):
-        # 2. pair forces, with L = Hdot H_mid^-1 of the step just drifted
-        h00, h01, h10, h11 = H[0, 0], H[0, 1], H[1, 0], H[1, 1]
-        q00, q01, q10, q11 = _inv2(
-            h00 - 0.5 * dt * Hdot[0, 0], h01 - 0.5 * dt * Hdot[0, 1],
-            h10 - 0.5 * dt * Hdot[1, 0], h11 - 0.5 * dt * Hdot[1, 1],
-        )
-        if phase == 2:
-            L00 = L01 = L10 = L11 = 0.0
-            dtf = 0.0
-        else:
-            L00 = Hdot[0, 0] * q00 + Hdot[0, 1] * q10
-            L01 = Hdot[0, 0] * q01 + Hdot[0, 1] * q11
-            L10 = Hdot[1, 0] * q00 + Hdot[1, 1] * q10
-            L11 = Hdot[1, 0] * q01 + Hdot[1, 1] * q11
-            dtf = dt
-        # the affine velocity gradient the contact law sees
-        if kinematics == KINEMATICS_PECULIAR:
-            a00 = a01 = a10 = a11 = 0.0
-        else:
-            a00, a01, a10, a11 = L00, L01, L10, L11
-        for c in prange(C):
-            lo = c * m // C
-            hi = (c + 1) * m // C
-            sxx = 0.0
-            sxy = 0.0
-            syx = 0.0
-            syy = 0.0
-            omax = 0.0
-            bad = 0.0
-            edamp = 0.0
-            efric = 0.0
-            made = 0.0
-            broken = 0.0
-            for p in range(lo, hi):
-                i = pi[p]
-                j = pj[p]
-                dx = pp[j, 0] + kx[p] - pp[i, 0]
-                dy = pp[j, 1] + ky[p] - pp[i, 1]
-                lx = h00 * dx + h01 * dy
-                ly = h10 * dx + h11 * dy
-                d2 = lx * lx + ly * ly
-                ri = pp[i, 5]
-                rj = pp[j, 5]
-                rs = ri + rj
-                if d2 >= rs * rs:
-                    if fn_el[p] != 0.0:
-                        broken += 1.0
-                        fn_el[p] = 0.0
-                        fn[p] = 0.0
-                        ft[p] = 0.0
-                        fx[p] = 0.0
-                        fy[p] = 0.0
-                        for h in range(hist.shape[1]):
-                            hist[p, h] = 0.0
-                        sliding[p] = 0
-                    continue
-                d = np.sqrt(d2)
-                inv_d = 1.0 / d
-                nx = lx * inv_d
-                ny = ly * inv_d
-                ov = rs - d
-                rmin = ri if ri < rj else rj
-                if ov > omax * rmin:
-                    omax = ov / rmin
-                vrx = pp[j, 2] - pp[i, 2] + a00 * lx + a01 * ly
-                vry = pp[j, 3] - pp[i, 3] + a10 * lx + a11 * ly
-                vn = vrx * nx + vry * ny
-                vt = -vrx * ny + vry * nx - ri * pp[i, 4] - rj * pp[j, 4]
-                f_el, f_n, f_t, sl, dslip, dfric = contact_force(params, pair, hist, p, ov, vn, vt,
-                                                                 dtf)
-                if fn_el[p] == 0.0:
-                    made += 1.0
-                fn_el[p] = f_el
-                fn[p] = f_n
-                ft[p] = f_t
-                edamp -= (f_n - f_el) * vn
-                if sl:
-                    sliding[p] = 1
-                    slip[p] += dslip
-                    efric += dfric
-                elif sliding[p] != 0:
-                    sliding[p] = 0
-                gx = f_n * nx - f_t * ny
-                gy = f_n * ny + f_t * nx
-                fx[p] = gx
-                fy[p] = gy
-                sxx += lx * gx
-                sxy += lx * gy
-                syx += ly * gx
-                syy += ly * gy
-            if not np.isfinite(sxx + sxy + syx + syy):
-                bad = 1.0
-            part[c, 0] = sxx
-            part[c, 1] = sxy
-            part[c, 2] = syx
-            part[c, 3] = syy
-            part[c, 4] = omax
-            part[c, 5] = bad
-            part[c, 8] = edamp * dtf
-            part[c, 9] = efric
-            part[c, 10] = made
-            part[c, 11] = broken
-        # 3. bookkeeping (serial, fixed order) and control
-        Sxx = 0.0
-        Sxy = 0.0
-        Syx = 0.0
-        Syy = 0.0
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _next_cell(H, Hdot, dt):
+    """``(H_mid^-1, H_new)`` of a drift by ``dt``: ``H_new = H + dt Hdot``, H_mid the mean."""
+    Hn00 = H[0, 0] + dt * Hdot[0, 0]
+    Hn01 = H[0, 1] + dt * Hdot[0, 1]
+    Hn10 = H[1, 0] + dt * Hdot[1, 0]
+    Hn11 = H[1, 1] + dt * Hdot[1, 1]
+    m00, m01, m10, m11 = _inv2(
+        0.5 * (H[0, 0] + Hn00), 0.5 * (H[0, 1] + Hn01),
+        0.5 * (H[1, 0] + Hn10), 0.5 * (H[1, 1] + Hn11),
+    )
+    return m00, m01, m10, m11, Hn00, Hn01, Hn10, Hn11
+
+
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
+def _kick_drift_all(pt, part, dt, keep, use_drag, move):
+    """Stage 1: half kick + drift of every particle; per chunk, the largest displacement since
+    the last rebuild and the drag energy into ``part[:, 6:8]``."""
+    s, v, om, frc, tq, inv_m, inv_I, s_ref, pp = (pt.s, pt.v, pt.om, pt.frc, pt.tq, pt.inv_m,
+                                                  pt.inv_I, pt.s_ref, pt.pp)
+    n = s.shape[0]
+    C = part.shape[0]
+    for c in prange(C):
+        lo = c * n // C
+        hi = (c + 1) * n // C
+        dmax = 0.0
+        edrag = 0.0
+        for k in range(lo, hi):
+            vx, vy, w, ed = _half_kick(k, v, om, frc, tq, inv_m, inv_I, dt, keep, use_drag)
+            d2 = _drift(k, s, s_ref, pp, vx, vy, w, dt, move)
+            edrag += ed
+            if d2 > dmax:
+                dmax = d2
+        part[c, 6] = dmax
+        part[c, 7] = edrag
+
+
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
+def _gather_kick_drift_all(pt, table, part, dt, keep, use_drag, move):
+    """Stage 4b: gather + second half kick of this step fused with stage 1 of the next."""
+    s, v, om, frc, tq, r, inv_m, inv_I, s_ref, pp = pt
+    i_start, j_start, j_row, fx, fy, ft = (table.i_start, table.j_start, table.j_row, table.fx,
+                                           table.fy, table.ft)
+    n = s.shape[0]
+    C = part.shape[0]
+    for c in prange(C):
+        lo = c * n // C
+        hi = (c + 1) * n // C
+        dmax = 0.0
+        edrag = 0.0
+        for k in range(lo, hi):
+            gx, gy, t = _gather(k, i_start, j_start, j_row, fx, fy, ft, r)
+            _kick(k, frc, tq, v, om, inv_m, inv_I, gx, gy, t, dt)
+            vx, vy, w, ed = _half_kick(k, v, om, frc, tq, inv_m, inv_I, dt, keep, use_drag)
+            d2 = _drift(k, s, s_ref, pp, vx, vy, w, dt, move)
+            edrag += ed
+            if d2 > dmax:
+                dmax = d2
+        part[c, 6] = dmax
+        part[c, 7] = edrag
+
+
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
+def _gather_kick_all(pt, table, C, h):
+    """Stage 4a: gather + second half kick of a step ``h`` (the call returns after it)."""
+    s, v, om, frc, tq, r, inv_m, inv_I, s_ref, pp = pt
+    i_start, j_start, j_row, fx, fy, ft = (table.i_start, table.j_start, table.j_row, table.fx,
+                                           table.fy, table.ft)
+    n = s.shape[0]
+    for c in prange(C):
+        lo = c * n // C
+        hi = (c + 1) * n // C
+        for k in range(lo, hi):
+            gx, gy, t = _gather(k, i_start, j_start, j_row, fx, fy, ft, r)
+            _kick(k, frc, tq, v, om, inv_m, inv_I, gx, gy, t, h)
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _velocity_gradient(H, Hdot, dt, phase):
+    """``(H, L, dt_force)`` for the pair forces: the cell now, ``L = Hdot H_mid^-1`` of the step
+    just drifted, and the step the contact law integrates over (0 for a force evaluation)."""
+    h00, h01, h10, h11 = H[0, 0], H[0, 1], H[1, 0], H[1, 1]
+    q00, q01, q10, q11 = _inv2(
+        h00 - 0.5 * dt * Hdot[0, 0], h01 - 0.5 * dt * Hdot[0, 1],
+        h10 - 0.5 * dt * Hdot[1, 0], h11 - 0.5 * dt * Hdot[1, 1],
+    )
+    if phase == 2:
+        L00 = L01 = L10 = L11 = 0.0
+        dtf = 0.0
+    else:
+        L00 = Hdot[0, 0] * q00 + Hdot[0, 1] * q10
+        L01 = Hdot[0, 0] * q01 + Hdot[0, 1] * q11
+        L10 = Hdot[1, 0] * q00 + Hdot[1, 1] * q10
+        L11 = Hdot[1, 0] * q01 + Hdot[1, 1] * q11
+        dtf = dt
+    return (h00, h01, h10, h11), (L00, L01, L10, L11), dtf
+
+
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
+def _pair_forces(pp, table, params, part, h, a, dtf):
+    """Stage 2: geometry and the contact law of every row; per chunk, the virial, the largest
+    overlap, a non-finite flag, dissipation and make/break counts into ``part``.
+
+    ``h``: the cell (H00, H01, H10, H11); ``a``: the velocity gradient the law sees.
+    """
+    pi, pj, kx, ky, pair, hist = table.pi, table.pj, table.kx, table.ky, table.pair, table.hist
+    fn, fn_el, ft, fx, fy = table.fn, table.fn_el, table.ft, table.fx, table.fy
+    slip, sliding = table.slip, table.sliding
+    m = pi.shape[0]
+    C = part.shape[0]
+    h00, h01, h10, h11 = h
+    a00, a01, a10, a11 = a
+    for c in prange(C):
+        lo = c * m // C
+        hi = (c + 1) * m // C
+        sxx = 0.0
+        sxy = 0.0
+        syx = 0.0
+        syy = 0.0
         omax = 0.0
         bad = 0.0
-        for c in range(C):
-            Sxx += part[c, 0]
-            Sxy += part[c, 1]
-            Syx += part[c, 2]
-            Syy += part[c, 3]
-            if part[c, 4] > omax:
-                omax = part[c, 4]
-            bad += part[c, 5]
-            acc[ACC_DAMP] += part[c, 8]
-            acc[ACC_FRIC] += part[c, 9]
-            acc[ACC_MADE] += part[c, 10]
-            acc[ACC_BROKEN] += part[c, 11]
-        acc[ACC_MAX_OVERLAP] = omax
-        area = h00 * h11 - h01 * h10
-        acc[ACC_STRESS] = Sxx / area
-        acc[ACC_STRESS + 1] = Syy / area
-        acc[ACC_STRESS + 2] = 0.5 * (Sxy + Syx) / area
-        status = -1
-        if bad > 0.0 or not np.isfinite(Sxx + Sxy + Syx + Syy):
-            status = 5  # StepStatus.UNSTABLE_NAN
-        elif omax > overlap_limit:
-            status = 4  # StepStatus.UNSTABLE_OVERLAP
-        elif phase == 2:
-            status = 0
-        else:
-            # boundary power -sum_ab L_ab S_ba, trapezoid over the step
-            p_old = -(L00 * acc[ACC_S_PREV] + L01 * acc[ACC_S_PREV + 2]
-                      + L10 * acc[ACC_S_PREV + 1] + L11 * acc[ACC_S_PREV + 3])
-            p_new = -(L00 * Sxx + L01 * Syx + L10 * Sxy + L11 * Syy)
-            acc[ACC_WORK] += 0.5 * dt * (p_old + p_new)
-            D0 = -L00
-            D1 = -L11
-            D2 = -0.5 * (L01 + L10)
-            acc[ACC_RATE] = D0
-            acc[ACC_RATE + 1] = D1
-            acc[ACC_RATE + 2] = D2
-            acc[ACC_STRAIN] += D0 * dt
-            acc[ACC_STRAIN + 1] += D1 * dt
-            acc[ACC_STRAIN + 2] += D2 * dt
-            if out_comp >= 0:
-                acc[ACC_OUT_PATH] += abs(acc[ACC_RATE + out_comp]) * dt
-            acc[ACC_TIME] += dt
-            istate[0] += 1
-            _servo(Hdot, h00, h01, h10, h11, ctrl_mode, ctrl_value, ctrl_gain, ctrl_K,
-                   ctrl_rate_max, ctrl_integral, acc, dt)
-            if stop_comp >= 0 and stop_dir * (acc[ACC_STRAIN + stop_comp] - stop_value) >= 0.0:
-                status = 3  # StepStatus.STOP
-            elif out_comp >= 0 and acc[ACC_OUT_PATH] >= out_next:
-                status = 2  # StepStatus.OUTPUT
-            elif it == max_steps - 1:
-                status = 0  # StepStatus.STEPS_DONE
-        acc[ACC_S_PREV] = Sxx
-        acc[ACC_S_PREV + 1] = Sxy
-        acc[ACC_S_PREV + 2] = Syx
-        acc[ACC_S_PREV + 3] = Syy
-        if status >= 0:
-            # 4a. gather + second half kick, then return to Python
-            for c in prange(C):
-                lo = c * n // C
-                hi = (c + 1) * n // C
-                for k in range(lo, hi):
-                    _gather_kick(k, i_start, j_start, j_row, fx, fy, ft, r, frc, tq, v, om,
-                                 inv_m, inv_I, dtf)
-            istate[1] = 0
-            return status
-        # 4b. fused: gather + second half kick of this step, first half kick + drift of the next
-        Hn00 = h00 + dt * Hdot[0, 0]
-        Hn01 = h01 + dt * Hdot[0, 1]
-        Hn10 = h10 + dt * Hdot[1, 0]
-        Hn11 = h11 + dt * Hdot[1, 1]
-        m00, m01, m10, m11 = _inv2(0.5 * (h00 + Hn00), 0.5 * (h01 + Hn01),
-                                   0.5 * (h10 + Hn10), 0.5 * (h11 + Hn11))
-        for c in prange(C):
-            lo = c * n // C
-            hi = (c + 1) * n // C
-            dmax = 0.0
-            edrag = 0.0
-            for k in range(lo, hi):
-                _gather_kick(k, i_start, j_start, j_row, fx, fy, ft, r, frc, tq, v, om, inv_m,
-                             inv_I, dt)
-                d2, ed = _kick_drift(k, v, om, frc, tq, inv_m, inv_I, s, s_ref, pp, dt, keep,
-                                     use_drag, m00, m01, m10, m11, Hn00, Hn01, Hn10, Hn11)
-                edrag += ed
-                if d2 > dmax:
-                    dmax = d2
-            part[c, 6] = dmax
-            part[c, 7] = edrag
-        phase = 0
-        if _cell_and_check(H, Hn00, Hn01, Hn10, Hn11, H_ref_inv, part, acc, skin, cutoff):
-            istate[1] = 1
-            return 1  # StepStatus.REBUILD
-    istate[1] = 0
-    return 0
+        edamp = 0.0
+        efric = 0.0
+        made = 0.0
+        broken = 0.0
+        for p in range(lo, hi):
+            i = pi[p]
+            j = pj[p]
+            dx = pp[j, 0] + kx[p] - pp[i, 0]
+            dy = pp[j, 1] + ky[p] - pp[i, 1]
+            lx = h00 * dx + h01 * dy
+            ly = h10 * dx + h11 * dy
+            d2 = lx * lx + ly * ly
+            ri = pp[i, 5]
+            rj = pp[j, 5]
+            rs = ri + rj
+            if d2 >= rs * rs:
+                if fn_el[p] != 0.0:
+                    broken += 1.0
+                    fn_el[p] = 0.0
+                    fn[p] = 0.0
+                    ft[p] = 0.0
+                    fx[p] = 0.0
+                    fy[p] = 0.0
+                    for h in range(hist.shape[1]):
+                        hist[p, h] = 0.0
+                    sliding[p] = 0
+                continue
+            d = np.sqrt(d2)
+            inv_d = 1.0 / d
+            nx = lx * inv_d
+            ny = ly * inv_d
+            ov = rs - d
+            rmin = ri if ri < rj else rj
+            if ov > omax * rmin:
+                omax = ov / rmin
+            vrx = pp[j, 2] - pp[i, 2] + a00 * lx + a01 * ly
+            vry = pp[j, 3] - pp[i, 3] + a10 * lx + a11 * ly
+            vn = vrx * nx + vry * ny
+            vt = -vrx * ny + vry * nx - ri * pp[i, 4] - rj * pp[j, 4]
+            f_el, f_n, f_t, sl, dslip, dfric = contact_force(params, pair, hist, p, ov, vn, vt,
+                                                             dtf)
+            if fn_el[p] == 0.0:
+                made += 1.0
+            fn_el[p] = f_el
+            fn[p] = f_n
+            ft[p] = f_t
+            edamp -= (f_n - f_el) * vn
+            if sl:
+                sliding[p] = 1
+                slip[p] += dslip
+                efric += dfric
+            elif sliding[p] != 0:
+                sliding[p] = 0
+            gx = f_n * nx - f_t * ny
+            gy = f_n * ny + f_t * nx
+            fx[p] = gx
+            fy[p] = gy
+            sxx += lx * gx
+            sxy += lx * gy
+            syx += ly * gx
+            syy += ly * gy
+        if not np.isfinite(sxx + sxy + syx + syy):
+            bad = 1.0
+        part[c, 0] = sxx
+        part[c, 1] = sxy
+        part[c, 2] = syx
+        part[c, 3] = syy
+        part[c, 4] = omax
+        part[c, 5] = bad
+        part[c, 8] = edamp * dtf
+        part[c, 9] = efric
+        part[c, 10] = made
+        part[c, 11] = broken
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _bookkeeping(cell, servo, counters, opt, h, L, phase, it):
+    """Stage 3 (serial, fixed order): reduce the chunks, stress, stability checks, boundary
+    work, strain, the servo's next rate; returns the StepStatus to return with, or -1."""
+    acc, istate, part = counters.acc, counters.istate, counters.part
+    dt = opt.dt
+    C = part.shape[0]
+    h00, h01, h10, h11 = h
+    L00, L01, L10, L11 = L
+    Sxx = 0.0
+    Sxy = 0.0
+    Syx = 0.0
+    Syy = 0.0
+    omax = 0.0
+    bad = 0.0
+    for c in range(C):
+        Sxx += part[c, 0]
+        Sxy += part[c, 1]
+        Syx += part[c, 2]
+        Syy += part[c, 3]
+        if part[c, 4] > omax:
+            omax = part[c, 4]
+        bad += part[c, 5]
+        acc[ACC_DAMP] += part[c, 8]
+        acc[ACC_FRIC] += part[c, 9]
+        acc[ACC_MADE] += part[c, 10]
+        acc[ACC_BROKEN] += part[c, 11]
+    acc[ACC_MAX_OVERLAP] = omax
+    area = h00 * h11 - h01 * h10
+    acc[ACC_STRESS] = Sxx / area
+    acc[ACC_STRESS + 1] = Syy / area
+    acc[ACC_STRESS + 2] = 0.5 * (Sxy + Syx) / area
+    status = -1
+    if bad > 0.0 or not np.isfinite(Sxx + Sxy + Syx + Syy):
+        status = 5  # StepStatus.UNSTABLE_NAN
+    elif omax > opt.overlap_limit:
+        status = 4  # StepStatus.UNSTABLE_OVERLAP
+    elif phase == 2:
+        status = 0
+    else:
+        # boundary power -sum_ab L_ab S_ba, trapezoid over the step
+        p_old = -(L00 * acc[ACC_S_PREV] + L01 * acc[ACC_S_PREV + 2]
+                  + L10 * acc[ACC_S_PREV + 1] + L11 * acc[ACC_S_PREV + 3])
+        p_new = -(L00 * Sxx + L01 * Syx + L10 * Sxy + L11 * Syy)
+        acc[ACC_WORK] += 0.5 * dt * (p_old + p_new)
+        D0 = -L00
+        D1 = -L11
+        D2 = -0.5 * (L01 + L10)
+        acc[ACC_RATE] = D0
+        acc[ACC_RATE + 1] = D1
+        acc[ACC_RATE + 2] = D2
+        acc[ACC_STRAIN] += D0 * dt
+        acc[ACC_STRAIN + 1] += D1 * dt
+        acc[ACC_STRAIN + 2] += D2 * dt
+        if opt.out_comp >= 0:
+            acc[ACC_OUT_PATH] += abs(acc[ACC_RATE + opt.out_comp]) * dt
+        acc[ACC_TIME] += dt
+        istate[0] += 1
+        _servo(cell.Hdot, h, servo, acc, dt)
+        if opt.stop_comp >= 0 and opt.stop_dir * (acc[ACC_STRAIN + opt.stop_comp]
+                                                  - opt.stop_value) >= 0.0:
+            status = 3  # StepStatus.STOP
+        elif opt.out_comp >= 0 and acc[ACC_OUT_PATH] >= opt.out_next:
+            status = 2  # StepStatus.OUTPUT
+        elif it == opt.max_steps - 1:
+            status = 0  # StepStatus.STEPS_DONE
+    acc[ACC_S_PREV] = Sxx
+    acc[ACC_S_PREV + 1] = Sxy
+    acc[ACC_S_PREV + 2] = Syx
+    acc[ACC_S_PREV + 3] = Syy
+    return status
 
 
 @njit(cache=True)
-def _cell_and_check(H, Hn00, Hn01, Hn10, Hn11, H_ref_inv, part, acc, skin, cutoff):
-    """Commit the new cell, add the drag energy, and apply the Verlet-skin criterion."""
+def _cell_and_check(H, move, H_ref_inv, part, acc, skin, cutoff):
+    """Commit the new cell (``move[4:8]``, :func:`_next_cell`), add the drag energy, and apply
+    the Verlet-skin criterion."""
+    Hn00, Hn01, Hn10, Hn11 = move[4], move[5], move[6], move[7]
     dmax = 0.0
     for c in range(part.shape[0]):
         if part[c, 6] > dmax:
@@ -470,9 +550,11 @@ def _cell_and_check(H, Hn00, Hn01, Hn10, Hn11, H_ref_inv, part, acc, skin, cutof
 
 
 @njit(cache=True)
-def _servo(Hdot, h00, h01, h10, h11, ctrl_mode, ctrl_value, ctrl_gain, ctrl_K, ctrl_rate_max,
-           ctrl_integral, acc, dt):
+def _servo(Hdot, h, servo, acc, dt):
     """Next strain rate per Voigt component (rate or PI stress servo), then Hdot = L H."""
+    h00, h01, h10, h11 = h
+    ctrl_mode, ctrl_value, ctrl_gain, ctrl_K = servo.mode, servo.value, servo.gain, servo.K
+    ctrl_rate_max, ctrl_integral = servo.rate_max, servo.integral
     D0 = 0.0
     D1 = 0.0
     D2 = 0.0
