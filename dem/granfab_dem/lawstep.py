@@ -7,15 +7,15 @@ specialisation numba never serves from its on-disk cache. So, as the driver does
 law's kernel, imports it and returns the module. The linear law is the one ``step.py`` binds
 itself: it gets :mod:`granfab_dem.step` unchanged.
 
-The file name carries a hash of every source file of the engine package, so an edit anywhere in
-it (the law's kernel, the step) gives a new file and a fresh numba cache (numba's own
-invalidation looks only at the file it caches). The folder is ``$GRANFAB_KERNEL_DIR/dem`` or
+The file name carries the engine's source digest (the one run files record,
+:func:`granfab_dem.sourcedigest.engine_digest`), so an edit anywhere in the engine (the law's
+kernel, the step) gives a new file and a fresh numba cache (numba's own invalidation looks only
+at the file it caches). The folder is ``$GRANFAB_KERNEL_DIR/dem`` or
 ``$XDG_CACHE_HOME/granfab/dem`` (``~/.cache``), else the temporary folder.
 """
 
 from __future__ import annotations
 
-import hashlib
 import importlib.util
 import os
 import sys
@@ -25,9 +25,9 @@ from pathlib import Path
 from types import ModuleType
 
 from granfab_dem import step
+from granfab_dem.sourcedigest import engine_digest
 
 BINDING = "from granfab_dem.contact import linear_force as contact_force  # CONTACT-LAW"
-_PACKAGE = Path(step.__file__).resolve().parent
 
 
 def _kernel_dir() -> Path:
@@ -45,14 +45,6 @@ def _kernel_dir() -> Path:
     return base
 
 
-def _engine_digest() -> str:
-    h = hashlib.sha256()
-    for path in sorted(_PACKAGE.glob("*.py")):
-        h.update(path.name.encode())
-        h.update(path.read_bytes())
-    return h.hexdigest()[:16]
-
-
 def step_text(module: str, function: str) -> str:
     """The source of :mod:`granfab_dem.step` with its contact law bound to ``module.function``."""
     text = Path(step.__file__).read_text(encoding="utf-8")
@@ -64,7 +56,7 @@ def step_text(module: str, function: str) -> str:
 
 @lru_cache(maxsize=8)
 def _generate(module: str, function: str, label: str) -> ModuleType:
-    name = f"granfab_dem_step_{label}_{_engine_digest()}"
+    name = f"granfab_dem_step_{label}_{engine_digest()}"
     if name in sys.modules:
         return sys.modules[name]
     path = _kernel_dir() / f"{name}.py"

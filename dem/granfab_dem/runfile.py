@@ -55,7 +55,6 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
-import hashlib
 import json
 import shutil
 import warnings
@@ -82,6 +81,7 @@ from granfab_dem.runreader import (
     open_run,
     run_digest,
 )
+from granfab_dem.sourcedigest import engine_digest
 
 __all__ = [
     "CHECKPOINT_SUFFIX",
@@ -131,21 +131,6 @@ RESERVED_ATTRS = frozenset(
 def _now() -> str:
     """The ``created`` value: UTC, ISO 8601, to the second (always 25 characters)."""
     return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
-
-
-def engine_digest() -> str:
-    """SHA-256 (16 hex digits) of the engine's source files (``granfab_dem/*.py``).
-
-    Stored in every run file: two runs can only be bitwise identical if it is equal, and a
-    resume with a different engine warns (the continuation would not reproduce the run).
-    """
-    import granfab_dem
-
-    h = hashlib.sha256()
-    for path in sorted(Path(granfab_dem.__file__).parent.glob("*.py")):
-        h.update(path.name.encode())
-        h.update(path.read_bytes())
-    return h.hexdigest()[:16]
 
 
 def _versions() -> dict[str, str]:
