@@ -22,6 +22,7 @@ import sys
 
 import numpy as np
 import pytest
+from _tiny_scene import BIAXIAL_4E3, tiny_scene
 from granfab_dem.errors import InputError
 from granfab_dem.scene import parse_scene
 from granfab_dem.simulation import Simulation
@@ -218,6 +219,18 @@ def test_bad_law_is_a_one_line_error_naming_it_and_the_laws(value):
     assert value.strip('"') in msg
 
 
+def test_bad_law_on_the_command_line_exits_2_with_one_line_and_no_file(tmp_path, capsys):
+    from granfab.cli.main import main
+
+    scene = tmp_path / "scene.toml"
+    scene.write_text('[contact]\nlaw = "hertz"\nkn = 1e5\n')
+    out = tmp_path / "out.h5"
+    assert main(["dem", "run", str(scene), "-o", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "contact.law" in err[0] and "linear, hertz_mindlin" in err[0]
+    assert not out.exists()
+
+
 def test_the_law_is_recorded_in_the_run_file_and_a_restart_is_exact(tmp_path):
     from granfab_dem.runner import contact_attrs
 
@@ -232,6 +245,30 @@ def test_the_law_is_recorded_in_the_run_file_and_a_restart_is_exact(tmp_path):
     sim.advance(2000)
     again.advance(2000)
     assert np.array_equal(sim.v, again.v) and np.array_equal(sim.table.hist, again.table.hist)
+
+
+def test_a_hertz_scene_prepares_loads_and_records_its_law(tmp_path):
+    """The 40-disk scene with law = "hertz_mindlin": preparation at p0 with the law's stiffness
+    scale, drained biaxial loading with the servo on the contacts' tangent stiffnesses; the
+    run file names the law, the lateral stress is held and the energy residual stays within a
+    hundredth of the boundary work (measured 4e-3: the Mindlin spring, docs/dem.md)."""
+    import h5py
+    from granfab_dem.runner import run_scene
+
+    text = tiny_scene(BIAXIAL_4E3).replace(
+        "kappa = 1000.0\n", 'law = "hertz_mindlin"\nkn = 2.0e8\nmu = 0.5\n')
+    out = tmp_path / "hertz.h5"
+    sim, _ = run_scene(parse_scene(text, source="tiny hertz scene"), out)
+    assert sim.law.name == "hertz_mindlin"
+    with h5py.File(out, "r") as f:
+        assert f.attrs["contact_law"] == "hertz_mindlin"
+        s = f["series"]
+        stress, work = s["stress"][()], s["work_boundary"][()]
+        residual = s["energy_residual"][()]
+        assert s["strain"][-1, 0] == pytest.approx(4e-3, rel=1e-2)
+    assert stress[-1, 0] > 1.5 * stress[-1, 1]  # the axial stress rose
+    assert np.abs(stress[1:, 1] / 1e5 - 1.0).max() < 0.02  # lateral stress held at p0
+    assert work[-1] > 0 and np.abs(residual).max() < 1e-2 * work[-1]
 
 
 def test_the_hertz_step_kernel_is_served_from_numba_s_cache_in_a_new_process():
