@@ -64,7 +64,15 @@ def _generate(module: str, function: str, label: str) -> ModuleType:
         fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(step_text(module, function))
-        os.replace(tmp, path)
+        try:
+            os.link(tmp, path)  # create only if absent: a concurrent process may have won
+        except FileExistsError:
+            pass
+        except OSError:  # no hard links on this file system
+            os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
     spec = importlib.util.spec_from_file_location(name, path)
     mod = importlib.util.module_from_spec(spec)
     sys.modules[name] = mod
