@@ -209,6 +209,8 @@ def _fields(sim) -> dict:
             value = (value.dtype.str, value.shape)
         elif name == "rng":
             value = value.bit_generator.state
+        elif name == "law":  # a stateless declaration, one instance per simulation
+            value = (type(value).__name__, value.name)
         elif hasattr(value, "_fields"):  # the contact table: a record of arrays
             value = {f: getattr(value, f).tolist() for f in value._fields}
         elif isinstance(value, np.ndarray):
