@@ -99,3 +99,20 @@ def test_a_background_process_compiles_a_driver_module_into_the_shared_cache(tmp
     assert done.returncode == 0, done.stderr
     assert cold_now() == "False"
     assert not list((tmp_path / "kernels").glob("*.compiling"))  # the lock went with it
+
+
+def test_the_engine_notice_names_the_contact_law_whose_step_would_compile(monkeypatch, capsys):
+    from granfab_dem import step
+    from granfab_dem.contactlaw import contact_law
+    from granfab_dem.lawstep import step_module
+
+    import granfab.compiling as compiling
+
+    asked = []
+    monkeypatch.setattr(compiling, "cold", lambda d: asked.append(d) or True)
+    assert compiling.engine_notice("hertz_mindlin")
+    assert asked == [step_module(contact_law("hertz_mindlin")).advance]
+    assert asked[0] is not step.advance  # the Hertz law has a step of its own
+    assert "compiling the DEM engine (hertz_mindlin contacts)" in capsys.readouterr().err
+    assert compiling.engine_notice()
+    assert asked[-1] is step.advance

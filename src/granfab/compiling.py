@@ -57,12 +57,14 @@ def notice_if_cold(what: str, seconds: float, *dispatchers) -> bool:
     return True
 
 
-def engine_notice() -> bool:
+def engine_notice(contact_law: str = "linear") -> bool:
     """The notice for the DEM engine's time step (what ``dem run``, ``dem prepare``, the demo
-    and an ensemble compile first)."""
-    from granfab_dem import step
+    and an ensemble compile first), built for the scene's ``[contact] law``."""
+    from granfab_dem.contactlaw import contact_law as law_named
+    from granfab_dem.lawstep import step_module
 
-    return notice_if_cold("the DEM engine", ENGINE_SECONDS, step.advance)
+    what = "the DEM engine" + ("" if contact_law == "linear" else f" ({contact_law} contacts)")
+    return notice_if_cold(what, ENGINE_SECONDS, step_module(law_named(contact_law)).advance)
 
 
 #: How long a process waits for another one's compile before compiling itself [s].

@@ -62,7 +62,7 @@ def run_prepare(args) -> int:
 
     scene = load_scene(args.scene, seed=args.seed)
     claim_output(args.out, "packing", inputs=(args.scene, scene.packing.file))
-    engine_notice()
+    engine_notice(scene.contact.law)
     bar = ProgressBar(not args.no_progress)
     try:
         sim, info = initial_simulation(scene, progress=bar, force_prepare=True)
@@ -101,7 +101,8 @@ def run_run(args) -> int:
         with StopRequest() as stop:
             done = run_or_resume(scene, args.out, resume=args.resume, packing_file=args.packing,
                                  path_file=args.path, load_path=args.path or "", progress=bar,
-                                 stop=stop, on_start=engine_notice)
+                                 stop=stop,
+                                 on_start=lambda: engine_notice(scene.contact.law))
     except Interrupted as exc:
         raise Interrupted(exc.where, exc.checkpoint, exc.signum,
                           hint=_how_to_continue(args, exc.resumable)) from None

@@ -47,6 +47,7 @@ def _final(ens, name: str) -> tuple[float, float]:
 
 def run(args) -> int:
     from granfab_dem.interrupts import Interrupted
+    from granfab_dem.scene import load_scene
 
     from granfab.compiling import engine_notice
     from granfab.ensemble import run_ensemble, spread_text
@@ -55,8 +56,8 @@ def run(args) -> int:
         if not args.no_progress:
             print(f"granfab ensemble: {text}", flush=True)
 
-    engine_notice()
     claim_output(args.out, "ensemble", inputs=(args.scene,))
+    engine_notice(load_scene(args.scene).contact.law)
     if args.figure:
         claim_output(args.figure, "figure", inputs=(args.scene, args.out), key="--figure")
     try:

@@ -91,7 +91,7 @@ def _run_demo(scene_file: Path, out: Path, *, quick: bool, seed: int | None, pro
 
     say(f"1/6 DEM: {scene.particles.n} disks, drained biaxial to eps_a = "
         f"{scene.loading.axial_strain:g} ({scene_file.name})")
-    engine_notice()
+    engine_notice(scene.contact.law)
     run_file = out / "run.h5"
     bar = ProgressBar(progress)
     try:
