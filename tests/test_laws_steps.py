@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from _laws_helpers import drained_stress_rate, rk4, rk4_stress_path
+from granfab_models._lossgain_core import LossGainStatus
 
 from granfab.laws import LawStatus, get_law
 
@@ -24,7 +25,7 @@ def test_max_step_hint_keeps_the_finite_step_within_x_max(pdf, values, closure):
     y1 = np.empty_like(y)
     assert law.increment_kernel(params, y, deps, dsig, True, 0.9 * ds, y1) == 0
     assert law.increment_kernel(params, y, deps, dsig, True, 2.0 * ds, y1) == \
-        LawStatus.INCREMENT_BEYOND_PDF_VALIDITY
+        LossGainStatus.INCREMENT_BEYOND_PDF_VALIDITY
     if pdf == "power_exp":  # P(0) is infinite: the rate uses the secant C_P(x_ref)/x_ref
         return
     # a small finite step agrees with the rate to first order
@@ -55,7 +56,7 @@ def test_beyond_the_resiliency_threshold_the_law_stops_and_says_why(name):
     y[3] = 1.64 / 0.36
     out = np.empty_like(y)
     status = law.rate_kernel(params, y, np.zeros(3), np.array([1.0, 0.0, 0.0]), True, out)
-    assert status == LawStatus.NORMAL_FORCE_NOT_POSITIVE
+    assert status == LossGainStatus.NORMAL_FORCE_NOT_POSITIVE
     msg = law.explain(status, params, y, np.zeros(3))
     assert name in msg and "eta = 0.64" in msg and "omega_n = 0.8" in msg
 
@@ -67,7 +68,7 @@ def test_invalid_states_are_explained_with_the_quantity():
     y[6 + 5] = -0.01
     out = np.empty_like(y)
     status = law.rate_kernel(params, y, np.array([1e-3, 0, 0]), np.zeros(3), False, out)
-    assert status == LawStatus.NEGATIVE_CONTACT_DENSITY
+    assert status == LossGainStatus.NEGATIVE_CONTACT_DENSITY
     assert "z_005 = -0.01" in law.explain(status, params, y, np.zeros(3))
     y = law.initial_state(params, ISOTROPIC)
     y[6] = np.nan
@@ -78,7 +79,7 @@ def test_invalid_states_are_explained_with_the_quantity():
     y2 = law2.initial_state(p2, ISOTROPIC)
     y2[7] = 1.2
     status = law2.rate_kernel(p2, y2, np.array([1e-3, 0, 0]), np.zeros(3), False, np.empty(9))
-    assert status == LawStatus.ANISOTROPY_OUT_OF_RANGE
+    assert status == LossGainStatus.ANISOTROPY_OUT_OF_RANGE
     assert "a_c = 1.2" in law2.explain(status, p2, y2, np.zeros(3))
 
 
@@ -132,7 +133,7 @@ def test_closed_form_refuses_a_normal_force_anisotropy_beyond_one():
     y = law.initial_state(params, {"stress": [1.6, 0.4, 0.0], "Z": 4.0})
     status = law.rate_kernel(params, y, np.zeros(3), np.array([0.1, 0.0, 0.0]), True,
                              np.empty(9))
-    assert status == LawStatus.ANISOTROPY_OUT_OF_RANGE
+    assert status == LossGainStatus.ANISOTROPY_OUT_OF_RANGE
     assert "a_n = 1.2" in law.explain(status, params, y, np.zeros(3))
 
 
@@ -173,7 +174,7 @@ def test_second_order_finite_step_limits_and_first_order_agreement():
     y1 = np.empty_like(y)
     assert law.increment_kernel(params, y, deps, dsig, True, 0.9 * ds, y1) == 0
     assert law.increment_kernel(params, y, deps, dsig, True, 2.0 * ds, y1) == \
-        LawStatus.INCREMENT_BEYOND_PDF_VALIDITY
+        LossGainStatus.INCREMENT_BEYOND_PDF_VALIDITY
     out = np.empty_like(y)
     assert law.rate_kernel(params, y, deps, dsig, True, out) == 0
     h = 1e-4 * ds

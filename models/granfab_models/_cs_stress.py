@@ -38,8 +38,11 @@ psi (``n_d' = n_dl`` small).
 from __future__ import annotations
 
 import math
+from enum import IntEnum
 
 from numba import njit
+
+from granfab.laws import LawStatus
 
 KAPPA_REF = 1.0e4  # the stiffness number the kappa exponents are relative to
 B_MIN = 1.0e-3  # smallest (r - r_in).n in the plastic modulus: elastic at the start
@@ -50,9 +53,17 @@ Z_FLOOR = 1.0e-2  # moduli never fall below k_n * g * Z_FLOOR
  S_AD, S_KAPPA) = range(17)
 N_STRESS = 17
 
-OK = 0
-SOFTENING = 10  # LawStatus.ELASTOPLASTIC_INSTABILITY
-INVALID = 7
+
+
+class CsStatus(IntEnum):
+    """The stress model's own status code (``loss_gain_cs``'s, beside the loss/gain family's)."""
+
+    ELASTOPLASTIC_INSTABILITY = 10  # the strain-driven tangent lost positiveness (softening)
+
+
+OK = int(LawStatus.OK)
+SOFTENING = int(CsStatus.ELASTOPLASTIC_INSTABILITY)
+INVALID = int(LawStatus.INVALID_STATE)
 
 
 @njit(cache=True, error_model="numpy", inline="always")

@@ -20,6 +20,9 @@ from numba import njit
 from granfab.laws import allocation_free
 from granfab_models import _lossgain_core as core
 from granfab_models._lossgain_core import (
+    F_LOSSES,
+    F_PROJECT,
+    F_RESERVOIR,
     I_CHIG,
     I_OMEGA,
     I_P0SLOPE,
@@ -96,7 +99,7 @@ def grid_jacobian(params, y, deps, dsig, stress_given, J):
     dsxy = ds2
     depsv = deps[0] + deps[1]
     ded = 0.5 * (deps[0] - deps[1])
-    reservoir = (flags & 4) != 0
+    reservoir = (flags & F_RESERVOIR) != 0
     if reservoir:
         rate_r = params[I_CHIG] / params[I_RESGAP]
         c, s, cr, sr = bin_rotation(K)
@@ -105,7 +108,7 @@ def grid_jacobian(params, y, deps, dsig, stress_given, J):
             J[6 + k, 6 + K + k] = rate_r * max(enn, 0.0)
             J[6 + K + k, 6 + K + k] = -rate_r * abs(enn)
             c, s = c * cr - s * sr, s * cr + c * sr
-    if (flags & 1) != 0:
+    if (flags & F_LOSSES) != 0:
         w = params[I_OMEGA]
         p0 = rate_p0(params)
         slope = params[I_P0SLOPE]
@@ -170,7 +173,7 @@ def grid_jacobian(params, y, deps, dsig, stress_given, J):
                 if reservoir:
                     J[6 + K + k, 6 + k] += P * br
             c, s = c * cr - s * sr, s * cr + c * sr
-    if (flags & 8) != 0:
+    if (flags & F_PROJECT) != 0:
         col = np.empty(n)
         for j in range(n):
             for i in range(n):

@@ -17,7 +17,14 @@ import numpy as np
 from granfab.errors import InputError
 from granfab.laws import EvolutionLaw, LawStatus, Variable
 from granfab_models import _lossgain_core as core
-from granfab_models._lossgain_core import Closure, Flag, Pdf, Stiffness, parse_choice
+from granfab_models._lossgain_core import (
+    Closure,
+    Flag,
+    LossGainStatus,
+    Pdf,
+    Stiffness,
+    parse_choice,
+)
 
 INITIAL_KEYS = ("strain", "stress", "Z", "a_c", "theta_c")
 # the scalar initial-state entries: (name, default, lower, upper, open lower, open upper)
@@ -43,8 +50,8 @@ class LossGainFamily(EvolutionLaw):
         Variable("a_t", "-", "tangential-force anisotropy (SFF inversion, coaxial)"),
         Variable("f0", "N/m", "direction-averaged normal force (needs the geometry)"),
     )
-    supports_stress_control = True
     output_kernel_names = ("Z", "a_c", "theta_c", "p", "q", "eta")  # of every law's output_kernel
+    status_codes = (LossGainStatus,)
     initial_keys: ClassVar[tuple[str, ...]] = INITIAL_KEYS
     option_doc: ClassVar[dict[str, str]] = {
         "pdf": "force PDF: exponential (default) | linear | power_exp | gamma | delta",
@@ -233,7 +240,7 @@ class LossGainFamily(EvolutionLaw):
         pr = self.unpack_parameters(np.asarray(params))
         p = 0.5 * (y[3] + y[4])
         eta = math.hypot(0.5 * (y[3] - y[4]), y[5]) / p if p > 0 else math.nan
-        if status == LawStatus.NORMAL_FORCE_NOT_POSITIVE:
+        if status == LossGainStatus.NORMAL_FORCE_NOT_POSITIVE:
             limit = self.range_limit(params, y)
             closure = (f"omega_n = {pr['omega_n']:.4g}" if self.closure is Closure.OMEGA_N else
                        f"closure {self.closure.name.lower()}, omega_n = "
@@ -242,27 +249,27 @@ class LossGainFamily(EvolutionLaw):
                     f"contacts at eta = {eta:.6g} ({closure}; the normal forces can no "
                     f"longer carry the minor stress: sliding must take over)"
                     + (f"; {limit}" if limit else ""))
-        if status == LawStatus.NEGATIVE_CONTACT_DENSITY:
+        if status == LossGainStatus.NEGATIVE_CONTACT_DENSITY:
             limit = self.range_limit(params, y)
             return (f"{base}: a direction's contact count went below zero inside the step"
                     + (f"; its loss rate z P0 <-d ln T(theta)>_+ is singular as T(theta) -> 0 "
                        f"(the exact count reaches zero with T), so a stage overshot: {limit}"
                        if limit else ""))
-        if status == LawStatus.NEGATIVE_COORDINATION:
+        if status == LossGainStatus.NEGATIVE_COORDINATION:
             return f"{base}: Z = {float(Z):.6g}"
-        if status == LawStatus.ANISOTROPY_OUT_OF_RANGE:
+        if status == LossGainStatus.ANISOTROPY_OUT_OF_RANGE:
             a_n = float(np.abs(self.derived(params, y)["a_n"]))
             return (f"{base}: a_c = {float(a_c):.6g}, a_n = {a_n:.6g}: the path reached the "
                     f"law's limit (the second-order forms need |a_c| < 1 and |a_n| < 1)")
         if status == LawStatus.INVALID_STATE:
             return f"{base}: mean stress p = {p:.6g} (must be > 0)"
-        if status == LawStatus.INCREMENT_BEYOND_PDF_VALIDITY:
+        if status == LossGainStatus.INCREMENT_BEYOND_PDF_VALIDITY:
             return (f"{base}: the step's largest relative drop of directional normal force "
                     f"exceeds x_max = {pr['x_max']:.4g}; take smaller steps (max_step_kernel)")
         if status == LawStatus.FIXED_POINT_NOT_CONVERGED:
             return (f"{base}: closure {self.closure.name.lower()} at eta = {eta:.6g}, "
                     f"a_c = {float(a_c):.6g}")
-        if status == LawStatus.LOSS_FRACTION_ABOVE_ONE:
+        if status == LossGainStatus.LOSS_FRACTION_ABOVE_ONE:
             return f"{base}: lambda > 1 in some direction (P0 x > 1); take smaller steps"
         return base
 

@@ -123,6 +123,14 @@ class Flag(IntEnum):
     CLOSED_FORM = 16  # loss_gain_2nd: theory's closed-form second-order rates
 
 
+# the bits as module constants for the kernels (numba reads a module-level int as a literal)
+F_LOSSES = int(Flag.LOSSES)
+F_GAINS = int(Flag.GAINS)
+F_RESERVOIR = int(Flag.RESERVOIR)
+F_PROJECT = int(Flag.PROJECT)
+F_CLOSED_FORM = int(Flag.CLOSED_FORM)
+
+
 # which parameters each option value uses (the others must not be given in a card)
 PDF_PARAMETERS = {
     Pdf.EXPONENTIAL: (), Pdf.LINEAR: ("P0",), Pdf.POWER_EXP: ("pdf_alpha", "x_ref"),
@@ -137,16 +145,29 @@ LOSS_PARAMETERS = ("x_max", "P0_slope", "s_f")
 GAIN_PARAMETERS = ("rho_g", "a_g", "theta_g", "chi_g", "s_g")
 GEOMETRY_PARAMETERS = ("phi", "lbar", "R_mean", "R2_mean")
 
+
+
+class LossGainStatus(IntEnum):
+    """The family's own status codes (``law.status_codes``; the generic ones are LawStatus's)."""
+
+    LOSS_FRACTION_ABOVE_ONE = 1  # lambda = C_P(x) > 1 in some direction
+    NEGATIVE_CONTACT_DENSITY = 2
+    ANISOTROPY_OUT_OF_RANGE = 3  # |a_c| or |a_n| >= 1 where the second-order forms need < 1
+    INCREMENT_BEYOND_PDF_VALIDITY = 4  # a finite step's relative drop x above x_max
+    NEGATIVE_COORDINATION = 8
+    NORMAL_FORCE_NOT_POSITIVE = 9  # a direction's total normal force T(theta) would be <= 0
+
+
 _OK = int(LawStatus.OK)
 _NON_FINITE = int(LawStatus.NON_FINITE)
 _INVALID = int(LawStatus.INVALID_STATE)
-_NEG_DENSITY = int(LawStatus.NEGATIVE_CONTACT_DENSITY)
-_NEG_Z = int(LawStatus.NEGATIVE_COORDINATION)
-_NEG_T = int(LawStatus.NORMAL_FORCE_NOT_POSITIVE)
 _NOT_CONVERGED = int(LawStatus.FIXED_POINT_NOT_CONVERGED)
-_ANISO = int(LawStatus.ANISOTROPY_OUT_OF_RANGE)
-_BEYOND = int(LawStatus.INCREMENT_BEYOND_PDF_VALIDITY)
-_LAMBDA = int(LawStatus.LOSS_FRACTION_ABOVE_ONE)
+_NEG_DENSITY = int(LossGainStatus.NEGATIVE_CONTACT_DENSITY)
+_NEG_Z = int(LossGainStatus.NEGATIVE_COORDINATION)
+_NEG_T = int(LossGainStatus.NORMAL_FORCE_NOT_POSITIVE)
+_ANISO = int(LossGainStatus.ANISOTROPY_OUT_OF_RANGE)
+_BEYOND = int(LossGainStatus.INCREMENT_BEYOND_PDF_VALIDITY)
+_LAMBDA = int(LossGainStatus.LOSS_FRACTION_ABOVE_ONE)
 
 FIXED_POINT_ITERATIONS = 30
 FIXED_POINT_TOL = 1e-13

@@ -61,7 +61,7 @@ FORMS = ("square", "linear")
 WEIGHTS = ("force", "uniform")
 
 _OK = int(LawStatus.OK)
-_NEG_T = int(LawStatus.NORMAL_FORCE_NOT_POSITIVE)
+_NEG_T = core._NEG_T
 
 
 @njit(cache=True, error_model="numpy")

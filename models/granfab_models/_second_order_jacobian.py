@@ -19,6 +19,8 @@ from numba import njit
 from granfab_models import _lossgain_core as core
 from granfab_models._arcs import _N_ARC, _ROMBERG, _TRAP, _TRAP_C, _TRAP_S, _TWO_PI, _arc
 from granfab_models._lossgain_core import (
+    F_GAINS,
+    F_LOSSES,
     I_OMEGA,
     I_P0SLOPE,
     I_SF,
@@ -111,11 +113,11 @@ def second_order_jacobian(params, y, deps, dsig, stress_given, J):
     G0 = 0.0
     Gc = 0.0
     Gs = 0.0
-    if (flags & 2) != 0:
+    if (flags & F_GAINS) != 0:
         G0, Gc, Gs = gain_moments(params, deps[0], deps[1], deps[2])
     L = np.zeros(3)
     dL = np.zeros((3, 6))
-    if (flags & 1) != 0:
+    if (flags & F_LOSSES) != 0:
         w = params[I_OMEGA]
         if p - 2.0 * w * math.hypot(d, sxy) <= 0.0:
             return core._NEG_T

@@ -22,6 +22,8 @@ from numba import njit
 from granfab_models import _lossgain_core as core
 from granfab_models._arcs import _N_ARC, _ROMBERG, _TRAP, _TRAP_C, _TRAP_S, _TWO_PI, _arc
 from granfab_models._lossgain_core import (
+    F_GAINS,
+    F_LOSSES,
     FIXED_POINT_ITERATIONS,
     I_XMAX,
     T_FLAGS,
@@ -126,10 +128,10 @@ def second_order_increment(params, y, deps, dsig, stress_given, ds, y_out):
     G0 = 0.0
     Gc = 0.0
     Gs = 0.0
-    if (flags & 2) != 0:
+    if (flags & F_GAINS) != 0:
         G0, Gc, Gs = gain_moments(params, de[0], de[1], de[2])
     ratio_area = math.exp(-(de[0] + de[1]))
-    do_loss = (flags & 1) != 0
+    do_loss = (flags & F_LOSSES) != 0
     ax1 = y[7]
     ay1 = y[8]
     converged = False

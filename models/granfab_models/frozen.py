@@ -92,7 +92,7 @@ class FrozenLaw(EvolutionLaw):
     _state_variables = (
         Variable("Z", "-", "coordination number", 0.0, np.inf),
         Variable("a_c", "-", "fabric anisotropy", 0.0, 1.0),
-        Variable("theta_c", "rad", "major fabric direction", 0.0, np.pi),
+        Variable("theta_c", "rad", "major fabric direction", 0.0, np.pi, periodic=True),
     )
 
     @property

@@ -37,11 +37,15 @@ import numpy as np
 from numba import njit
 
 from granfab.errors import InputError
-from granfab.laws import LawStatus, Variable
+from granfab.laws import Variable
 from granfab_models import _lossgain_core as core
 from granfab_models._grid_jacobian import grid_jacobian, grid_tangent
 from granfab_models._lossgain_base import LossGainFamily
 from granfab_models._lossgain_core import (
+    F_GAINS,
+    F_LOSSES,
+    F_PROJECT,
+    F_RESERVOIR,
     FIXED_POINT_ITERATIONS,
     FIXED_POINT_TOL,
     I_CHIG,
@@ -103,7 +107,7 @@ def _loss_pass(params, y, K, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, spr
     Lx = 0.0
     Ly = 0.0
     m2 = 0.0
-    reservoir = (int(params[T_FLAGS]) & 4) != 0
+    reservoir = (int(params[T_FLAGS]) & F_RESERVOIR) != 0
     for k in range(K):
         z = y[6 + k]
         g = p + 2.0 * (dn * c + sxyn * s)
@@ -181,8 +185,8 @@ def grid_rate(params, y, deps, dsig, stress_given, out):
     for k in range(6, n):
         out[k] = 0.0
     # gains: static gap population and reservoir (independent of the closure)
-    reservoir = (flags & 4) != 0
-    if (flags & 2) != 0:
+    reservoir = (flags & F_RESERVOIR) != 0
+    if (flags & F_GAINS) != 0:
         _static_gains(params, K, deps, out)
     if reservoir:
         chi = params[I_CHIG]
@@ -198,7 +202,7 @@ def grid_rate(params, y, deps, dsig, stress_given, out):
             out[6 + k] += closing
             c, s = c * cr - s * sr, s * cr + c * sr
     Gs, Gx, Gy = bin_moments(out, K)
-    if (flags & 1) != 0:
+    if (flags & F_LOSSES) != 0:
         p0 = rate_p0(params)
         dn, sxyn, c0 = normal_deviator(params, p, d, sxy, ax, ay)
         kap = closure_kappa(params)
@@ -240,7 +244,7 @@ def grid_rate(params, y, deps, dsig, stress_given, out):
                                     spread, out, True)
         if st != _OK:
             return st
-    if (flags & 8) != 0:
+    if (flags & F_PROJECT) != 0:
         project_bins(out, K)
     if not all_finite(out):
         return core._NON_FINITE
@@ -307,7 +311,7 @@ def _step_bins(params, y, K, dn1, sxyn1, p0, p1, de, y_out, ratio_area, reservoi
     sxy = y[5]
     dn0, sxyn0, _ = normal_deviator(params, p, d, sxy, fab0[0], fab0[1])
     umax = 0.0
-    do_loss = (int(params[T_FLAGS]) & 1) != 0
+    do_loss = (int(params[T_FLAGS]) & F_LOSSES) != 0
     for k in range(K):
         z = y[6 + k]
         lost = 0.0
@@ -350,7 +354,7 @@ def _end_fabric_map(params, y, K, flags, p1, d1, sxy1, ax1, ay1, p0, de, y_out, 
                           params[I_CHIG], params[I_RESGAP], gains, fab0)
     if st != _OK:
         return st, 0.0, 0.0, umax
-    if (flags & 8) != 0:
+    if (flags & F_PROJECT) != 0:
         _project_increment(y, y_out, K)
     st, _, nax, nay = _fabric(y_out, K)
     return st, nax, nay, umax
@@ -380,12 +384,12 @@ def grid_increment(params, y, deps, dsig, stress_given, ds, y_out):
     if p1 <= 0.0:
         return core._INVALID
     gains = np.zeros(n)
-    if (flags & 2) != 0:
+    if (flags & F_GAINS) != 0:
         _static_gains(params, K, de, gains)
     ratio_area = math.exp(-(de[0] + de[1]))
     p0 = rate_p0(params)
     fab0 = np.array([ax, ay])
-    reservoir = (flags & 4) != 0
+    reservoir = (flags & F_RESERVOIR) != 0
     ax1 = ax
     ay1 = ay
     converged = False
@@ -419,7 +423,7 @@ def grid_increment(params, y, deps, dsig, stress_given, ds, y_out):
         return core._NOT_CONVERGED
     if umax > params[I_XMAX]:
         return core._BEYOND
-    if (flags & 8) != 0 and ax1 * ax1 + ay1 * ay1 >= 1.0:
+    if (flags & F_PROJECT) != 0 and ax1 * ax1 + ay1 * ay1 >= 1.0:
         return core._ANISO
     if not all_finite(y_out):
         return core._NON_FINITE
@@ -546,7 +550,7 @@ class LossGainLaw(LossGainFamily):
         base = super().explain(status, params, y, deps)
         y = np.asarray(y, dtype=float)
         z = y[6:6 + self.bins]
-        if status == LawStatus.NEGATIVE_CONTACT_DENSITY and z.size and z.min() < 0:
+        if status == core.LossGainStatus.NEGATIVE_CONTACT_DENSITY and z.size and z.min() < 0:
             k = int(np.argmin(z))
             return (f"{base}: N(theta) = z_{k:03d} = {z[k]:.6g} < 0 at theta = "
                     f"{np.degrees(self.bin_centres[k]):.4g} deg")

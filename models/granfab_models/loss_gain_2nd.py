@@ -42,6 +42,9 @@ from granfab_models._arcs import _N_ARC, _ROMBERG, _TRAP, _TRAP_C, _TRAP_S, _TWO
 from granfab_models._grid_jacobian import second_order_tangent
 from granfab_models._lossgain_base import INITIAL_SCALARS, LossGainFamily, bounds_text, in_bounds
 from granfab_models._lossgain_core import (
+    F_CLOSED_FORM,
+    F_GAINS,
+    F_LOSSES,
     FIXED_POINT_ITERATIONS,
     FIXED_POINT_TOL,
     I_AG,
@@ -194,8 +197,8 @@ def _closed_form(params, flags, Z, ax, ay, p, d, sxy, dp, dd, dsxy, de0, de1, de
     dn, sxyn, c0 = normal_deviator(params, p, d, sxy, ax, ay)
     if p - 2.0 * math.sqrt(dn * dn + sxyn * sxyn) <= 0.0:
         return core._NEG_T, 0.0, 0.0, 0.0
-    p0 = rate_p0(params) if (flags & 1) != 0 else 0.0
-    rho = params[I_RHOG] if (flags & 2) != 0 else 0.0
+    p0 = rate_p0(params) if (flags & F_LOSSES) != 0 else 0.0
+    rho = params[I_RHOG] if (flags & F_GAINS) != 0 else 0.0
     tg = 2.0 * params[I_THETAG]
     agx = params[I_AG] * math.cos(tg)
     agy = params[I_AG] * math.sin(tg)
@@ -252,7 +255,7 @@ def _rate_values(params, exx, eyy, exy, sxx, syy, sxy, Z, ax, ay, de0, de1, de2,
     dsxy = s2
     flags = int(params[T_FLAGS])
     depsv = de0 + de1
-    if (flags & 16) != 0:
+    if (flags & F_CLOSED_FORM) != 0:
         st, dZ, dax, day = _closed_form(params, flags, Z, ax, ay, p, d, sxy, dp, dd, dsxy, de0,
                                         de1, de2)
         if st != _OK:
@@ -261,13 +264,13 @@ def _rate_values(params, exx, eyy, exy, sxx, syy, sxy, Z, ax, ay, de0, de1, de2,
     G0 = 0.0
     Gc = 0.0
     Gs = 0.0
-    if (flags & 2) != 0:
+    if (flags & F_GAINS) != 0:
         G0, Gc, Gs = gain_moments(params, de0, de1, de2)
     # per 2 pi: dZ_G = G0 / 2pi, d(Z a)_G = 2 G / 2pi
     dZ = G0 * _INV_TWO_PI
     dWx = Gc * _INV_PI
     dWy = Gs * _INV_PI
-    if (flags & 1) != 0:
+    if (flags & F_LOSSES) != 0:
         dn, sxyn, c0 = normal_deviator(params, p, d, sxy, ax, ay)
         if p - 2.0 * math.sqrt(dn * dn + sxyn * sxyn) <= 0.0:
             return core._NEG_T, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0

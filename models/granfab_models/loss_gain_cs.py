@@ -253,8 +253,8 @@ class LossGainCSLaw(EvolutionLaw):
         Variable("G", "Pa", "elastic shear modulus"),
         Variable("K", "Pa", "elastic bulk modulus"),
     )
-    supports_stress_control = True
     output_kernel_names = ("Z", "a_c", "theta_c", "p", "q", "eta")
+    status_codes = (core.LossGainStatus, cs.CsStatus)
     initial_keys = ("strain", "stress", "Z", "a_c", "theta_c", "phi")
     calibration = "granfab_models.cs_calibration:calibrate_runs"
 

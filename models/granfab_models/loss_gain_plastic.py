@@ -25,6 +25,7 @@ from numba import njit
 from granfab_models import _lossgain_core as core
 from granfab_models._grid_jacobian import grid_tangent
 from granfab_models._lossgain_core import (
+    F_PROJECT,
     I_XMAX,
     T_BINS,
     T_FLAGS,
@@ -101,7 +102,7 @@ def plastic_grid_rate(params, y, deps, dsig, stress_given, out):
     st, _ = _plastic_bins(params, fp, y, deps, out, True)
     if st != _OK:
         return st
-    if (int(fp[T_FLAGS]) & 8) != 0:
+    if (int(fp[T_FLAGS]) & F_PROJECT) != 0:
         project_bins(out, int(fp[T_BINS]))
     if not all_finite(out):
         return core._NON_FINITE

@@ -117,8 +117,8 @@ class ModelCard:
             self.check_ranges(values)
         params = _with_source(lambda: law.pack_parameters(values, source=self.source),
                               self.source, "parameters")
-        allowed = tuple(getattr(law, "initial_keys", None) or
-                        ("strain", "stress") + tuple(v.name for v in law.state_variables))
+        allowed = law.initial_keys or (("strain", "stress")
+                                       + tuple(v.name for v in law.state_variables))
         for key, value in self.initial.items():
             if key not in allowed:
                 raise InputError(f"not an initial-state key of law {law.name!r}",

@@ -11,12 +11,12 @@ import numpy as np
 
 
 def state_bounds(law) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds every accepted state must keep: the law's declared variable bounds (angles are
-    left free: they wrap)."""
+    """Bounds every accepted state must keep: the law's declared variable bounds (a variable
+    declared ``periodic``, an angle, is left free: it wraps)."""
     lo = np.full(law.n_state, -np.inf)
     hi = np.full(law.n_state, np.inf)
     for k, v in enumerate(law.state_variables):
-        if v.name.startswith("theta"):
+        if v.periodic:
             continue
         lo[6 + k] = v.lower
         hi[6 + k] = v.upper

@@ -50,8 +50,8 @@ def quantity_code(name: str, law) -> int | None:
         return _BUILTIN[name]
     if name in law.state_names:
         return law.state_names.index(name)
-    names = tuple(getattr(law, "output_kernel_names", ()) or ())
-    if getattr(law, "output_kernel", None) is not None and name in names:
+    names = tuple(law.output_kernel_names)
+    if law.output_kernel is not None and name in names:
         return -100 - names.index(name)
     return None
 
@@ -73,7 +73,7 @@ def pack_path(path: LoadPath, law, y0: np.ndarray, steps: int | None = None) -> 
     stop_dir = np.zeros((n, m), np.int64)
     stop_val = np.zeros((n, m))
     seg_end = np.zeros(n, np.int64)
-    stress_ok = getattr(law, "supports_stress_control", True)
+    stress_ok = law.supports_stress_control
     strain = np.array(y0[0:3], float)
     stress = np.array(y0[3:6], float)
     rows = 1
@@ -104,7 +104,7 @@ def pack_path(path: LoadPath, law, y0: np.ndarray, steps: int | None = None) -> 
                     f"law {law.name!r} has no quantity {ev.quantity!r} for a stop event",
                     key=f"{where}.stop.{ev.key}", value=ev.value,
                     allowed=", ".join([*_BUILTIN, *law.state_names[6:],
-                                       *getattr(law, "output_kernel_names", ())]), source=src)
+                                       *law.output_kernel_names]), source=src)
             stop_code[s, e] = code
             stop_dir[s, e] = ev.direction
             stop_val[s, e] = ev.value

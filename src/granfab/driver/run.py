@@ -146,7 +146,7 @@ def _points_arrays(card: DriveCard, points: Any) -> tuple[np.ndarray, np.ndarray
                 raise InputError("out of range", key=f"points.{name}",
                                  value=float(values[np.argmax(bad)]),
                                  allowed=f"finite, in [{spec.lower:g}, {spec.upper:g}]")
-            Pm[:, pnames.index(name)] = values
+            Pm[:, law.parameter_slot(name)] = values
     for k in {0, P - 1}:  # the law's own multi-parameter checks, on the sweep's ends
         law.check_parameters(Pm[k], "points")
     if y0 is not None:

@@ -40,8 +40,8 @@ Contract (read this before writing a law or an integrator):
 * **Increment kernel** (optional, ``None`` by default).
   ``increment(params, y, deps, dsig, stress_given, ds, y_out) -> int`` applies one finite step
   ``y -> y_out`` of size ``ds`` with the law's finite-step form (the loss laws: docs/theory.md,
-  "Updates", with the finite-step C_P(x)); it returns ``INCREMENT_BEYOND_PDF_VALIDITY`` when the
-  step is too large. Integrators that work on the rate kernel never need it.
+  "Updates", with the finite-step C_P(x)); it returns a status of its own when the step is too
+  large. Integrators that work on the rate kernel never need it.
 * **Compiled outputs** (optional, ``None`` by default). ``outputs(params, y, out) -> int`` writes
   ``out[k]`` for the names in ``law.output_kernel_names`` (e.g. ``Z``, ``a_c`` of a law whose
   state holds a histogram), so compiled drivers can evaluate stop events on them.
@@ -49,9 +49,19 @@ Contract (read this before writing a law or an integrator):
   initial state a DEM run file sets by itself (the scene's friction and stiffness, the state at
   output 0), for a law whose card describes a material rather than one run; the driver applies
   them when the law is driven along that run.
-* **Calibration** (optional). ``law.calibration`` names, as ``"module:function"``, how the law
-  is calibrated on DEM run files: ``function(run_files, **options) -> (card_text, report)``. The
-  core imports it only when asked, so a plugin's calibration may import the law freely.
+* **Status codes.** :class:`LawStatus` holds the codes any law may return (``OK``, a
+  non-finite result, an invalid state, an inner iteration that did not converge). A law names
+  the codes of its own mechanisms in ``law.status_codes``, a tuple of ``IntEnum`` classes whose
+  values differ from the generic ones (checked when the class is made); :meth:`explain` and
+  :meth:`status_name` read both.
+* **Calibration** (optional). :meth:`EvolutionLaw.calibration_plan` is the core's fit of a law
+  on DEM runs (:func:`granfab.compare.calibrate.calibrate`): it returns a
+  :class:`~granfab.laws.calibration.CalibrationPlan` (the card's options, the parameters
+  fitted within their declared bounds, the default window, how a run's measures become the
+  card's values) or None, the default. A law calibrated by a procedure of its own instead names
+  it in ``law.calibration`` as ``"module:function"``: ``function(run_files, **options) ->
+  (card_text, report)``. The core imports it only when asked, so a plugin's calibration may
+  import the law freely.
 * **Derived outputs.** :meth:`EvolutionLaw.derived` maps states (any leading shape, last axis
   ``n_state``) to named arrays (``p``, ``q``, ``Z``, ``a_c``, ``a_n``, ``a_t``...). Asking for
   an output a law does not declare raises :class:`~granfab.errors.OutputNotImplementedError`.
@@ -71,6 +81,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from granfab.errors import InputError, OutputNotImplementedError
+from granfab.laws.calibration import CalibrationPlan
 
 STRAIN = slice(0, 3)
 STRESS = slice(3, 6)
@@ -90,19 +101,13 @@ def allocation_free(kernel):
 
 
 class LawStatus(IntEnum):
-    """What a law kernel returns. Anything but ``OK`` is a loud failure."""
+    """The codes any law kernel may return. Anything but ``OK`` is a loud failure; a law's own
+    codes (its mechanisms' failures) live in the law's ``status_codes``, with other values."""
 
     OK = 0
-    LOSS_FRACTION_ABOVE_ONE = 1
-    NEGATIVE_CONTACT_DENSITY = 2
-    ANISOTROPY_OUT_OF_RANGE = 3
-    INCREMENT_BEYOND_PDF_VALIDITY = 4
-    FIXED_POINT_NOT_CONVERGED = 5
+    FIXED_POINT_NOT_CONVERGED = 5  # an iteration inside the kernel did not converge
     NON_FINITE = 6
-    INVALID_STATE = 7
-    NEGATIVE_COORDINATION = 8
-    NORMAL_FORCE_NOT_POSITIVE = 9  # a direction's total normal force T(theta) would be <= 0
-    ELASTOPLASTIC_INSTABILITY = 10  # the strain-driven tangent lost positiveness (softening)
+    INVALID_STATE = 7  # a state the law is not defined for (a mean stress <= 0, say)
 
 
 @dataclass(frozen=True)
@@ -141,6 +146,22 @@ class Variable:
     doc: str = ""
     lower: float = -math.inf
     upper: float = math.inf
+    #: an angle that wraps: ``lower`` and ``upper`` bound the initial state only, never the
+    #: states a drive reaches (the driver leaves it free)
+    periodic: bool = False
+
+
+def _check_status_codes(cls: type) -> None:
+    """TypeError unless a law's own status codes differ from the generic ones and each other."""
+    names = {int(m): m.name for m in LawStatus}
+    for enum in cls.status_codes:
+        for member in enum:
+            taken = names.get(int(member))
+            if taken is not None and taken != member.name:
+                raise TypeError(
+                    f"law class {cls.__name__}: status {enum.__name__}.{member.name} = "
+                    f"{int(member)} is already {taken}; give it another value")
+            names[int(member)] = member.name
 
 
 class EvolutionLaw(ABC):
@@ -155,7 +176,20 @@ class EvolutionLaw(ABC):
     description: ClassVar[str] = ""
     parameters: ClassVar[tuple[Parameter, ...]] = ()
     outputs: ClassVar[tuple[Variable, ...]] = ()
+    #: the constructor's options and what each does, for ``granfab laws``
+    option_doc: ClassVar[Mapping[str, str]] = {}
+    #: False for a law without a stiffness of its own: a path with a stress control is refused
+    supports_stress_control: ClassVar[bool] = True
+    #: the keys a card's ``[initial]`` table may hold; None: strain, stress and the names of
+    #: the state variables
+    initial_keys: ClassVar[tuple[str, ...] | None] = None
+    #: the law's own status codes (IntEnum classes, values other than LawStatus's)
+    status_codes: ClassVar[tuple[type[IntEnum], ...]] = ()
     calibration: ClassVar[str | None] = None  # "module:function" (see the module docstring)
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        _check_status_codes(cls)
 
     def __init__(self, **options: Any) -> None:
         if options:
@@ -183,6 +217,25 @@ class EvolutionLaw(ABC):
     @property
     def parameter_names(self) -> tuple[str, ...]:
         return tuple(p.name for p in self.parameters)
+
+    @property
+    def parameter_slots(self) -> tuple[int, ...]:
+        """Where each of ``law.parameters`` sits in the packed vector: its declaration order by
+        default; a composed law that appends its parameters after its family's vector (option
+        codes included) says where they went."""
+        return tuple(range(len(self.parameters)))
+
+    def parameter_slot(self, name: str) -> int:
+        """The slot of the parameter ``name`` in the packed vector (InputError if unknown)."""
+        names = self.parameter_names
+        if name not in names:
+            raise InputError(f"unknown parameter of law {self.name!r}", key=name, value=None,
+                             allowed=", ".join(names) or "none")
+        return self.parameter_slots[names.index(name)]
+
+    def used_parameters(self) -> tuple[str, ...]:
+        """The parameters the law uses with its options (all of them unless it says)."""
+        return self.parameter_names
 
     def state_index(self, name: str) -> int:
         """Position of a named variable in the state vector."""
@@ -216,7 +269,8 @@ class EvolutionLaw(ABC):
         """Hook for checks that involve several parameters at once (raise InputError)."""
 
     def unpack_parameters(self, params: np.ndarray) -> dict[str, float]:
-        return {p.name: float(v) for p, v in zip(self.parameters, params, strict=True)}
+        return {p.name: float(params[k])
+                for p, k in zip(self.parameters, self.parameter_slots, strict=True)}
 
     @abstractmethod
     def initial_state(self, params: np.ndarray, initial: Mapping[str, Any]) -> np.ndarray:
@@ -238,6 +292,13 @@ class EvolutionLaw(ABC):
     def run_inputs(self, run_file: str) -> tuple[dict[str, float], dict[str, Any]] | None:
         """(parameters, initial-state table) that a DEM run file sets when the law is driven
         along it, or None (the default): the card's own values are used."""
+        return None
+
+    @classmethod
+    def calibration_plan(cls, **settings: Any) -> CalibrationPlan | None:
+        """How the core calibrates this law on DEM runs, with the law's own ``settings`` (a
+        plan's options, say); None (the default): the core's fit does not apply. Raise
+        InputError naming a setting the law does not take."""
         return None
 
     # -- kernels ------------------------------------------------------------------------------
@@ -298,11 +359,16 @@ class EvolutionLaw(ABC):
         self, status: int, params: np.ndarray, y: np.ndarray, deps: np.ndarray
     ) -> str:
         """One line saying what a non-zero status means for this state and increment."""
-        try:
-            what = LawStatus(status).name.lower().replace("_", " ")
-        except ValueError:
-            what = f"unknown status {status}"
-        return f"law {self.name!r}: {what}"
+        return f"law {self.name!r}: {self.status_name(status)}"
+
+    def status_name(self, status: int) -> str:
+        """A status code in words: the law's own name for it, else the generic one."""
+        for enum in (*self.status_codes, LawStatus):
+            try:
+                return enum(status).name.lower().replace("_", " ")
+            except ValueError:
+                continue
+        return f"unknown status {status}"
 
     def __repr__(self) -> str:
         opts = ", ".join(f"{k}={v!r}" for k, v in self.options.items())

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from enum import IntEnum
 from typing import Any
 
 import numpy as np
@@ -35,9 +36,16 @@ from numba import njit
 from granfab.errors import InputError
 from granfab.laws import EvolutionLaw, LawStatus, Parameter, Variable
 
+
+class ExampleStatus(IntEnum):
+    """The law's own status code, beside the generic ``LawStatus`` ones (other values)."""
+
+    NEGATIVE_COORDINATION = 8
+
+
 _OK = int(LawStatus.OK)
 _NON_FINITE = int(LawStatus.NON_FINITE)
-_NEG_Z = int(LawStatus.NEGATIVE_COORDINATION)
+_NEG_Z = int(ExampleStatus.NEGATIVE_COORDINATION)
 
 PARAMETERS = (
     Parameter("K", 1.0e6, "Pa", 0.0, math.inf, "2D bulk modulus"),
@@ -135,6 +143,7 @@ class ExampleRelaxationLaw(EvolutionLaw):
         Variable("a_c_y", "-", "a_c sin 2 theta_c", -1.0, 1.0),
     )
     initial_keys = ("strain", "stress", "Z", "a_c", "theta_c")
+    status_codes = (ExampleStatus,)
 
     @property
     def state_variables(self) -> tuple[Variable, ...]:
