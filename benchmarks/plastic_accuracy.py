@@ -22,7 +22,7 @@ import numpy as np
 from granfab_dem.loadpath import from_series
 from granfab_dem.runfile import open_run
 
-from granfab.compare.calibrate import PLASTIC_LAWS, calibrate
+from granfab.compare.calibrate import calibrate
 from granfab.compare.metrics import change_errors
 from granfab.driver import drive
 from granfab.laws import get_law
@@ -66,7 +66,7 @@ def main() -> None:
     plastic = dict(_pairs(args.plastic))
     out = {}
     for name in args.laws.split(","):
-        kw = {"z_cs": args.z_cs, "plastic_options": plastic} if name in PLASTIC_LAWS else {}
+        kw = {"z_cs": args.z_cs, "plastic_options": plastic} if "plastic" in name else {}
         kw["hold"] = hold
         cal = calibrate(args.train, law=name, **kw)
         keys = ("P0", "chi_g", "omega_n", "beta", "Z_cs", "G0")

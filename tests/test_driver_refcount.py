@@ -1,11 +1,13 @@
 """The driver's stage loop compiled without numba's reference counting (a law whose rate and
 tangent kernels are marked allocation-free) gives the same bits as the counted one, on every
-method; the mark is the kernels', so a subclass with kernels of its own does not inherit it;
+method, the plastic second-order law's included; the mark is the kernels', so a subclass with
+kernels of its own does not inherit it;
 and the in-place LU of backward Euler solves like LAPACK and reports a singular matrix."""
 
 import numpy as np
 import pytest
 from _driver_laws import ToyLaw
+from granfab_models.loss_gain_plastic_2nd import LossGainPlastic2ndLaw
 
 from granfab.driver import _kernels as kn
 from granfab.driver import drive, paths
@@ -23,12 +25,35 @@ class _UncountedToy(ToyLaw):
     kernels_allocate = False
 
 
+class _CountedPlastic2nd(LossGainPlastic2ndLaw):
+    """The plastic second-order law driven with the counted stage loop (the class attribute
+    overrides its kernels' marks)."""
+
+    name = "plastic_2nd_counted"
+    kernels_allocate = True
+
+
 def test_the_mark_is_the_kernels_not_the_laws():
     assert get_law("frozen").kernels_allocate is False
     assert get_law("loss_gain_2nd").kernels_allocate is False
-    # the plastic variant subclasses loss_gain_2nd with kernels that allocate
-    assert get_law("loss_gain_plastic_2nd").kernels_allocate is True
+    # the plastic variant composes loss_gain_2nd by appending its parameters, so its rate
+    # hands its vector to the family's kernel without a copy: marked too
+    assert get_law("loss_gain_plastic_2nd").kernels_allocate is False
     assert ToyLaw().kernels_allocate is True
+
+
+@pytest.mark.parametrize("method", ["rk4", "adaptive"])
+def test_the_plastic_law_uncounted_gives_the_same_bits(method):
+    params = {"P0": 0.6, "rho_g": 2.0, "beta": 2000.0, "Z_cs": 3.0, "G0": 1.0e8}
+    initial = {"stress": [1.0e5, 1.0e5, 0.0], "Z": 4.0}
+    path = paths.drained_biaxial(2e-3, 30)
+    law = get_law("loss_gain_plastic_2nd", pdf="linear")
+    a = drive(law, path, method, params=params, initial=initial)
+    b = drive(_CountedPlastic2nd(pdf="linear"), path, method, params=params, initial=initial)
+    off = drive(law, path, method, params=dict(params, beta=0.0), initial=initial)
+    assert a.success and b.success
+    assert a.y[-1, 6] < off.y[-1, 6] - 0.1  # the plastic term did take contacts away
+    assert np.array_equal(a.y, b.y) and a.counters == b.counters
 
 
 def test_the_flag_reaches_the_generated_module():

@@ -212,7 +212,11 @@ def test_options_and_parameters_are_checked_and_documented():
         law.pack_parameters({"G0": 0.0})
     p = law.pack_parameters({"beta": 7.0, "Z_cs": 2.5, "G0": 1e8, "P0": 0.5})
     assert law.unpack_parameters(p)["beta"] == 7.0
-    assert p[law.parameter_names.index("Z_cs")] == 2.5  # parameters index their own slots
+    assert p[law.parameter_slot("Z_cs")] == 2.5  # each parameter sits where its slot says
+    # the family's whole vector comes first, unchanged, so its kernels read it in place
+    family = get_law("loss_gain_2nd", pdf="linear").pack_parameters({"P0": 0.5})
+    np.testing.assert_array_equal(p[:family.size], family)
+    assert min(law.parameter_slot(n) for n in ("beta", "Z_cs", "G0")) == family.size
     assert law.derived(p, _state(law, p))["Z"] == pytest.approx(Z0)
 
 

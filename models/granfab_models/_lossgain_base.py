@@ -16,7 +16,9 @@ import numpy as np
 
 from granfab.errors import InputError
 from granfab.laws import EvolutionLaw, LawStatus, Variable
+from granfab.laws.calibration import CalibrationPlan
 from granfab_models import _lossgain_core as core
+from granfab_models._lossgain_calibration import family_plan
 from granfab_models._lossgain_core import (
     Closure,
     Flag,
@@ -94,6 +96,14 @@ class LossGainFamily(EvolutionLaw):
             f |= Flag.CLOSED_FORM
         return int(f)
 
+    @classmethod
+    def calibration_plan(cls, **settings: Any) -> CalibrationPlan | None:
+        """The core's fit of P0 and chi_g on DEM runs (:mod:`granfab_models.
+        _lossgain_calibration`); None for an ablation, which lacks a mechanism it fits."""
+        if set(cls.mechanisms) != {"losses", "gains"}:
+            return None
+        return family_plan(cls.name, "bins" in cls.option_doc, settings)
+
     def used_parameters(self) -> tuple[str, ...]:
         """Names of the parameters this law uses with its options (in layout order)."""
         used = set(core.GEOMETRY_PARAMETERS) | set(core.STIFFNESS_PARAMETERS[self.stiffness])
@@ -122,9 +132,6 @@ class LossGainFamily(EvolutionLaw):
         tail = np.array([self.bins, int(self.pdf), int(self.closure), int(self.stiffness),
                          self.flags], dtype=float)
         return np.concatenate([head, tail])
-
-    def unpack_parameters(self, params: np.ndarray) -> dict[str, float]:
-        return {p.name: float(v) for p, v in zip(self.parameters, params[:core.N_PARAMETERS])}
 
     def check_parameters(self, params: np.ndarray, source: str | None = None) -> None:
         if self.stiffness is Stiffness.DIRECT and params[core.I_K] <= 0 and params[core.I_G] <= 0:
@@ -202,11 +209,6 @@ class LossGainFamily(EvolutionLaw):
         return {"p": p, "q": q, "eta": eta, "Z": Z, "a_c": a_c, "theta_c": theta_c,
                 "omega_n": w, "a_n": a_n, "a_t": a_t, "f0": f0}
 
-    def kernel_parameters(self, params: np.ndarray) -> np.ndarray:
-        """The parameter vector in the family kernels' layout (ours; a composed law that adds
-        parameters of its own returns the family's part)."""
-        return params
-
     def range_limit(self, params: np.ndarray, y: np.ndarray, near: float = 0.05) -> str:
         """The law's range, T(theta) = p + 2 n.s^n.n > 0 in every direction with contacts (the
         normal forces carry the minor stress), when the state ``y`` is at its end (the smallest
@@ -214,7 +216,7 @@ class LossGainFamily(EvolutionLaw):
         carry tension: a card meets it where its stiffness lets eta grow beyond what it
         supports (a linear ``direct`` stiffness never softens)."""
         y = np.asarray(y, dtype=float)
-        params = self.kernel_parameters(np.asarray(params, dtype=float))
+        params = np.asarray(params, dtype=float)
         _, a_c, theta_c = self.fabric(y)
         p = 0.5 * (y[3] + y[4])
         d = 0.5 * (y[3] - y[4])

@@ -19,10 +19,11 @@ n.s^n.n`` from the law's closure; option ``plastic_weight = "uniform"`` sets ``w
 ablation of docs/plastic.md). The term is positively homogeneous of degree one in (d eps, d sigma)
 and, through ``< >_+``, incrementally nonlinear; it never changes the stress.
 
-Parameter layout (what ``pack_parameters`` builds for these laws): the 25 numeric parameters of
-the loss/gain family, then ``beta, Z_cs, G0`` (so ``law.parameters`` indexes the head), then the
-family's option tail (bins, pdf, closure, stiffness, flags), then the two plastic option codes.
-:func:`family_params` copies out the family's own layout for its kernels.
+Parameter layout (what ``pack_parameters`` builds for these laws): the loss/gain family's whole
+vector first (its 25 numeric parameters, then its option tail: bins, pdf, closure, stiffness,
+flags), then ``beta, Z_cs, G0``, then the two plastic option codes. The family's kernels read
+their slots of it unchanged, so a plastic kernel hands its own vector to them without a copy;
+``law.parameter_slots`` says where each declared parameter sits (cards are keyed by name).
 """
 
 from __future__ import annotations
@@ -36,7 +37,9 @@ from numba import njit
 
 from granfab.errors import InputError
 from granfab.laws import LawStatus, Parameter
+from granfab.laws.calibration import CalibrationPlan
 from granfab_models import _lossgain_core as core
+from granfab_models._lossgain_calibration import plastic_plan
 
 PLASTIC_PARAMETERS = (
     Parameter("beta", 0.0, "-", 0.0, 1.0e7,
@@ -49,30 +52,19 @@ PLASTIC_PARAMETERS = (
               "initial tangent shear modulus, q = 2 G0 eps_q elastically"),
 )
 PLASTIC_NAMES = tuple(p.name for p in PLASTIC_PARAMETERS)
-N_FAMILY = core.N_PARAMETERS
-N_HEAD = N_FAMILY + len(PLASTIC_PARAMETERS)
-N_TAIL = len(core.TAIL)
-I_BETA, I_ZCS, I_G0 = range(N_FAMILY, N_HEAD)
-T_FORM = N_HEAD + N_TAIL
+N_FAMILY = core.N_PARAMETERS + len(core.TAIL)  # the family's whole vector, option tail included
+I_BETA, I_ZCS, I_G0 = range(N_FAMILY, N_FAMILY + len(PLASTIC_PARAMETERS))
+T_FORM = I_G0 + 1
 T_WEIGHT = T_FORM + 1
 N_PACKED = T_WEIGHT + 1
+#: where each of ``PlasticMixin.parameters`` sits in the packed vector
+SLOTS = (*range(core.N_PARAMETERS), I_BETA, I_ZCS, I_G0)
 
 FORMS = ("square", "linear")
 WEIGHTS = ("force", "uniform")
 
 _OK = int(LawStatus.OK)
 _NEG_T = core._NEG_T
-
-
-@njit(cache=True, error_model="numpy")
-def family_params(params):
-    """The loss/gain family's parameter vector (its kernels' fixed layout) from ours."""
-    out = np.empty(N_FAMILY + N_TAIL)
-    for k in range(N_FAMILY):
-        out[k] = params[k]
-    for k in range(N_TAIL):
-        out[N_FAMILY + k] = params[N_HEAD + k]
-    return out
 
 
 @njit(cache=True, error_model="numpy")
@@ -143,12 +135,13 @@ class PlasticMixin:
     """Python side of the plastic laws, placed before a loss/gain law class in the MRO.
 
     Adds the parameters beta, Z_cs, G0 and the options ``plastic_form`` / ``plastic_weight``,
-    and packs them in the layout of the module docstring.
+    and packs them in the layout of the module docstring. The tangent and the compiled outputs
+    are the family's, which read the family's part of the vector in place.
     """
 
     parameters = core.PARAMETERS + PLASTIC_PARAMETERS
-    # njit kernels of the concrete law: rate, tangent, max_step and (if the family's reads the
-    # option tail) outputs
+    parameter_slots = SLOTS
+    # njit kernels of the concrete law: rate and max_step
     plastic_kernels: ClassVar[dict[str, Any]] = {}
     plastic_option_doc = {
         "plastic_form": "square (default: beta (Z - Z_cs)|Z - Z_cs|) | linear",
@@ -170,37 +163,31 @@ class PlasticMixin:
     def used_parameters(self) -> tuple[str, ...]:
         return (*super().used_parameters(), *PLASTIC_NAMES)
 
+    @classmethod
+    def calibration_plan(cls, **settings: Any) -> CalibrationPlan:
+        """The family's fit with beta fitted too and Z_cs, G0 set
+        (:mod:`granfab_models._lossgain_calibration`)."""
+        return plastic_plan(cls.name, "bins" in cls.option_doc, settings)
+
     def pack_parameters(self, values: Mapping[str, Any] | None = None,
                         source: str | None = None) -> np.ndarray:
-        """Family head, beta/Z_cs/G0, the family's option tail, then the plastic codes."""
+        """The family's vector, then beta/Z_cs/G0, then the plastic codes."""
         packed = super().pack_parameters(values, source=source)
+        # the family packs every declared parameter (its own, then ours), then its option tail
+        n_own = core.N_PARAMETERS
+        n_ours = len(PLASTIC_PARAMETERS)
+        family = np.concatenate([packed[:n_own], packed[n_own + n_ours:]])
         codes = np.array([FORMS.index(self.plastic_form),
                           WEIGHTS.index(self.plastic_weight)], dtype=float)
-        return np.concatenate([packed, codes])
-
-    def unpack_parameters(self, params: np.ndarray) -> dict[str, float]:
-        return {p.name: float(v) for p, v in zip(self.parameters, params[:N_HEAD], strict=True)}
-
-    def kernel_parameters(self, params: np.ndarray) -> np.ndarray:
-        """The family's layout of our vector (for the family's Python-side checks)."""
-        return family_params(np.asarray(params, dtype=float))
+        return np.concatenate([family, packed[n_own:n_own + n_ours], codes])
 
     @property
     def rate_kernel(self):
         return self.plastic_kernels["rate"]
 
     @property
-    def tangent_kernel(self):
-        return self.plastic_kernels["tangent"]
-
-    @property
     def max_step_kernel(self):
         return self.plastic_kernels["max_step"]
-
-    @property
-    def output_kernel(self):
-        """The family's compiled outputs, or a wrapper where they read the option tail."""
-        return self.plastic_kernels.get("outputs") or super().output_kernel
 
     @property
     def jacobian_kernel(self):

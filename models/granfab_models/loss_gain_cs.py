@@ -255,6 +255,7 @@ class LossGainCSLaw(EvolutionLaw):
     )
     output_kernel_names = ("Z", "a_c", "theta_c", "p", "q", "eta")
     status_codes = (core.LossGainStatus, cs.CsStatus)
+    parameter_slots = tuple(_J[p.name] for p in PARAMETERS)  # after the loss/gain block
     initial_keys = ("strain", "stress", "Z", "a_c", "theta_c", "phi")
     calibration = "granfab_models.cs_calibration:calibrate_runs"
 

@@ -1,7 +1,8 @@
 """``loss_gain_plastic``: ``loss_gain`` plus a plastic relaxation of Z (docs/plastic.md), on a grid.
 
 The stress-driven losses and the strain-driven gains are exactly those of ``loss_gain`` (its
-kernel runs first, on the family's parameter layout); then, per bin of the angular grid,
+kernel runs first, reading the family's part of the parameter vector in place); then, per bin
+of the angular grid,
 
     dz_k/ds += dZ^p/ds * z_k w_k / sum_j z_j w_j ,   dZ^p/ds = -beta F(Z - Z_cs) d eps_q^p/ds,
 
@@ -11,8 +12,9 @@ d eps_q^p, F and the options). The sum of the bin rates therefore changes Z by e
 ``dZ^p``. ``beta = 0`` gives ``loss_gain`` bit for bit. The plastic losses do not feed the
 reservoir (they are sliding-driven, not the small-gap openings the reservoir regains first).
 
-Not provided: a finite-step ``increment_kernel`` (the family's would ignore the plastic term)
-and an analytic Jacobian (the driver differences the rate). With ``stress_given`` false the
+The tangent and the compiled outputs are the family's own kernels. Not provided: a finite-step
+``increment_kernel`` (the family's would ignore the plastic term) and an analytic Jacobian (the
+driver differences the rate). With ``stress_given`` false the
 stress rate comes from the family's (elastic) stiffness, so d eps_q^p is non-zero only where
 that stiffness is softer than G0: this law is meant to be driven by a measured stress path.
 """
@@ -23,7 +25,6 @@ import numpy as np
 from numba import njit
 
 from granfab_models import _lossgain_core as core
-from granfab_models._grid_jacobian import grid_tangent
 from granfab_models._lossgain_core import (
     F_PROJECT,
     I_XMAX,
@@ -37,7 +38,6 @@ from granfab_models._lossgain_core import (
 from granfab_models._plastic_core import (
     PlasticMixin,
     capped_step,
-    family_params,
     plastic_dZ,
     uses_force_weight,
 )
@@ -45,7 +45,6 @@ from granfab_models.loss_gain import (
     LossGainLaw,
     _fabric,
     grid_max_step,
-    grid_outputs,
     grid_rate,
 )
 
@@ -53,10 +52,10 @@ _OK = core._OK
 
 
 @njit(cache=True, error_model="numpy")
-def _plastic_bins(params, fp, y, deps, out, write):
+def _plastic_bins(params, y, deps, out, write):
     """Add the plastic bin rates to out[6:6+K] (if ``write``); return (status, largest
     relative rate |dz_k/ds| / z_k of the plastic term)."""
-    K = int(fp[T_BINS])
+    K = int(params[T_BINS])
     st, Z, ax, ay = _fabric(y, K)
     if st != _OK:
         return st, 0.0
@@ -69,7 +68,7 @@ def _plastic_bins(params, fp, y, deps, out, write):
                 out[6 + k] += dZp * y[6 + k] / Z
         return _OK, abs(dZp) / Z
     p = 0.5 * (y[3] + y[4])
-    dn, sxyn, _ = normal_deviator(fp, p, 0.5 * (y[3] - y[4]), y[5], ax, ay)
+    dn, sxyn, _ = normal_deviator(params, p, 0.5 * (y[3] - y[4]), y[5], ax, ay)
     c, s, cr, sr = bin_rotation(K)
     total = 0.0
     wmax = 0.0
@@ -95,42 +94,28 @@ def _plastic_bins(params, fp, y, deps, out, write):
 @njit(cache=True, error_model="numpy")
 def plastic_grid_rate(params, y, deps, dsig, stress_given, out):
     """dy/ds of ``loss_gain_plastic``: the ``loss_gain`` rate plus the plastic term."""
-    fp = family_params(params)
-    st = grid_rate(fp, y, deps, dsig, stress_given, out)
+    st = grid_rate(params, y, deps, dsig, stress_given, out)
     if st != _OK:
         return st
-    st, _ = _plastic_bins(params, fp, y, deps, out, True)
+    st, _ = _plastic_bins(params, y, deps, out, True)
     if st != _OK:
         return st
-    if (int(fp[T_FLAGS]) & F_PROJECT) != 0:
-        project_bins(out, int(fp[T_BINS]))
+    if (int(params[T_FLAGS]) & F_PROJECT) != 0:
+        project_bins(out, int(params[T_BINS]))
     if not all_finite(out):
         return core._NON_FINITE
     return _OK
 
 
 @njit(cache=True, error_model="numpy")
-def plastic_grid_outputs(params, y, out):
-    """The family's compiled outputs (Z, a_c, theta_c, p, q, eta) for stop events."""
-    return grid_outputs(family_params(params), y, out)
-
-
-@njit(cache=True, error_model="numpy")
-def plastic_grid_tangent(params, y, deps, D):
-    """The family's stiffness tangent (the plastic term does not change the stress)."""
-    return grid_tangent(family_params(params), y, deps, D)
-
-
-@njit(cache=True, error_model="numpy")
 def plastic_grid_max_step(params, y, deps, dsig, stress_given):
     """The family's step hint, also keeping the plastic relative loss per step <= x_max."""
-    fp = family_params(params)
-    ds = grid_max_step(fp, y, deps, dsig, stress_given)
+    ds = grid_max_step(params, y, deps, dsig, stress_given)
     out = np.empty(y.shape[0])
-    if grid_rate(fp, y, deps, dsig, stress_given, out) != _OK:
+    if grid_rate(params, y, deps, dsig, stress_given, out) != _OK:
         return 0.0
-    st, rel = _plastic_bins(params, fp, y, deps, out, False)
-    return capped_step(st, ds, rel, fp[I_XMAX])
+    st, rel = _plastic_bins(params, y, deps, out, False)
+    return capped_step(st, ds, rel, params[I_XMAX])
 
 
 class LossGainPlasticLaw(PlasticMixin, LossGainLaw):
@@ -141,5 +126,4 @@ class LossGainPlasticLaw(PlasticMixin, LossGainLaw):
                    "paced by the plastic shear strain (docs/plastic.md, a candidate)")
     option_doc = {**LossGainLaw.option_doc, **PlasticMixin.plastic_option_doc}
 
-    plastic_kernels = {"rate": plastic_grid_rate, "tangent": plastic_grid_tangent,
-                       "max_step": plastic_grid_max_step, "outputs": plastic_grid_outputs}
+    plastic_kernels = {"rate": plastic_grid_rate, "max_step": plastic_grid_max_step}

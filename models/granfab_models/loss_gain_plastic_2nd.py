@@ -1,8 +1,9 @@
 """``loss_gain_plastic_2nd``: ``loss_gain_2nd`` plus the plastic relaxation of Z (docs/plastic.md).
 
-State and stress-driven/gain rates as ``loss_gain_2nd`` (its kernel runs first, on the family's
-parameter layout). The plastic term (see :mod:`granfab_models._plastic_core`) removes contacts
-with the density ``dN^p(theta) ~ N(theta) w(theta)``, ``w ~ 1/f_n = N/T ~ N/g`` with
+State and stress-driven/gain rates as ``loss_gain_2nd`` (its kernel runs first, reading the
+family's part of the parameter vector in place; the tangent is the family's). The plastic term
+(see :mod:`granfab_models._plastic_core`) removes contacts with the density
+``dN^p(theta) ~ N(theta) w(theta)``, ``w ~ 1/f_n = N/T ~ N/g`` with
 ``N ~ 1 + a_c cos 2(theta - theta_c)`` and ``g = p + 2 n.s^n.n``; its harmonics give
 
     dZ += dZ^p,   d(Z a_c e^{2i theta_c}) += 2 dZ^p <u e^{i phi}> / <u>,   u = N^2 / g,
@@ -16,14 +17,13 @@ from __future__ import annotations
 
 from numba import njit
 
+from granfab.laws import allocation_free
 from granfab_models import _lossgain_core as core
 from granfab_models._arcs import _TRAP, _TRAP_C, _TRAP_S
-from granfab_models._grid_jacobian import second_order_tangent
 from granfab_models._lossgain_core import I_XMAX, all_finite, normal_deviator
 from granfab_models._plastic_core import (
     PlasticMixin,
     capped_step,
-    family_params,
     plastic_dZ,
     uses_force_weight,
 )
@@ -37,12 +37,12 @@ _OK = core._OK
 
 
 @njit(cache=True, error_model="numpy")
-def _weight_moments(fp, y):
+def _weight_moments(params, y):
     """(status, <u cos phi>/<u>, <u sin phi>/<u>, max_phi w) for u = N^2/g (see docstring)."""
     ax = y[7]
     ay = y[8]
     p = 0.5 * (y[3] + y[4])
-    dn, sxyn, _ = normal_deviator(fp, p, 0.5 * (y[3] - y[4]), y[5], ax, ay)
+    dn, sxyn, _ = normal_deviator(params, p, 0.5 * (y[3] - y[4]), y[5], ax, ay)
     c = 1.0
     s = 0.0
     m0 = 0.0
@@ -65,7 +65,7 @@ def _weight_moments(fp, y):
 
 
 @njit(cache=True, error_model="numpy")
-def _plastic_moments(params, fp, y, deps, out):
+def _plastic_moments(params, y, deps, out):
     """(status, dZ^p, d a_c_x^p, d a_c_y^p, largest relative directional rate) per unit s."""
     Z = y[6]
     ax = y[7]
@@ -75,7 +75,7 @@ def _plastic_moments(params, fp, y, deps, out):
         return _OK, 0.0, 0.0, 0.0, 0.0
     if not uses_force_weight(params):
         return _OK, dZp, 0.0, 0.0, abs(dZp) / Z
-    st, mc, ms, wmax = _weight_moments(fp, y)
+    st, mc, ms, wmax = _weight_moments(params, y)
     if st != _OK:
         return st, 0.0, 0.0, 0.0, 0.0
     dWx = 2.0 * dZp * mc
@@ -83,14 +83,17 @@ def _plastic_moments(params, fp, y, deps, out):
     return _OK, dZp, (dWx - ax * dZp) / Z, (dWy - ay * dZp) / Z, abs(dZp) * wmax / Z
 
 
+@allocation_free
 @njit(cache=True, error_model="numpy")
 def plastic_2nd_rate(params, y, deps, dsig, stress_given, out):
-    """dy/ds of ``loss_gain_plastic_2nd``: the ``loss_gain_2nd`` rate plus the plastic term."""
-    fp = family_params(params)
-    st = second_order_rate(fp, y, deps, dsig, stress_given, out)
+    """dy/ds of ``loss_gain_plastic_2nd``: the ``loss_gain_2nd`` rate plus the plastic term.
+
+    The family's kernel reads its part of ``params`` in place and nothing here allocates, so
+    the kernel is marked allocation-free (the tangent is the family's, marked too)."""
+    st = second_order_rate(params, y, deps, dsig, stress_given, out)
     if st != _OK:
         return st
-    st, dZp, dax, day, _ = _plastic_moments(params, fp, y, deps, out)
+    st, dZp, dax, day, _ = _plastic_moments(params, y, deps, out)
     if st != _OK:
         return st
     out[6] += dZp
@@ -102,21 +105,14 @@ def plastic_2nd_rate(params, y, deps, dsig, stress_given, out):
 
 
 @njit(cache=True, error_model="numpy")
-def plastic_2nd_tangent(params, y, deps, D):
-    """The family's stiffness tangent (the plastic term does not change the stress)."""
-    return second_order_tangent(family_params(params), y, deps, D)
-
-
-@njit(cache=True, error_model="numpy")
 def plastic_2nd_max_step(params, y, deps, dsig, stress_given):
     """The family's step hint, also keeping the plastic relative loss per step <= x_max."""
-    fp = family_params(params)
-    ds = second_order_max_step(fp, y, deps, dsig, stress_given)
+    ds = second_order_max_step(params, y, deps, dsig, stress_given)
     out = y.copy()
-    if second_order_rate(fp, y, deps, dsig, stress_given, out) != _OK:
+    if second_order_rate(params, y, deps, dsig, stress_given, out) != _OK:
         return 0.0
-    st, _, _, _, rel = _plastic_moments(params, fp, y, deps, out)
-    return capped_step(st, ds, rel, fp[I_XMAX])
+    st, _, _, _, rel = _plastic_moments(params, y, deps, out)
+    return capped_step(st, ds, rel, params[I_XMAX])
 
 
 class LossGainPlastic2ndLaw(PlasticMixin, LossGain2ndLaw):
@@ -127,5 +123,4 @@ class LossGainPlastic2ndLaw(PlasticMixin, LossGain2ndLaw):
                    "Z_cs paced by the plastic shear strain (docs/plastic.md, a candidate)")
     option_doc = {**LossGain2ndLaw.option_doc, **PlasticMixin.plastic_option_doc}
 
-    plastic_kernels = {"rate": plastic_2nd_rate, "tangent": plastic_2nd_tangent,
-                       "max_step": plastic_2nd_max_step}
+    plastic_kernels = {"rate": plastic_2nd_rate, "max_step": plastic_2nd_max_step}

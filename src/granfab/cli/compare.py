@@ -49,7 +49,7 @@ class _LawListHelp(argparse.RawDescriptionHelpFormatter):
 
 
 def _calibration_law_list() -> str:
-    from granfab.compare.calibrate import DEFAULT_WINDOW, calibration_laws
+    from granfab.compare.calibrate import calibration_laws, law_plan
     from granfab.laws import available_laws
 
     loaded = available_laws()
@@ -57,7 +57,8 @@ def _calibration_law_list() -> str:
     lines = ["laws (from the law registry), with their default --window:"]
     for n in names:
         desc = loaded[n].description if n in loaded else "(its plugin fails to load)"
-        window = (f"--window {DEFAULT_WINDOW[n]:g}" if n in DEFAULT_WINDOW
+        plan = law_plan(n)
+        window = (f"--window {plan.window:g}" if plan is not None
                   else "its own calibration: several runs, no --window")
         lines.append(f"  {n} ({window})")
         lines += textwrap.wrap(desc, 76, initial_indent="      ", subsequent_indent="      ")

@@ -1,35 +1,31 @@
 """A model card from DEM runs: the initial state copied, the microparameters measured or fitted.
 
-What is measured directly on the run:
+The core measures each run over the calibration window (:class:`~granfab.laws.calibration.
+RunMeasures`):
 
-* initial state: stress, Z, a_c, theta_c at output 0;
+* the output-0 state (stress, Z, a_c, theta_c) and the outputs inside the window;
 * geometry: solid fraction, mean branch length (``mean_branch``), <R> and <R^2> from a snapshot;
-* tangential closure: omega_n, the median of the DEM's normal share of the deviator over the
-  calibration window, skipping the first ``skip`` of axial strain where tangential forces are
-  still building up (a packing prepared without tangential history starts at omega_n = 1);
-* gap model: rho_g = ``gap_rho0`` at output 0; a_g, theta_g from the near-neighbour direction
-  histogram at output 0;
-* stiffness (``direct``): K from dp/d(eps_v) and G from dq/(2 d(eps_q)) over the first outputs.
+* the tangential share omega_n: the median of the DEM's normal share of the deviator over the
+  window, skipping the first ``skip`` of axial strain where tangential forces are still
+  building up (a packing prepared without tangential history starts at omega_n = 1);
+* gaps: ``gap_rho0`` at output 0, the second harmonic of the near-neighbour direction histogram;
+* the secant moduli K from dp/d(eps_v) and G from dq/(2 d(eps_q)) over the first outputs;
+* the scene's friction.
 
-What is fitted: the effective P(0) of the memoryless-like ``linear`` force-PDF family and the
-approach efficiency chi_g, by least squares on the DEM's changes of Z and a_c over the window,
-with the law driven along the DEM's *measured* strain and stress (stress_given mode), so the fit
-tests the loss/gain scheme and not the stiffness closure. A trial parameter set for which the
-driver fails (:class:`~granfab.errors.UnstableError`) scores a large penalty instead of ending
-the fit. The fit quality per quantity (window-end error and rms over the window) and warnings
-(a parameter at its bound, a fit that did not converge, a window-end miss above
-:data:`END_MISS`) are returned so they can be reported, not hidden.
+What a law makes of them is the law's: its hook :meth:`~granfab.laws.EvolutionLaw.
+calibration_plan` gives the card's options, turns the measures into the card's parameters and
+initial state, and names the parameters fitted and the quantities matched (the DEM's changes of
+Z and a_c by default). The fit is least squares over the window with the law driven along the
+DEM's *measured* strain and stress (stress_given mode), so it tests the law's structure scheme
+and not its stiffness; each fitted parameter stays in its declared bounds. A trial parameter
+set for which the driver fails (:class:`~granfab.errors.UnstableError`) scores a large penalty
+instead of ending the fit. The fit quality per quantity (window-end error and rms over the
+window) and warnings (a parameter at its bound, a fit that did not converge, a window-end miss
+above :data:`END_MISS`) are returned so they can be reported, not hidden.
 
 Several runs (``calibrate([run1, run2], ...)``) are fitted jointly: one set of fitted
 parameters, the residuals of every run summed, each run driven from its own initial state with
 its own measured values; the card carries the first run's initial state and measured values.
-
-Plastic laws (``loss_gain_plastic``, ``loss_gain_plastic_2nd``): beta is fitted with P0 and
-chi_g on a longer window (default 1e-3, past the threshold; :data:`DEFAULT_WINDOW`), G0 is the
-initial tangent G above, and Z_cs is an input: the early window only fixes beta (Z0 - Z_cs)^2,
-so Z_cs must come from a separate critical-state test. ``z_cs=None`` looks the scene's friction
-up in :data:`Z_CS_BY_FRICTION` (values measured with this engine, see there) and otherwise
-raises.
 """
 
 from __future__ import annotations
@@ -50,16 +46,12 @@ from granfab_dem.scene import SPEC
 
 from granfab.config import card_text, loads_card
 from granfab.errors import InputError, UnstableError
-from granfab.laws import available_laws, get_law
+from granfab.laws import EvolutionLaw, available_laws, get_law
+from granfab.laws.calibration import CalibrationPlan, RunMeasures, RunValues
 from granfab.laws.registry import registered_names
 
-FITTED = ("P0", "chi_g")
-PLASTIC_LAWS = ("loss_gain_plastic_2nd", "loss_gain_plastic")
-LAWS = ("loss_gain_2nd", "loss_gain", *PLASTIC_LAWS)
-#: Axial strain fitted by default, per law: the stress-driven laws hold up to about 3e-4 on a
-#: dense sample, the plastic laws need the window past their threshold to see beta at all.
-DEFAULT_WINDOW = {"loss_gain_2nd": 2.0e-4, "loss_gain": 2.0e-4,
-                  "loss_gain_plastic_2nd": 1.0e-3, "loss_gain_plastic": 1.0e-3}
+#: The law ``calibrate`` fits when none is named.
+DEFAULT_LAW = "loss_gain_2nd"
 #: Loading programs of a run calibration accepts (x axial, y lateral).
 BIAXIAL_LOADINGS = ("drained_biaxial", "isochoric_biaxial")
 #: A window-end miss of the DEM's change of Z or a_c above this fraction is warned about.
@@ -74,35 +66,48 @@ SAME_COST = 1.0e-2
 #: Residual of every entry for a trial parameter set the driver cannot follow (a good fit has
 #: entries below 1: they are scaled by the DEM's largest change).
 PENALTY = 1.0e3
-# Fitted parameters: start value, bounds and scale of the least-squares fit (beta's start and
-# scale come from the run, see _beta_guess).
-_START = {"P0": 1.0, "chi_g": 1.0, "beta": 1.0}
-_BOUNDS = {"P0": (0.0, 20.0), "chi_g": (0.0, 100.0), "beta": (0.0, 1.0e7)}
-_SCALE = {"P0": 0.5, "chi_g": 1.0}
-# Critical-state coordination number (Z = 2 N_c / N_p, rattlers included) by interparticle
-# friction, for the default material (k_n/p0 = 1e4, k_t = 0.5 k_n, r ~ U[0.5, 1] r_max, dense
-# frictionless preparation). mu = 0.5: mean Z over eps_a in [5e-3, 4e-2] of a 500-disk drained
-# biaxial run of granfab_dem at I = 1e-3 (docs/plastic.md gives the scene): 2.656, standard
-# deviation 0.063 over 36 outputs (2.653 over [1e-2, 4e-2]). A peer LAMMPS run gave 2.79 for
-# the same friction. Z_cs falls with friction
-# (Rothenburg & Kruyt 2004); other frictions need a critical-state run and ``z_cs=``.
-Z_CS_BY_FRICTION = {0.5: 2.66}
+
+
+def law_plan(law: str | type[EvolutionLaw], **settings: Any) -> CalibrationPlan | None:
+    """The calibration plan of a law (a registered name or a law class) with ``settings``, or
+    None for a law the core's fit does not apply to (no hook, or not installed)."""
+    cls = _law_class(law)
+    return cls.calibration_plan(**settings) if cls is not None else None
+
+
+def _law_class(law: str | type[EvolutionLaw]) -> type[EvolutionLaw] | None:
+    if isinstance(law, type) and issubclass(law, EvolutionLaw):
+        return law
+    return available_laws().get(law)
+
+
+def fit_laws() -> list[str]:
+    """Sorted names of the installed laws with a calibration plan (the core's fit)."""
+    return [n for n, cls in available_laws().items() if cls.calibration_plan() is not None]
 
 
 def calibration_laws() -> list[str]:
-    """The laws calibration is defined for that the law registry has: those of :data:`LAWS`
-    (in that order), then every law that declares its own (``EvolutionLaw.calibration``)."""
+    """The laws calibration is defined for that the law registry has: those with a plan
+    (:func:`fit_laws`), then every law that declares its own (``EvolutionLaw.calibration``)."""
     names = set(registered_names())
-    own = sorted(n for n, cls in available_laws().items()
-                 if getattr(cls, "calibration", None) and n not in LAWS)
-    return [n for n in LAWS if n in names] + own
+    fit = [n for n in fit_laws() if n in names]
+    own = sorted(n for n, cls in available_laws().items() if cls.calibration and n not in fit)
+    return fit + own
+
+
+def __getattr__(name: str) -> Any:
+    """``LAWS``: the laws with a calibration plan, looked up when asked (loading the plugins
+    takes a second, so not at import)."""
+    if name == "LAWS":
+        return tuple(fit_laws())
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def law_calibration(name: str) -> Callable[..., tuple[str, dict]] | None:
     """The calibration a law declares as ``"module:function"`` (``EvolutionLaw.calibration``),
     imported; None for a law that declares none."""
     cls = available_laws().get(name)
-    spec = getattr(cls, "calibration", None) if cls is not None else None
+    spec = cls.calibration if cls is not None else None
     if not spec:
         return None
     module, _, function = spec.partition(":")
@@ -213,42 +218,31 @@ def _check_run(run) -> None:
         )
 
 
-@dataclass
-class _RunWindow:
-    """What calibration takes from one run: measured parameters, the initial state, the
-    measured path over the window and the DEM's changes along it."""
-
-    source: str
-    params: dict[str, float]
-    initial: dict[str, Any]
-    path: Any
-    dZ_dem: np.ndarray
-    da_dem: np.ndarray
-    scale_Z: float
-    scale_a: float
-    beta_guess: float | None
-    diagnostics: dict[str, Any]
+def _friction(run) -> float | None:
+    """The scene's ``contact.mu``, or None when the scene does not give a number."""
+    try:
+        mu = tomllib.loads(run.scene_text).get("contact", {}).get("mu")
+    except (tomllib.TOMLDecodeError, KeyError):
+        mu = None
+    return float(mu) if isinstance(mu, int | float) and not isinstance(mu, bool) else None
 
 
-def _read_window(run_path, law: str, plastic: bool, window: float, skip: float,
-                 z_cs: float | None) -> tuple[_RunWindow, float | None]:
-    """The calibration data of one run, and its Z_cs (``z_cs`` or the friction table's)."""
+def _measure(run_path, window: float, skip: float, compared: Sequence[str]) -> RunMeasures:
+    """What one run says over the calibration window (see the module docstring)."""
     with open_run(run_path) as run:
         _check_run(run)
         strain = _series(run, "strain")
         stress = _series(run, "stress")
         eps_a = strain[:, 0] - strain[0, 0]
-        Z = _series(run, "Z")
-        a_c = _series(run, "a_c")
-        theta_c = _series(run, "theta_c")
+        fabric = {name: _series(run, name) for name in dict.fromkeys(("Z", "a_c", "theta_c",
+                                                                        *compared))}
         omega = _series(run, "omega_n")
         phi = float(_series(run, "solid_fraction")[0])
         lbar = float(_series(run, "mean_branch")[0])
         rho_g = float(_series(run, "gap_rho0")[0])
         radii = _radii(run)
         a_g, theta_g = _gap_fabric(run)
-        if plastic and z_cs is None:
-            z_cs = _default_z_cs(run)
+        friction = _friction(run)
     sel = np.flatnonzero(eps_a <= window * (1 + 1e-9))
     if sel.size < 3:
         raise InputError("fewer than 3 output points inside the calibration window",
@@ -257,35 +251,45 @@ def _read_window(run_path, law: str, plastic: bool, window: float, skip: float,
                          source=str(run_path))
     in_skip = (eps_a > skip) & (eps_a <= window)
     omega_n = float(np.median(omega[in_skip])) if in_skip.any() else float(omega[sel[-1]])
-    omega_n = float(np.clip(omega_n, 0.0, 1.0))
     K, G = _tangent_moduli(strain, stress, n=min(3, sel.size - 1))
-    params = {
-        "P0": 1.0, "omega_n": omega_n, "rho_g": max(rho_g, 0.0), "a_g": a_g,
-        "theta_g": theta_g, "chi_g": 1.0, "phi": phi, "lbar": lbar,
-        "R_mean": float(radii.mean()), "R2_mean": float(np.mean(radii**2)),
-        "K": max(K, 1.0), "G": max(G, 1.0),
-    }
-    diagnostics: dict[str, Any] = {
-        "window": window, "outputs_in_window": int(sel.size), "omega_n": omega_n,
-        "K": params["K"], "G": params["G"], "rho_g": params["rho_g"], "a_g": a_g,
-    }
-    beta0 = None
-    if plastic:
-        params.update(beta=0.0, Z_cs=float(z_cs), G0=params["G"])
-        beta0 = _beta_guess(strain[sel], stress[sel], Z[sel], params["G0"], params["Z_cs"])
-        diagnostics.update(Z_cs=params["Z_cs"], G0=params["G0"], beta_guess=beta0)
-    initial = {"stress": [float(v) for v in stress[0]], "Z": float(Z[0]),
-               "a_c": float(a_c[0]), "theta_c": float(theta_c[0])}
-    path = from_series(strain[sel] - strain[0], stress[sel], "measured",
-                       name="calibration window", source=str(run_path))
-    dZ_dem = Z[sel] - Z[0]
-    da_dem = a_c[sel] - a_c[0]
-    data = _RunWindow(
-        str(run_path), params, initial, path, dZ_dem, da_dem,
-        max(np.max(np.abs(dZ_dem)), 1e-12), max(np.max(np.abs(da_dem)), 1e-12), beta0,
-        diagnostics,
+    return RunMeasures(
+        source=str(run_path), strain=strain[sel], stress=stress[sel],
+        series={name: v[sel] for name, v in fabric.items()},
+        omega_n=float(np.clip(omega_n, 0.0, 1.0)), solid_fraction=phi, mean_branch=lbar,
+        gap_rho0=rho_g, R_mean=float(radii.mean()), R2_mean=float(np.mean(radii**2)),
+        gap_anisotropy=a_g, gap_direction=theta_g, K=K, G=G, friction=friction,
     )
-    return data, z_cs
+
+
+@dataclass
+class _RunWindow:
+    """One run as the fit sees it: its card values, the measured path over the window and the
+    DEM's changes along it of the compared quantities, with their scales (largest change)."""
+
+    source: str
+    params: dict[str, float]
+    initial: dict[str, Any]
+    path: Any
+    changes: dict[str, np.ndarray]
+    scales: dict[str, float]
+    diagnostics: dict[str, Any]
+
+    @property
+    def path_rows(self) -> int:
+        """Outputs inside the window (each compared quantity has one residual per output)."""
+        return int(next(iter(self.changes.values())).size)
+
+    @classmethod
+    def build(cls, m: RunMeasures, values: RunValues, window: float,
+              compared: Sequence[str]) -> _RunWindow:
+        path = from_series(m.strain - m.strain[0], m.stress, "measured",
+                           name="calibration window", source=m.source)
+        changes = {q: m.series[q] - m.series[q][0] for q in compared}
+        scales = {q: max(np.max(np.abs(c)), 1e-12) for q, c in changes.items()}
+        diagnostics = {"window": window, "outputs_in_window": int(m.strain.shape[0]),
+                       **values.diagnostics}
+        return cls(m.source, dict(values.params), dict(values.initial), path, changes, scales,
+                   diagnostics)
 
 
 def _quality(dem: np.ndarray, model: np.ndarray) -> dict[str, float]:
@@ -340,36 +344,34 @@ def _miss_warnings(source: str, quality: Mapping[str, Mapping[str, float]],
 
 def calibrate(
     run_path: str | Path | Sequence[str | Path],
-    law: str = "loss_gain_2nd",
+    law: str | type[EvolutionLaw] = DEFAULT_LAW,
     *,
     window: float | None = None,
     skip: float = 5.0e-5,
-    bins: int = 72,
     fit: bool = True,
     integrator: str = "rk4",
-    z_cs: float | None = None,
-    plastic_options: Mapping[str, str] | None = None,
     hold: Mapping[str, float] | None = None,
     max_evaluations: int | None = None,
+    **settings: Any,
 ) -> Calibration:
-    """Calibrate ``law`` (one of :data:`LAWS`) on a DEM run file, or jointly on several.
+    """Calibrate ``law`` (one with a calibration plan, :func:`fit_laws`, by name, or a law class
+    that has one) on a DEM run file, or jointly on several.
 
     Args:
         run_path: a complete ``granfab.run/1`` file of a biaxial run (x axial), or a sequence
             of them (fitted jointly: one set of fitted parameters, residuals summed).
-        window: axial strain up to which the fit runs; default :data:`DEFAULT_WINDOW` of the
-            law (2e-4: the stress-driven regime ends near 3e-4 on a dense sample; 1e-3 for the
-            plastic laws, past their threshold).
+        window: axial strain up to which the fit runs; default: the law's plan's (the
+            loss/gain laws: 2e-4, where the stress-driven regime ends near 3e-4 on a dense
+            sample; 1e-3 for their plastic variants, past their threshold).
         skip: axial strain at the start left out of the omega_n median.
-        bins: angular bins for ``loss_gain`` and ``loss_gain_plastic``.
-        fit: fit P0 and chi_g (and beta) (else keep P0 = 1, chi_g = 1, beta = 0).
-        z_cs: critical-state Z for the plastic laws (default: :data:`Z_CS_BY_FRICTION` at the
-            scene's friction).
-        plastic_options: ``plastic_form`` / ``plastic_weight`` options of a plastic law.
+        fit: fit the plan's parameters (else keep the values the plan gives without a fit).
         hold: fitted parameters to hold at given values instead (e.g. ``{"chi_g": 1.9}``
             measured from how fast near pairs close).
         max_evaluations: cap on the least-squares fit's residual evaluations (None: scipy's
             default); a fit stopped by it is reported as not converged.
+        settings: the law's own calibration settings, passed to its plan (the loss/gain laws:
+            ``bins``; their plastic variants also ``z_cs`` and ``plastic_options``); a setting
+            given as None counts as not given.
 
     Raises:
         InputError: a bad argument, or a run that is not a complete biaxial test.
@@ -379,52 +381,30 @@ def calibrate(
 
     from granfab.driver import drive
 
-    if law not in LAWS:
+    plan = law_plan(law, **{k: v for k, v in settings.items() if v is not None})
+    if plan is None:
         raise InputError("calibration is defined for these laws", key="law", value=law,
-                         allowed=", ".join(LAWS))
-    plastic = law in PLASTIC_LAWS
+                         allowed=", ".join(fit_laws()))
     if window is None:
-        window = DEFAULT_WINDOW[law]
+        window = plan.window
     if not (0.0 < window < 1.0) or not (0.0 <= skip < window):
         raise InputError("need 0 <= skip < window < 1", key="window", value=window,
                          allowed="0 < window < 1 and 0 <= skip < window")
-    if z_cs is not None:
-        if not plastic:
-            raise InputError("z_cs is a parameter of the plastic laws only", key="z_cs",
-                             value=z_cs, allowed=f"no z_cs with {law}; a plastic law: "
-                             + ", ".join(PLASTIC_LAWS))
-        if isinstance(z_cs, bool) or not (isinstance(z_cs, int | float)
-                                           and math.isfinite(z_cs) and z_cs > 0):
-            raise InputError("must be a positive number", key="z_cs", value=z_cs,
-                             allowed="a critical-state coordination number > 0")
     paths = [run_path] if isinstance(run_path, str | Path) else list(run_path)
     if not paths:
         raise InputError("no run file given", key="run_path", value=run_path,
                          allowed="one or more run files")
-    runs: list[_RunWindow] = []
-    z_runs = z_cs
-    for p in paths:
-        data, z_run = _read_window(p, law, plastic, window, skip, z_cs)
-        if plastic and z_runs is not None and z_run != z_runs:
-            raise InputError("the runs' frictions give different critical-state Z: pass one",
-                             key="z_cs", value=None, allowed="a number", source=str(p))
-        z_runs = z_run
-        runs.append(data)
-    options: dict[str, Any] = {"pdf": "linear", "closure": "omega_n", "stiffness": "direct"}
-    if law in ("loss_gain", "loss_gain_plastic"):
-        options["bins"] = int(bins)
-    if plastic_options and not plastic:
-        raise InputError("plastic options need a plastic law", key="plastic_options",
-                         value=dict(plastic_options), allowed=", ".join(PLASTIC_LAWS))
-    options.update(plastic_options or {})
-    names = (*FITTED, "beta") if plastic else FITTED
-    beta0 = float(np.mean([r.beta_guess for r in runs])) if plastic else 1.0
-    x0 = np.array([beta0 if n == "beta" else _START[n] for n in names])
-    lower = [_BOUNDS[n][0] for n in names]
-    upper = [_BOUNDS[n][1] for n in names]
-    x_scale = [max(beta0, 1.0) if n == "beta" else _SCALE[n] for n in names]
-    if not fit and plastic:
-        x0[2] = 0.0
+    measures = [_measure(p, window, skip, plan.compared) for p in paths]
+    setup = plan.setup(measures)
+    runs = [_RunWindow.build(m, v, window, plan.compared)
+            for m, v in zip(measures, setup.runs, strict=True)]
+    names = plan.fitted
+    cls = _law_class(law)
+    declared = {p.name: p for p in cls.parameters}
+    x0 = np.array([setup.start[n] if fit else runs[0].params[n] for n in names])
+    lower = [declared[n].lower for n in names]
+    upper = [declared[n].upper for n in names]
+    x_scale = [setup.scale[n] for n in names]
     for key, value in (hold or {}).items():
         if key not in names:
             raise InputError("only fitted parameters can be held", key=f"hold.{key}",
@@ -436,14 +416,14 @@ def calibrate(
     names = tuple(names[k] for k in free)
     x0 = x0[free]
 
-    law_obj = get_law(law, **options)
+    law_obj = get_law(cls, **plan.options)
 
-    def model(r: _RunWindow, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def model(r: _RunWindow, x: np.ndarray) -> list[np.ndarray]:
         trial = dict(r.params, **{n: float(v) for n, v in zip(names, x, strict=True)})
         res = drive(law_obj, r.path, integrator=integrator, params=trial, initial=r.initial,
                     record="all")
         s = res.series()
-        return s["Z"] - s["Z"][0], s["a_c"] - s["a_c"][0]
+        return [s[q] - s[q][0] for q in plan.compared]
 
     failed_trials = 0
 
@@ -452,11 +432,12 @@ def calibrate(
         parts = []
         for r in runs:
             try:
-                dZ, da = model(r, x)
+                changes = model(r, x)
             except UnstableError:
                 failed_trials += 1
-                return np.full(sum(2 * q.dZ_dem.size for q in runs), PENALTY)
-            parts += [(dZ - r.dZ_dem) / r.scale_Z, (da - r.da_dem) / r.scale_a]
+                return np.full(sum(len(plan.compared) * q.path_rows for q in runs), PENALTY)
+            parts += [(c - r.changes[q]) / r.scales[q]
+                      for q, c in zip(plan.compared, changes, strict=True)]
         return np.concatenate(parts)
 
     diagnostics: dict[str, Any] = dict(runs[0].diagnostics)
@@ -481,57 +462,28 @@ def calibrate(
     for r in runs:
         r.params.update(fitted_values)
         try:
-            dZ, da = model(r, x0)
+            changes = model(r, x0)
         except UnstableError as exc:
             raise UnstableError(
                 f"calibrate: the driver cannot follow {Path(r.source).name} with the fitted "
                 f"{', '.join(f'{n} = {v:.4g}' for n, v in fitted_values.items())}: {exc}",
                 step=exc.step, method=exc.method) from exc
-        quality = {"Z": _quality(r.dZ_dem, dZ), "a_c": _quality(r.da_dem, da)}
+        quality = {q: _quality(r.changes[q], c)
+                   for q, c in zip(plan.compared, changes, strict=True)}
         notes += _miss_warnings(r.source, quality, len(runs) > 1)
-        per_run.append({"run": r.source, **r.diagnostics, "quality": quality,
-                        "dZ_dem": float(r.dZ_dem[-1]), "dZ_model": float(dZ[-1]),
-                        "da_c_dem": float(r.da_dem[-1]), "da_c_model": float(da[-1])})
+        ends = {}
+        for q, c in zip(plan.compared, changes, strict=True):
+            ends[f"d{q}_dem"] = float(r.changes[q][-1])
+            ends[f"d{q}_model"] = float(c[-1])
+        per_run.append({"run": r.source, **r.diagnostics, "quality": quality, **ends})
     params = runs[0].params
     first = per_run[0]
     diagnostics.update(
         {n: params[n] for n in fitted},
-        dZ_dem=first["dZ_dem"], dZ_model=first["dZ_model"],
-        da_c_dem=first["da_c_dem"], da_c_model=first["da_c_model"],
+        **{k: first[k] for q in plan.compared for k in (f"d{q}_dem", f"d{q}_model")},
         quality=first["quality"], warnings=list(notes),
     )
     if len(runs) > 1:
         diagnostics["runs"] = per_run
-    return Calibration(law, options, params, runs[0].initial, diagnostics, str(paths[0]),
-                       tuple(notes), tuple(str(p) for p in paths))
-
-
-def _default_z_cs(run) -> float:
-    """Z_cs for the run's friction from :data:`Z_CS_BY_FRICTION`, or InputError."""
-    try:
-        mu = tomllib.loads(run.scene_text).get("contact", {}).get("mu")
-    except (tomllib.TOMLDecodeError, KeyError):
-        mu = None
-    for friction, value in Z_CS_BY_FRICTION.items():
-        if isinstance(mu, int | float) and abs(float(mu) - friction) <= 1e-9:
-            return value
-    raise InputError(
-        "no critical-state Z for this friction: pass z_cs (from a critical-state test; the "
-        "early window cannot fix it)", key="z_cs", value=None,
-        allowed=f"a number, or a scene with contact.mu in {sorted(Z_CS_BY_FRICTION)}",
-        source=str(run.path),
-    )
-
-
-def _beta_guess(strain: np.ndarray, stress: np.ndarray, Z: np.ndarray, G0: float,
-                z_cs: float) -> float:
-    """Start value of beta: the DEM's Z change over the window per unit of
-    (Z - Z_cs)^2 d eps_q^p summed along it, as if the plastic term did all of it."""
-    de = np.diff(strain, axis=0)
-    deq = np.hypot(0.5 * (de[:, 0] - de[:, 1]), de[:, 2])
-    dq = np.diff(np.hypot(0.5 * (stress[:, 0] - stress[:, 1]), stress[:, 2]))
-    dep = np.maximum(deq - dq / (2.0 * G0), 0.0)
-    drive_sum = float(np.sum((Z[:-1] - z_cs) * np.abs(Z[:-1] - z_cs) * dep))
-    if drive_sum <= 0.0 or Z[-1] >= Z[0]:
-        return 1.0
-    return float((Z[0] - Z[-1]) / drive_sum)
+    return Calibration(cls.name, dict(plan.options), params, runs[0].initial, diagnostics,
+                       str(paths[0]), tuple(notes), tuple(str(p) for p in paths))

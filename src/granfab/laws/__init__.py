@@ -5,6 +5,12 @@ are found, like third-party ones, through the entry-point group ``granfab.laws``
 takes a law accepts a registered name, a law class or a law instance (:func:`get_law`).
 """
 
+from granfab.laws.calibration import (
+    CalibrationPlan,
+    CalibrationStart,
+    RunMeasures,
+    RunValues,
+)
 from granfab.laws.protocol import (
     N_KINEMATIC,
     STRAIN,
@@ -18,12 +24,16 @@ from granfab.laws.protocol import (
 from granfab.laws.registry import available_laws, get_law, refresh_laws
 
 __all__ = [
+    "CalibrationPlan",
+    "CalibrationStart",
     "N_KINEMATIC",
     "STRAIN",
     "STRESS",
     "EvolutionLaw",
     "LawStatus",
     "Parameter",
+    "RunMeasures",
+    "RunValues",
     "Variable",
     "allocation_free",
     "available_laws",

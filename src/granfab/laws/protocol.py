@@ -9,7 +9,9 @@ Contract (read this before writing a law or an integrator):
   ``law.state_variables``; run-file names are used where the quantity is the same (``Z``,
   ``a_c``, ``theta_c``...).
 * **Parameters.** One ``float64`` vector ``params`` packed by :meth:`EvolutionLaw.pack_parameters`
-  in the order of ``law.parameters`` (defaults filled in, bounds checked).
+  (defaults filled in, bounds checked): ``law.parameters`` in their order unless the law says
+  otherwise in ``law.parameter_slots`` (a composed law appends its own after its family's whole
+  vector, so the family's kernels read it in place); a law may append option codes of its own.
 * **Rate kernel.** ``law.rate_kernel`` is an ``@njit(cache=True)`` function
 
   ``rate(params, y, deps, dsig, stress_given, out) -> int``
