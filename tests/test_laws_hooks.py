@@ -109,3 +109,17 @@ def test_kernels_read_the_flag_word_through_named_constants():
     hits = [f"{p.name}: {line.strip()}" for p in sorted(MODELS.glob("*.py"))
             for line in p.read_text().splitlines() if raw.search(line)]
     assert hits == []
+
+
+def test_a_sweep_sets_a_composed_laws_parameter_in_its_own_slot():
+    """beta sits after the family's whole vector: a sweep over it must write that slot (the
+    declaration order would put it on the family's option tail)."""
+    law = get_law("loss_gain_plastic_2nd", pdf="linear")
+    card = {"P0": 0.6, "rho_g": 2.0, "Z_cs": 3.0, "G0": 1.0e8}
+    path = drained_biaxial(2e-3, 30)
+    sweep = drive(law, path, "rk4", params=card, initial=INITIAL,
+                  points={"beta": np.array([0.0, 2000.0])}, record="final")
+    for k, beta in enumerate((0.0, 2000.0)):
+        one = drive(law, path, "rk4", params=dict(card, beta=beta), initial=INITIAL)
+        assert np.array_equal(sweep.final[k], one.y[-1])
+    assert sweep.final[1, 6] < sweep.final[0, 6] - 0.1
