@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 import granfab.laws
+from granfab.errors import InputError
 from granfab.laws import EvolutionLaw, available_laws, get_law, refresh_laws
 
 TEMPLATE = Path(__file__).resolve().parents[1] / "models" / "granfab_models" / "_template"
@@ -140,3 +141,29 @@ def test_the_api_checker_sees_an_internal_import(tmp_path):
     assert _api_violations(bad) == ["law.py imports granfab_models.frozen.frozen_rate",
                                     "law.py imports granfab.laws.protocol.N_KINEMATIC",
                                     "law.py imports granfab.driver"]
+
+
+def test_the_template_is_calibrated_through_its_hook(installed_template, tmp_path):
+    """A law outside the loss/gain family gets ``calibrate`` from its calibration_plan alone:
+    a run it generated with c_Z = 500, c_a = 200 gives them back (the core names neither)."""
+    from _synthetic_runs import write_synthetic_run
+
+    from granfab.compare.calibrate import calibrate, calibration_laws
+    from granfab.driver import drive
+    from granfab.driver.paths import drained_biaxial
+
+    assert "example_relaxation" in calibration_laws()
+    law = get_law("example_relaxation")
+    truth = {"K": 4.0e7, "G": 3.0e7, "c_Z": 500.0, "c_a": 200.0}
+    s = drive(law, drained_biaxial(axial_strain=2e-3, steps=40), params=truth,
+              initial={"stress": [1.0e5, 1.0e5, 0.0], "Z": 4.0}).series()
+    constants = {"omega_n": 0.9, "phi": 0.84, "lbar": 1.5, "rho_g": 0.0}
+    run = write_synthetic_run(tmp_path / "run.h5", s, range(len(s["Z"])), constants,
+                              np.full(10, 0.75))
+    cal = calibrate(run, law="example_relaxation", skip=0.0)
+    assert cal.law == "example_relaxation" and cal.diagnostics["window"] == 2e-3
+    assert cal.parameters["c_Z"] == pytest.approx(500.0, rel=1e-3)
+    assert cal.parameters["c_a"] == pytest.approx(200.0, rel=1e-3)
+    assert cal.warnings == ()
+    with pytest.raises(InputError, match="z_cs = 3.0: not a calibration setting"):
+        calibrate(run, law="example_relaxation", z_cs=3.0)

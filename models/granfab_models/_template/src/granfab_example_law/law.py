@@ -34,7 +34,15 @@ import numpy as np
 from numba import njit
 
 from granfab.errors import InputError
-from granfab.laws import EvolutionLaw, LawStatus, Parameter, Variable
+from granfab.laws import (
+    CalibrationPlan,
+    CalibrationStart,
+    EvolutionLaw,
+    LawStatus,
+    Parameter,
+    RunValues,
+    Variable,
+)
 
 
 class ExampleStatus(IntEnum):
@@ -149,6 +157,18 @@ class ExampleRelaxationLaw(EvolutionLaw):
     def state_variables(self) -> tuple[Variable, ...]:
         return self._state_variables
 
+    @classmethod
+    def calibration_plan(cls, **settings: Any) -> CalibrationPlan:
+        """``granfab calibrate`` for this law: c_Z and c_a fitted on the DEM's changes of Z and
+        a_c, K and G the run's secant moduli, Z_cs and a_max left at the card's defaults (an
+        early window cannot tell them). The law takes no settings."""
+        if settings:
+            key = next(iter(settings))
+            raise InputError("not a calibration setting of this law", key=key,
+                             value=settings[key], allowed="none")
+        return CalibrationPlan(options={}, fitted=("c_Z", "c_a"), window=2.0e-3,
+                               setup=_calibration_start)
+
     def initial_state(self, params: np.ndarray, initial: Mapping[str, Any]) -> np.ndarray:
         y = np.zeros(self.n_state)
         for key, sl in (("strain", slice(0, 3)), ("stress", slice(3, 6))):
@@ -185,3 +205,16 @@ class ExampleRelaxationLaw(EvolutionLaw):
             "a_c": np.hypot(y[..., 7], y[..., 8]),
             "theta_c": np.mod(0.5 * np.arctan2(y[..., 8], y[..., 7]), np.pi),
         }
+
+
+def _calibration_start(runs) -> CalibrationStart:
+    """Each run's card values before the fit (its moduli and its state at output 0) and the
+    fit's start (the declared defaults) and scale."""
+    start = {"c_Z": PARAMETERS[C_Z].default, "c_a": PARAMETERS[C_A].default}
+    values = tuple(
+        RunValues({"K": max(m.K, 1.0), "G": max(m.G, 1.0), **start},
+                  {"stress": [float(v) for v in m.stress[0]], "Z": float(m.series["Z"][0]),
+                   "a_c": float(m.series["a_c"][0]), "theta_c": float(m.series["theta_c"][0])},
+                  {"K": m.K, "G": m.G})
+        for m in runs)
+    return CalibrationStart(values, start=start, scale={"c_Z": 100.0, "c_a": 100.0})
