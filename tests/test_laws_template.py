@@ -143,12 +143,14 @@ def test_the_api_checker_sees_an_internal_import(tmp_path):
                                     "law.py imports granfab.driver"]
 
 
-def test_the_template_is_calibrated_through_its_hook(installed_template, tmp_path):
+def test_the_template_is_calibrated_through_its_hook(installed_template, tmp_path, capsys):
     """A law outside the loss/gain family gets ``calibrate`` from its calibration_plan alone:
     a run it generated with c_Z = 500, c_a = 200 gives them back (the core names neither)."""
     from _synthetic_runs import write_synthetic_run
 
+    from granfab.cli.main import main
     from granfab.compare.calibrate import calibrate, calibration_laws
+    from granfab.config import load_card
     from granfab.driver import drive
     from granfab.driver.paths import drained_biaxial
 
@@ -167,3 +169,8 @@ def test_the_template_is_calibrated_through_its_hook(installed_template, tmp_pat
     assert cal.warnings == ()
     with pytest.raises(InputError, match="z_cs = 3.0: not a calibration setting"):
         calibrate(run, law="example_relaxation", z_cs=3.0)
+    card = tmp_path / "card.toml"  # the command too: no option of another law's reaches it
+    assert main(["calibrate", str(run), "--law", "example_relaxation", "-o", str(card)]) == 0
+    last = capsys.readouterr().out.splitlines()[-1]
+    assert last.startswith(f"wrote {card}: c_Z = ") and ", c_a = " in last
+    assert load_card(card).law == "example_relaxation"

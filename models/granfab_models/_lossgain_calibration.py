@@ -31,8 +31,10 @@ from granfab.laws.calibration import CalibrationPlan, CalibrationStart, RunMeasu
 
 #: The options every calibrated loss/gain card has.
 OPTIONS = {"pdf": "linear", "closure": "omega_n", "stiffness": "direct"}
-#: Parameters fitted, their start values (beta's comes from the run) and scales.
+#: Parameters fitted, their start values (beta's comes from the run) and scales; the one-line
+#: report of a card names the fitted two and the measured tangential share.
 FITTED = ("P0", "chi_g")
+SUMMARY = ("P0", "chi_g", "omega_n")
 START = {"P0": 1.0, "chi_g": 1.0}
 SCALE = {"P0": 0.5, "chi_g": 1.0}
 #: Axial strain fitted by default: the stress-driven laws hold up to about 3e-4 on a dense
@@ -64,7 +66,7 @@ def family_plan(law: str, grid: bool, settings: Mapping[str, Any]) -> Calibratio
     settings.pop("plastic_options", None)
     _refuse_unknown(law, settings, "bins")
     return CalibrationPlan(options=_options(grid, bins), fitted=FITTED, window=WINDOW,
-                           setup=_family_setup)
+                           setup=_family_setup, summary=SUMMARY)
 
 
 def plastic_plan(law: str, grid: bool, settings: Mapping[str, Any]) -> CalibrationPlan:
@@ -81,7 +83,7 @@ def plastic_plan(law: str, grid: bool, settings: Mapping[str, Any]) -> Calibrati
     options = _options(grid, bins)
     options.update(plastic_options or {})
     return CalibrationPlan(options=options, fitted=(*FITTED, "beta"), window=PLASTIC_WINDOW,
-                           setup=lambda runs: _plastic_setup(runs, z_cs))
+                           setup=lambda runs: _plastic_setup(runs, z_cs), summary=SUMMARY)
 
 
 def _options(grid: bool, bins: Any) -> dict[str, Any]:

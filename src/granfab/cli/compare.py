@@ -79,7 +79,7 @@ def register(sub) -> None:
                    help="law to calibrate, one of those listed below (loss_gain_2nd)")
     p.add_argument("--window", type=float, default=None,
                    help="axial strain fitted (default: the law's, listed below)")
-    p.add_argument("--bins", type=int, default=72,
+    p.add_argument("--bins", type=int, default=None,
                    help="angular bins of loss_gain and loss_gain_plastic (72)")
     p.add_argument("--z-cs", type=float, default=None, metavar="VALUE",
                    help="critical-state Z of a plastic law (default: from the scene's friction)")
@@ -243,8 +243,8 @@ def run_calibrate(args) -> int:
         per_run = cal.diagnostics.get("runs") or [{"run": args.runs[0], **cal.diagnostics}]
         for r in per_run:
             print(_quality_table(r))
-        print(f"wrote {args.out}: P0 = {cal.parameters['P0']:.4g}, chi_g = "
-              f"{cal.parameters['chi_g']:.4g}, omega_n = {cal.parameters['omega_n']:.4g}")
+        print(f"wrote {args.out}: "
+              + ", ".join(f"{n} = {cal.parameters[n]:.4g}" for n in cal.summary))
     return 0
 
 

@@ -120,7 +120,7 @@ class Calibration:
 
     ``warnings`` are one-line sentences (also in ``diagnostics["warnings"]``); ``sources`` are
     every run fitted, ``source`` the first (whose initial state and measured values the card
-    carries).
+    carries); ``summary`` the parameters a one-line report names (the plan's).
     """
 
     law: str
@@ -131,6 +131,7 @@ class Calibration:
     source: str = ""
     warnings: tuple[str, ...] = ()
     sources: tuple[str, ...] = ()
+    summary: tuple[str, ...] = ()
 
     @property
     def text(self) -> str:
@@ -486,4 +487,5 @@ def calibrate(
     if len(runs) > 1:
         diagnostics["runs"] = per_run
     return Calibration(cls.name, dict(plan.options), params, runs[0].initial, diagnostics,
-                       str(paths[0]), tuple(notes), tuple(str(p) for p in paths))
+                       str(paths[0]), tuple(notes), tuple(str(p) for p in paths),
+                       plan.summary or plan.fitted)

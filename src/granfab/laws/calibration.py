@@ -76,7 +76,8 @@ class CalibrationPlan:
     ``options`` are the card's options (the law is built with them); ``fitted`` the parameters
     fitted, in order; ``window`` the default axial strain fitted; ``compared`` the quantities
     whose DEM changes the fit matches (run-file series and drive outputs of the same name);
-    ``setup`` turns every run's measures into card values and the fit's start.
+    ``setup`` turns every run's measures into card values and the fit's start; ``summary`` the
+    parameters a one-line report of the card names (empty: the fitted ones).
     """
 
     options: Mapping[str, Any]
@@ -84,3 +85,4 @@ class CalibrationPlan:
     window: float
     setup: Callable[[Sequence[RunMeasures]], CalibrationStart]
     compared: tuple[str, ...] = ("Z", "a_c")
+    summary: tuple[str, ...] = ()
