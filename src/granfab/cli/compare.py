@@ -35,7 +35,7 @@ class _LawListHelp(argparse.RawDescriptionHelpFormatter):
 
 
 def _calibration_law_list() -> str:
-    from granfab.compare.calibrate import DEFAULT_WINDOW, calibration_laws
+    from granfab.compare.calibrate import calibration_laws, law_plan
     from granfab.laws import available_laws
 
     loaded = available_laws()
@@ -43,7 +43,8 @@ def _calibration_law_list() -> str:
     lines = ["laws (from the law registry), with their default --window:"]
     for n in names:
         desc = loaded[n].description if n in loaded else "(its plugin fails to load)"
-        window = (f"--window {DEFAULT_WINDOW[n]:g}" if n in DEFAULT_WINDOW
+        plan = law_plan(n)
+        window = (f"--window {plan.window:g}" if plan is not None
                   else "its own calibration: several runs, no --window")
         lines.append(f"  {n} ({window})")
         lines += textwrap.wrap(desc, 76, initial_indent="      ", subsequent_indent="      ")
@@ -64,7 +65,7 @@ def register(sub) -> None:
                    help="law to calibrate, one of those listed below (loss_gain_2nd)")
     p.add_argument("--window", type=float, default=None,
                    help="axial strain fitted (default: the law's, listed below)")
-    p.add_argument("--bins", type=int, default=72,
+    p.add_argument("--bins", type=int, default=None,
                    help="angular bins of loss_gain and loss_gain_plastic (72)")
     p.add_argument("--z-cs", type=float, default=None, metavar="VALUE",
                    help="critical-state Z of a plastic law (default: from the scene's friction)")
@@ -107,8 +108,8 @@ def run_calibrate(args) -> int:
         per_run = cal.diagnostics.get("runs") or [{"run": args.runs[0], **cal.diagnostics}]
         for r in per_run:
             print(_quality_table(r))
-        print(f"wrote {args.out}: P0 = {cal.parameters['P0']:.4g}, chi_g = "
-              f"{cal.parameters['chi_g']:.4g}, omega_n = {cal.parameters['omega_n']:.4g}")
+        print(f"wrote {args.out}: "
+              + ", ".join(f"{n} = {cal.parameters[n]:.4g}" for n in cal.summary))
     return 0
 
 
