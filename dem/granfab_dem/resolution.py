@@ -28,30 +28,9 @@ import numpy as np
 
 from granfab_dem.errors import InputError
 from granfab_dem.scene import Scene, parse_scene
+from granfab_dem.textfiles import dumps_toml
 
 PREPARATION_TABLES = ("particles", "prepare", "packing", "contact")
-
-
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int | float):
-        return repr(v)
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, list | tuple):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise InputError("cannot write this value to a scene", key="value", value=v,
-                     allowed="numbers, strings, booleans and lists of them")
-
-
-def _dumps(data: Mapping[str, Any]) -> str:
-    lines = [f"{k} = {_toml_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
-    for table, body in data.items():
-        if isinstance(body, dict):
-            lines.append(f"\n[{table}]")
-            lines.extend(f"{k} = {_toml_value(v)}" for k, v in body.items())
-    return "\n".join(lines) + "\n"
 
 
 def scene_with(scene: Scene, settings: Mapping[str, Any]) -> Scene:
@@ -64,8 +43,8 @@ def scene_with(scene: Scene, settings: Mapping[str, Any]) -> Scene:
                              allowed="table.key, e.g. engine.dt_safety")
         data.setdefault(table, {})[key] = value
     header = f"# {scene.name} with " + ", ".join(f"{k} = {v!r}" for k, v in settings.items())
-    return parse_scene(header + "\n" + _dumps(data), source=f"{scene.source} (variant)",
-                       seed=scene.seed)
+    text = header + "\n" + dumps_toml(data, "a scene", finite=False)
+    return parse_scene(text, source=f"{scene.source} (variant)", seed=scene.seed)
 
 
 class SeriesCollector:

@@ -39,7 +39,7 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
-from granfab_dem.textfiles import parse_toml, read_text_file
+from granfab_dem.textfiles import dumps_toml, parse_toml, read_text_file
 
 from granfab.errors import InputError
 from granfab.laws import EvolutionLaw, get_law
@@ -219,16 +219,14 @@ def card_text(law: str, options: Mapping[str, Any] | None = None,
               tables: Mapping[str, Any] | None = None,
               ranges: Mapping[str, Any] | None = None) -> str:
     """TOML text of a card (round-trips through :func:`loads_card`)."""
-    lines = [f"law = {_toml_value(law)}"]
+    data: dict[str, Any] = {"law": law}
     if description:
-        lines.append(f"description = {_toml_value(description)}")
+        data["description"] = description
     for name, table in (("options", options), ("parameters", parameters),
                         ("initial", initial), ("tables", tables), ("ranges", ranges)):
         if table:
-            lines.append("")
-            lines.append(f"[{name}]")
-            lines.extend(f"{k} = {_toml_value(v)}" for k, v in table.items())
-    return "\n".join(lines) + "\n"
+            data[name] = table
+    return dumps_toml(data, "a card")
 
 
 def interpolate_tables(tables: Mapping[str, Any], x: float, extrapolate: bool = False,
@@ -353,30 +351,3 @@ def _bare_message(exc: InputError) -> str:
         if msg.endswith(suffix):
             msg = msg[: -len(suffix)]
     return msg
-
-
-def _toml_char(ch: str) -> str:
-    """One character of a TOML basic string: quote, backslash and control characters escaped."""
-    if ch in ('"', "\\"):
-        return "\\" + ch
-    if ord(ch) < 0x20 or ord(ch) == 0x7F:
-        return f"\\u{ord(ch):04x}"
-    return ch
-
-
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int | np.integer):
-        return str(int(v))
-    if isinstance(v, float | np.floating):
-        if not math.isfinite(float(v)):
-            raise InputError("cannot write a non-finite number to a card", value=v,
-                             allowed="finite numbers")
-        return repr(float(v))
-    if isinstance(v, str):
-        return '"' + "".join(_toml_char(ch) for ch in v) + '"'
-    if isinstance(v, list | tuple | np.ndarray):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise InputError("cannot write this value to a card", value=v,
-                     allowed="numbers, strings, booleans, lists")
