@@ -26,6 +26,27 @@ import numpy as np
 from numba import njit, prange
 
 from granfab.driver._stub import law_jacobian, law_outputs, law_rate, law_tangent  # LAW-BINDING
+from granfab.driver.butcher import RK_A_DEN, RK_A_NUM, RK_B_DEN, RK_B_NUM, RK_C, RK_STAGES
+from granfab.driver.methods import Method
+from granfab.driver.numerics import (
+    check_finite,
+    illinois_point,
+    illinois_update,
+    inv3,
+    inv3_values,
+    lu_factor,
+    lu_solve,
+    sloan_error,
+    wnorm,
+    wnorm2,
+)
+from granfab.driver.records import (
+    Work,
+    borrow_buffers,
+    borrow_path,
+    borrow_work,
+    point_buffers,
+)
 from granfab.laws.borrow import borrowed
 
 # numba's reference counting in the per-stage functions; codegen turns it off for a law whose
@@ -37,12 +58,12 @@ STAGE_NRT = True  # LAW-NRT
 # one family compiles about half the code; codegen writes one copy per family in use.
 EXPLICIT_METHODS, OTHER_METHODS = True, True  # LAW-METHODS
 
-# methods
-FORWARD_EULER = 0
-HEUN = 1
-RK4 = 2
-ADAPTIVE = 3
-BACKWARD_EULER = 4
+# methods (numba folds the enum members to integer constants)
+FORWARD_EULER = Method.FORWARD_EULER
+HEUN = Method.HEUN
+RK4 = Method.RK4
+ADAPTIVE = Method.ADAPTIVE
+BACKWARD_EULER = Method.BACKWARD_EULER
 
 # statuses (mirrored by granfab.driver.result.DriveStatus)
 OK = 0
@@ -87,8 +108,7 @@ C_STIFF_STEPS = 7
 C_MAX_STIFF_RUN = 8
 C_EVENT_ITER = 9
 C_ROWS = 10
-C_MIXED_ITER = 11
-N_COUNTERS = 12
+C_MIXED_ITER = 11  # records.N_COUNTERS slots
 
 # auxiliary scalars of one point
 A_DEPS = 0  # 0..2: last strain rate (guess for direction-dependent tangents)
@@ -107,12 +127,10 @@ N_AUX = 12
 I_STEP = 0
 I_SEGMENT = 1
 I_LAW_STATUS = 2
-I_INDEX = 3
-N_INFO = 4
+I_INDEX = 3  # records.N_INFO slots
 F_VALUE = 0
 F_COND = 1
-F_HLAM = 2
-N_FINFO = 3
+F_HLAM = 2  # records.N_FINFO slots
 
 # workspace rows (each of length n_state)
 W_K1 = 0
@@ -153,50 +171,6 @@ X_DIR = 17  # a trial strain rate (finite-difference tangent)
 X_DSIG = 18  # the stress rate handed to the law's Jacobian
 N_X = 19
 N_OUTPUTS_MAX = 32  # outputs a law's output kernel may write
-N_CTL = 25  # packed control of a failed step: E (9), S (9), Rr (3), gs (3), mode
-
-
-@njit(cache=True, inline="always")
-def inv3_values(a00, a01, a02, a10, a11, a12, a20, a21, a22):
-    """(det, the inverse's nine entries row by row) of a 3x3 matrix by cofactors; det = 0 and
-    zeros when it is singular or not finite. Scalars in and out: they stay in registers."""
-    c00 = a11 * a22 - a12 * a21
-    c01 = a12 * a20 - a10 * a22
-    c02 = a10 * a21 - a11 * a20
-    det = a00 * c00 + a01 * c01 + a02 * c02
-    if det == 0.0 or not math.isfinite(det):
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    r = 1.0 / det
-    return (det, c00 * r, (a02 * a21 - a01 * a22) * r, (a01 * a12 - a02 * a11) * r,
-            c01 * r, (a00 * a22 - a02 * a20) * r, (a02 * a10 - a00 * a12) * r,
-            c02 * r, (a01 * a20 - a00 * a21) * r, (a00 * a11 - a01 * a10) * r)
-
-
-@njit(cache=True, inline="always")
-def inv3(A, Ainv):
-    """Inverse of a 3x3 matrix into ``Ainv``; returns the determinant (0: singular)."""
-    det, b00, b01, b02, b10, b11, b12, b20, b21, b22 = inv3_values(
-        A[0, 0], A[0, 1], A[0, 2], A[1, 0], A[1, 1], A[1, 2], A[2, 0], A[2, 1], A[2, 2])
-    Ainv[0, 0] = b00
-    Ainv[0, 1] = b01
-    Ainv[0, 2] = b02
-    Ainv[1, 0] = b10
-    Ainv[1, 1] = b11
-    Ainv[1, 2] = b12
-    Ainv[2, 0] = b20
-    Ainv[2, 1] = b21
-    Ainv[2, 2] = b22
-    return det
-
-
-@njit(cache=True, inline="always")
-def check_finite(v):
-    """True if every entry of ``v`` is finite; branch-free (``x - x`` is NaN for inf and NaN),
-    with a chain of boolean ands rather than of float additions (one cycle a link, not four)."""
-    ok = True
-    for i in range(v.shape[0]):
-        ok &= v[i] - v[i] == 0.0
-    return ok
 
 
 @njit(cache=True, inline="always")
@@ -374,48 +348,6 @@ def mixed_rate(params, y, X, mode, out, W, aux, cnt, opt, finfo):
     return MIXED_NOT_CONVERGED
 
 
-@njit(cache=True, inline="always")
-def wnorm(v, y0, floor):
-    """Largest component of ``v`` relative to ``max(|y0|, floor)`` (a scale-free size)."""
-    m = 0.0
-    for i in range(v.shape[0]):
-        s = max(abs(y0[i]), floor[i])
-        m = max(m, abs(v[i]) / s)
-    return m
-
-
-@njit(cache=True, inline="always")
-def wnorm2(u, v, y0, floor):
-    """(:func:`wnorm` of ``u``, of ``v``) at one division per component."""
-    mu = 0.0
-    mv = 0.0
-    for i in range(u.shape[0]):
-        inv = 1.0 / max(abs(y0[i]), floor[i])
-        mu = max(mu, abs(u[i]) * inv)
-        mv = max(mv, abs(v[i]) * inv)
-    return mu, mv
-
-
-@njit(cache=True, _nrt=STAGE_NRT)
-def sloan_error(k1, k2, h, y1, floor):
-    """Sloan's relative local error of the Euler solution: strain, stress (vector norms) and each
-    internal variable, ``|Δ2 − Δ1| / (2 |ỹ|)`` with floors."""
-    de = 0.0
-    ne = 0.0
-    ds = 0.0
-    ns = 0.0
-    for i in range(3):
-        de += (h * (k2[i] - k1[i])) ** 2
-        ne += y1[i] ** 2
-        ds += (h * (k2[3 + i] - k1[3 + i])) ** 2
-        ns += y1[3 + i] ** 2
-    err = max(math.sqrt(de) / (2.0 * max(math.sqrt(ne), floor[0])),
-              math.sqrt(ds) / (2.0 * max(math.sqrt(ns), floor[3])))
-    for i in range(6, y1.shape[0]):
-        err = max(err, abs(h * (k2[i] - k1[i])) / (2.0 * max(abs(y1[i]), floor[i])))
-    return err
-
-
 @njit(cache=True, _nrt=STAGE_NRT)
 def check_state(y, lo, hi, info, finfo):
     """OK, or NON_FINITE / OUT_OF_BOUNDS with the first bad slot in ``info`` and ``finfo``."""
@@ -437,73 +369,66 @@ def check_state(y, lo, hi, info, finfo):
     return OK
 
 
+@njit(cache=True, inline="always")
+def rk_combine(y0, h, W, num, den, m, out):
+    """``out = y0 + h (Σ_j num[j] k_j) / den`` over the first ``m`` slopes ``k_j = W[W_K1 + j]``
+    (a Butcher row as numerators over one denominator); zero coefficients are skipped, so a
+    row rounds exactly as its hand-written sum."""
+    for i in range(y0.shape[0]):
+        acc = 0.0
+        first = True
+        for j in range(m):
+            if num[j] != 0.0:
+                term = num[j] * W[W_K1 + j, i]
+                acc = term if first else acc + term
+                first = False
+        out[i] = y0[i] + h * acc / den
+
+
 @njit(cache=True, _nrt=STAGE_NRT)
-def substep(method, params, y0, h, X, mode, y1, W, aux, cnt, opt, info, finfo, floor, Jm):
+def substep(method, params, y0, h, mode, y1, w):
     """One step of size ``h`` (fraction of the nominal step) from ``y0`` into ``y1``."""
+    X, W, aux, cnt, opt, finfo, floor = w.X, w.W, w.aux, w.cnt, w.opt, w.finfo, w.floor
     n = y0.shape[0]
     k1 = W[W_K1]
     k2 = W[W_K2]
-    k3 = W[W_K3]
-    k4 = W[W_K4]
     ya = W[W_YA]
     st = mixed_rate(params, y0, X, mode, k1, W, aux, cnt, opt, finfo)
     if st != OK:
         return st
     hlam = 0.0
-    if EXPLICIT_METHODS and method == FORWARD_EULER:
-        for i in range(n):
-            y1[i] = y0[i] + h * k1[i]
-        prev_k = W[W_PREV_K]
-        prev_y = W[W_PREV_Y]
-        if aux[A_HAS_PREV] > 0.0:
+    if (EXPLICIT_METHODS and method <= RK4) or (OTHER_METHODS and method == ADAPTIVE):
+        ns = RK_STAGES[method]
+        for j in range(1, ns):  # stage j from the stages before it, then its slope
+            rk_combine(y0, h, W, RK_A_NUM[method, j], RK_A_DEN[method, j], j, ya)
+            st = mixed_rate(params, ya, X, mode, W[W_K1 + j], W, aux, cnt, opt, finfo)
+            if st != OK:
+                return st
+        rk_combine(y0, h, W, RK_B_NUM[method], RK_B_DEN[method], ns, y1)
+        if ns > 1:  # h|λ| from the first two slopes
             for i in range(n):
-                ya[i] = y0[i] - prev_y[i]
-                k2[i] = k1[i] - prev_k[i]
-            dy, dk = wnorm2(ya, k2, y0, floor)
-            if dy > 0.0:
-                hlam = h * dk / dy
-        for i in range(n):
-            prev_k[i] = k1[i]
-            prev_y[i] = y0[i]
-        aux[A_HAS_PREV] = 1.0
-    elif (EXPLICIT_METHODS and method == HEUN) or (OTHER_METHODS and method == ADAPTIVE):
-        for i in range(n):
-            ya[i] = y0[i] + h * k1[i]
-        st = mixed_rate(params, ya, X, mode, k2, W, aux, cnt, opt, finfo)
-        if st != OK:
-            return st
-        for i in range(n):
-            y1[i] = y0[i] + 0.5 * h * (k1[i] + k2[i])
-            ya[i] = k2[i] - k1[i]
-        nk, nd = wnorm2(k1, ya, y0, floor)
-        if nk > 0.0:
-            hlam = nd / nk
+                ya[i] = k2[i] - k1[i]
+            nk, nd = wnorm2(k1, ya, y0, floor)
+            if nk > 0.0:
+                hlam = nd / nk / RK_C[method, 1]
+        else:  # one stage: h|λ| from the slopes of this step and the step before
+            prev_k = W[W_PREV_K]
+            prev_y = W[W_PREV_Y]
+            if aux[A_HAS_PREV] > 0.0:
+                for i in range(n):
+                    ya[i] = y0[i] - prev_y[i]
+                    k2[i] = k1[i] - prev_k[i]
+                dy, dk = wnorm2(ya, k2, y0, floor)
+                if dy > 0.0:
+                    hlam = h * dk / dy
+            for i in range(n):
+                prev_k[i] = k1[i]
+                prev_y[i] = y0[i]
+            aux[A_HAS_PREV] = 1.0
         if OTHER_METHODS and method == ADAPTIVE:
             aux[A_ERR] = sloan_error(k1, k2, h, y1, floor)
-    elif EXPLICIT_METHODS and method == RK4:
-        for i in range(n):
-            ya[i] = y0[i] + 0.5 * h * k1[i]
-        st = mixed_rate(params, ya, X, mode, k2, W, aux, cnt, opt, finfo)
-        if st != OK:
-            return st
-        for i in range(n):
-            ya[i] = y0[i] + 0.5 * h * k2[i]
-        st = mixed_rate(params, ya, X, mode, k3, W, aux, cnt, opt, finfo)
-        if st != OK:
-            return st
-        for i in range(n):
-            ya[i] = y0[i] + h * k3[i]
-        st = mixed_rate(params, ya, X, mode, k4, W, aux, cnt, opt, finfo)
-        if st != OK:
-            return st
-        for i in range(n):
-            y1[i] = y0[i] + h * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) / 6.0
-            ya[i] = k2[i] - k1[i]
-        nk, nd = wnorm2(k1, ya, y0, floor)
-        if nk > 0.0:
-            hlam = 2.0 * nd / nk
     elif OTHER_METHODS:  # BACKWARD_EULER: y1 = y0 + h f(y1), Newton with the law's Jacobian
-        st = backward_euler(params, y0, h, X, mode, y1, W, aux, cnt, opt, finfo, floor, Jm)
+        st = backward_euler(params, y0, h, mode, y1, w)
         if st != OK:
             return st
     aux[A_HLAM] = hlam
@@ -511,7 +436,7 @@ def substep(method, params, y0, h, X, mode, y1, W, aux, cnt, opt, info, finfo, f
 
 
 @njit(cache=True, _nrt=STAGE_NRT)
-def backward_euler(params, y0, h, X, mode, y1, W, aux, cnt, opt, finfo, floor, Jm):
+def backward_euler(params, y0, h, mode, y1, w):
     """Solve ``G(y1) = y1 − y0 − h f(y1) = 0`` by Newton (Euler predictor).
 
     The iteration matrix is ``I − h J`` with ``J`` the law's Jacobian at fixed strain and stress
@@ -519,6 +444,7 @@ def backward_euler(params, y0, h, X, mode, y1, W, aux, cnt, opt, finfo, floor, J
     differences of the whole controlled rate ``f`` when the law has none. It is formed once per
     step, at the predictor.
     """
+    X, W, aux, cnt, opt, finfo, floor, Jm = w.X, w.W, w.aux, w.cnt, w.opt, w.finfo, w.floor, w.Jm
     n = y0.shape[0]
     k1 = W[W_K1]
     fy = W[W_K2]
@@ -581,58 +507,15 @@ def jacobian_at(params, y, deps, dsig, stress_given, J):
 
 
 @njit(cache=True, _nrt=STAGE_NRT)
-def lu_factor(M, piv):
-    """LU factors of the square ``M`` in place, partial pivoting (row ``k`` swapped with row
-    ``piv[k]``); False if a pivot is zero or not finite (a singular iteration matrix)."""
-    n = M.shape[0]
-    for k in range(n):
-        p = k
-        big = abs(M[k, k])
-        for i in range(k + 1, n):
-            if abs(M[i, k]) > big:
-                big = abs(M[i, k])
-                p = i
-        if big == 0.0 or not math.isfinite(big):
-            return False
-        piv[k] = p
-        if p != k:
-            for j in range(n):
-                M[k, j], M[p, j] = M[p, j], M[k, j]
-        inv = 1.0 / M[k, k]
-        for i in range(k + 1, n):
-            f = M[i, k] * inv
-            M[i, k] = f
-            for j in range(k + 1, n):
-                M[i, j] -= f * M[k, j]
-    return True
-
-
-@njit(cache=True, _nrt=STAGE_NRT)
-def lu_solve(M, piv, b):
-    """Solve with the factors of :func:`lu_factor`; ``b`` is overwritten by the solution."""
-    n = M.shape[0]
-    for k in range(n):
-        p = int(piv[k])
-        if p != k:
-            b[k], b[p] = b[p], b[k]
-    for i in range(n):
-        for j in range(i):
-            b[i] -= M[i, j] * b[j]
-    for i in range(n - 1, -1, -1):
-        for j in range(i + 1, n):
-            b[i] -= M[i, j] * b[j]
-        b[i] /= M[i, i]
-
-
-@njit(cache=True, _nrt=STAGE_NRT)
-def advance(method, params, y0, tau, X, mode, y, W, aux, cnt, opt, info, finfo, floor, lo, hi, Jm,
-            errmax):
+def advance(method, params, y0, tau, mode, y, w):
     """Integrate the fraction ``tau`` of the nominal step from ``y0`` into ``y``.
 
     Fixed-step methods take the whole fraction at once; a failed attempt is halved (up to
     ``opt[O_MAX_CUT]`` times) and the size doubles back after each success. The adaptive scheme
     (Sloan 1987, modified Euler with its Euler error estimate) keeps its own ΔT across steps.
     """
+    W, aux, cnt, opt, info, finfo = w.W, w.aux, w.cnt, w.opt, w.info, w.finfo
+    lo, hi, errmax = w.lo, w.hi, w.errmax
     n = y0.shape[0]
     for i in range(n):
         y[i] = y0[i]
@@ -650,8 +533,7 @@ def advance(method, params, y0, tau, X, mode, y, W, aux, cnt, opt, info, finfo, 
                 h = tau - T
             for i in range(n):
                 ystart[i] = y[i]
-            st = substep(method, params, ystart, h, X, mode, y1, W, aux, cnt, opt, info, finfo,
-                         floor, Jm)
+            st = substep(method, params, ystart, h, mode, y1, w)
             if st == OK:
                 st = check_state(y1, lo, hi, info, finfo)
             err = aux[A_ERR] if st == OK else np.inf
@@ -684,8 +566,7 @@ def advance(method, params, y0, tau, X, mode, y, W, aux, cnt, opt, info, finfo, 
             h = tau - T
         for i in range(n):
             ystart[i] = y[i]
-        st = substep(method, params, ystart, h, X, mode, y1, W, aux, cnt, opt, info, finfo, floor,
-                     Jm)
+        st = substep(method, params, ystart, h, mode, y1, w)
         if st == OK:
             st = check_state(y1, lo, hi, info, finfo)
         if st == OK:
@@ -707,36 +588,14 @@ def advance(method, params, y0, tau, X, mode, y, W, aux, cnt, opt, info, finfo, 
 
 
 @njit(cache=True, _nrt=STAGE_NRT)
-def illinois_point(a, ga, b, gb):
-    """Next trial fraction of a bracketed event (false position; bisection if it falls out)."""
-    c = (a * gb - b * ga) / (gb - ga)
-    if not (a < c < b):
-        c = 0.5 * (a + b)
-    return c
-
-
-@njit(cache=True, _nrt=STAGE_NRT)
-def illinois_update(a, ga, b, gb, side, c, gc):
-    """Shrink the bracket [a, b] of an event to the side of c where the gap gc lies; the end
-    kept twice in a row has its gap halved (the Illinois modification of false position)."""
-    if gc >= 0.0:
-        if side == 1:
-            ga *= 0.5
-        return a, ga, c, gc, 1
-    if side == -1:
-        gb *= 0.5
-    return c, gc, b, gb, -1
-
-
-@njit(cache=True, _nrt=STAGE_NRT)
-def earliest_event(within_substep, method, params, y0, y1, h, ytrial, s, X, mode, W, aux, cnt,
-                   opt, info, finfo, floor, lo, hi, Jm, errmax, stop_code, stop_dir, stop_val,
-                   qbuf):
+def earliest_event(within_substep, method, params, y0, y1, h, ytrial, s, mode, w, path):
     """(status, tau): the earliest stop event of segment ``s`` crossed between ``y0`` and
     ``y1`` (fractions 0 and 1 of a step), located on the fraction by false position (Illinois);
     tau = 2 if none crosses. Each trial fraction c is integrated afresh from ``y0`` into
     ``ytrial``: one adaptive substep of size c h when ``within_substep`` (the dense-output
     segment), else ``advance`` over the fraction c of the path step (``h`` unused)."""
+    stop_code, stop_dir, stop_val = path.stop_code, path.stop_dir, path.stop_val
+    cnt, opt, qbuf = w.cnt, w.opt, w.qbuf
     tau_best = 2.0
     for e in range(stop_code.shape[1]):
         d = stop_dir[s, e]
@@ -755,11 +614,9 @@ def earliest_event(within_substep, method, params, y0, y1, h, ytrial, s, X, mode
             c = illinois_point(a, ga, b, gb)
             cnt[C_EVENT_ITER] += 1
             if OTHER_METHODS and within_substep:
-                st = substep(ADAPTIVE, params, y0, c * h, X, mode, ytrial, W, aux, cnt, opt,
-                             info, finfo, floor, Jm)
+                st = substep(ADAPTIVE, params, y0, c * h, mode, ytrial, w)
             else:
-                st = advance(method, params, y0, c, X, mode, ytrial, W, aux, cnt, opt, info,
-                             finfo, floor, lo, hi, Jm, errmax)
+                st = advance(method, params, y0, c, mode, ytrial, w)
             if st != OK:
                 return st, tau_best
             gc = d * (quantity(stop_code[s, e], ytrial, params, qbuf) - stop_val[s, e])
@@ -799,9 +656,12 @@ def quantity(code, y, params, qbuf):
 
 
 @njit(cache=True, _nrt=STAGE_NRT)
-def _record(out_y, out_seg, out_sub, out_rhs, out_err, row, y, s, n_sub, n_rhs, err, cnt):
-    """Write one output row (every row, or only row 1 when there are two rows); returns the
-    next row, or -1 when the buffer is full."""
+def _record(out, row, y, s, n_sub, n_rhs, err):
+    """Write one output row into ``out``, a point's
+    :class:`~granfab.driver.records.DriveBuffers` (every row, or only row 1 when there are two
+    rows); returns the next row, or -1 when the buffer is full."""
+    out_y, out_seg, out_sub, out_rhs, out_err, cnt = (out.out_y, out.out_seg, out.out_sub,
+                                                      out.out_rhs, out.out_err, out.cnt)
     K = out_y.shape[0]
     record_all = K > 2
     r_out = row if record_all else 1
@@ -822,9 +682,7 @@ def _record(out_y, out_seg, out_sub, out_rhs, out_err, row, y, s, n_sub, n_rhs, 
 
 
 @njit(cache=True, _nrt=STAGE_NRT)
-def adaptive_segment(params, y, nst, s, X, mode, W, aux, cnt, opt, info, finfo, floor, lo, hi, Jm,
-                     stop_code, stop_dir, stop_val, qbuf, out_y, out_seg, out_sub, out_rhs, out_err,
-                     row, gstep):
+def adaptive_segment(params, y, nst, s, mode, w, path, out, row, gstep):
     """The adaptive scheme over a whole segment with dense output (``opt[O_DENSE]``).
 
     The control rates are the same in every path step of a segment, so a substep may span
@@ -834,6 +692,7 @@ def adaptive_segment(params, y, nst, s, X, mode, W, aux, cnt, opt, info, finfo, 
     the fraction of that substep, re-integrated from its start. Returns (status, row, stopped,
     path steps done).
     """
+    W, aux, cnt, opt, info, finfo, lo, hi = w.W, w.aux, w.cnt, w.opt, w.info, w.finfo, w.lo, w.hi
     n = y.shape[0]
     rtol = opt[O_RTOL]
     ya = W[W_SEG_A]
@@ -855,7 +714,7 @@ def adaptive_segment(params, y, nst, s, X, mode, W, aux, cnt, opt, info, finfo, 
         last = h >= nst - T
         for i in range(n):
             ya[i] = y[i]
-        st = substep(ADAPTIVE, params, ya, h, X, mode, y1, W, aux, cnt, opt, info, finfo, floor, Jm)
+        st = substep(ADAPTIVE, params, ya, h, mode, y1, w)
         if st == OK:
             st = check_state(y1, lo, hi, info, finfo)
         err = aux[A_ERR] if st == OK else np.inf
@@ -876,16 +735,13 @@ def adaptive_segment(params, y, nst, s, X, mode, W, aux, cnt, opt, info, finfo, 
         hb = h
         Tb = float(nst) if last else T + h
         # stop events inside this substep (errmax, the W[W_SEG_E] slot, is advance's only)
-        st, tau_best = earliest_event(True, ADAPTIVE, params, ya, yb, h, ye, s, X, mode, W, aux,
-                                      cnt, opt, info, finfo, floor, lo, hi, Jm, W[W_SEG_E],
-                                      stop_code, stop_dir, stop_val, qbuf)
+        st, tau_best = earliest_event(True, ADAPTIVE, params, ya, yb, h, ye, s, mode, w, path)
         if st != OK:
             return st, row, stopped, gstep
         if tau_best < 2.0:
             stopped = True
             if tau_best < 1.0:
-                st = substep(ADAPTIVE, params, ya, tau_best * h, X, mode, yb, W, aux, cnt, opt,
-                             info, finfo, floor, Jm)
+                st = substep(ADAPTIVE, params, ya, tau_best * h, mode, yb, w)
                 if st != OK:
                     return st, row, stopped, gstep
                 hb = tau_best * h
@@ -899,8 +755,7 @@ def adaptive_segment(params, y, nst, s, X, mode, W, aux, cnt, opt, info, finfo, 
             else:
                 for i in range(n):
                     yo[i] = ya[i] + th * hb * fa[i] + th * th * (yb[i] - ya[i] - hb * fa[i])
-            row = _record(out_y, out_seg, out_sub, out_rhs, out_err, row, yo, s,
-                          cnt[C_STEPS] - c_steps0, cnt[C_RHS] - c_rhs0, errrow, cnt)
+            row = _record(out, row, yo, s, cnt[C_STEPS] - c_steps0, cnt[C_RHS] - c_rhs0, errrow)
             if row < 0:
                 return BUFFER_FULL, 0, stopped, gstep
             c_steps0 = cnt[C_STEPS]
@@ -909,8 +764,7 @@ def adaptive_segment(params, y, nst, s, X, mode, W, aux, cnt, opt, info, finfo, 
             next_out += 1
             gstep += 1
         if stopped:
-            row = _record(out_y, out_seg, out_sub, out_rhs, out_err, row, yb, s,
-                          cnt[C_STEPS] - c_steps0, cnt[C_RHS] - c_rhs0, errrow, cnt)
+            row = _record(out, row, yb, s, cnt[C_STEPS] - c_steps0, cnt[C_RHS] - c_rhs0, errrow)
             if row < 0:
                 return BUFFER_FULL, 0, stopped, gstep
             gstep += 1
@@ -928,9 +782,10 @@ def adaptive_segment(params, y, nst, s, X, mode, W, aux, cnt, opt, info, finfo, 
 
 
 @njit(cache=True, _nrt=STAGE_NRT)
-def record_failure(info, gstep, s, aux, fail_y, y, fail_ctl, X, mode):
+def record_failure(out, gstep, s, w, y, mode):
     """Write a failed step's place (step, segment, law status), its start state and its packed
-    control (E, S, Rr, gs, mode: the layout of N_CTL) for the case file."""
+    control (E, S, Rr, gs, mode: the layout of records.N_CTL) into ``out`` for the case file."""
+    info, fail_y, fail_ctl, aux, X = out.info, out.fail_y, out.fail_ctl, w.aux, w.X
     info[I_STEP] = gstep
     info[I_SEGMENT] = s
     info[I_LAW_STATUS] = int(aux[A_LAW_STATUS])
@@ -946,77 +801,41 @@ def record_failure(info, gstep, s, aux, fail_y, y, fail_ctl, X, mode):
 
 
 @njit(cache=True)
-def drive_point(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_gsig, seg_mode,
-                seg_steps, seg_inc, stop_code, stop_dir, stop_val, seg_end, opt, floor, lo, hi,
-                out_y, out_seg, out_sub, out_rhs, out_err, cnt, info, finfo, fail_y, fail_ctl):
-    """Follow the whole path from ``y0``; returns (status, rows written).
-
-    Path arrays (n_seg segments, 3 rows each): ``seg_row`` (n_seg,3,3) row vectors, ``seg_kind``
-    (n_seg,3) 0 strain / 1 stress row, ``seg_value`` (n_seg,3) target or increment, ``seg_abs``
-    (n_seg,3) 1 when the value is an absolute target, ``seg_gsig`` (n_seg,3) absolute stress
-    targets for GIVEN segments, ``seg_mode`` (n_seg,), ``seg_steps`` (n_seg,) step counts used
-    unless ``seg_inc`` > 0 (largest strain-row change per step), stop events (n_seg, m) as codes
-    of :func:`quantity`, directions (+1 above, -1 below, 0 none) and values; ``seg_end`` 1 when a
-    stop event ends the path. Output rows: every nominal step when ``out_y`` has more than two
-    rows, else row 0 = start and row 1 = the latest state.
+def drive_point(method, params, y0, path, opt, floor, lo, hi, out):
+    """Follow the whole path (a :class:`~granfab.driver.records.PackedPath`) from ``y0`` with
+    the options vector ``opt``, error floors and state bounds ``lo``/``hi``, writing into
+    ``out`` (one point's :class:`~granfab.driver.records.DriveBuffers`); returns (status, rows
+    written). Output rows: every nominal step when ``out.out_y`` has more than two rows, else
+    row 0 = start and row 1 = the latest state.
     """
     n = y0.shape[0]
-    W = np.zeros((N_WORK, n))
     aux = np.zeros(N_AUX)
     aux[A_DT] = 1.0
     Jm = np.zeros((2, n, n)) if method == BACKWARD_EULER else np.zeros((2, 1, 1))
-    return _follow_path(
-        method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_gsig, seg_mode,
-        seg_steps, seg_inc, stop_code, stop_dir, stop_val, seg_end, opt, floor, lo, hi, out_y,
-        out_seg, out_sub, out_rhs, out_err, cnt, info, finfo, fail_y, fail_ctl, np.empty(n), W,
-        aux, np.zeros((N_X, 3)), Jm, np.empty(n), np.empty(n), np.empty(n), np.zeros(1),
-        np.zeros(N_OUTPUTS_MAX))
+    w = Work(np.zeros((N_X, 3)), np.zeros((N_WORK, n)), aux, Jm, out.cnt, out.info, out.finfo,
+             opt, floor, lo, hi, np.zeros(1), np.zeros(N_OUTPUTS_MAX))
+    return _follow_path(method, params, y0, path, out, w, np.empty(n), np.empty(n), np.empty(n),
+                        np.empty(n))
 
 
 @njit(cache=True, _nrt=STAGE_NRT)
-def _follow_path(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_gsig, seg_mode,
-                 seg_steps, seg_inc, stop_code, stop_dir, stop_val, seg_end, opt, floor, lo, hi,
-                 out_y, out_seg, out_sub, out_rhs, out_err, cnt, info, finfo, fail_y, fail_ctl,
-                 y, W, aux, X, Jm, ysave, ytry, ybest, errmax, qbuf):
-    """:func:`drive_point`'s body, with its workspace given (so that it can be borrowed)."""
+def _follow_path(method, params, y0, path, out, w, y, ysave, ytry, ybest):
+    """:func:`drive_point`'s body, with its workspace ``w`` and state rows given (so that they
+    can be borrowed)."""
     params = borrowed(params)
     y0 = borrowed(y0)
-    seg_row = borrowed(seg_row)
-    seg_kind = borrowed(seg_kind)
-    seg_value = borrowed(seg_value)
-    seg_abs = borrowed(seg_abs)
-    seg_gsig = borrowed(seg_gsig)
-    seg_mode = borrowed(seg_mode)
-    seg_steps = borrowed(seg_steps)
-    seg_inc = borrowed(seg_inc)
-    stop_code = borrowed(stop_code)
-    stop_dir = borrowed(stop_dir)
-    stop_val = borrowed(stop_val)
-    seg_end = borrowed(seg_end)
-    opt = borrowed(opt)
-    floor = borrowed(floor)
-    lo = borrowed(lo)
-    hi = borrowed(hi)
-    out_y = borrowed(out_y)
-    out_seg = borrowed(out_seg)
-    out_sub = borrowed(out_sub)
-    out_rhs = borrowed(out_rhs)
-    out_err = borrowed(out_err)
-    cnt = borrowed(cnt)
-    info = borrowed(info)
-    finfo = borrowed(finfo)
-    fail_y = borrowed(fail_y)
-    fail_ctl = borrowed(fail_ctl)
+    path = borrow_path(path)
+    out = borrow_buffers(out)
+    w = borrow_work(w)
     y = borrowed(y)
-    W = borrowed(W)
-    aux = borrowed(aux)
-    X = borrowed(X)
-    Jm = borrowed(Jm)
     ysave = borrowed(ysave)
     ytry = borrowed(ytry)
     ybest = borrowed(ybest)
-    errmax = borrowed(errmax)
-    qbuf = borrowed(qbuf)
+    (seg_row, seg_kind, seg_value, seg_abs, seg_gsig, seg_mode, seg_steps, seg_inc, stop_code,
+     stop_dir, stop_val, seg_end, _) = path
+    out_y, out_seg, out_sub, out_rhs, out_err = out[0:5]
+    X, W, aux, cnt, info, finfo = w.X, w.W, w.aux, w.cnt, w.info, w.finfo
+    opt, errmax, qbuf = w.opt, w.errmax, w.qbuf
     E = X[X_E:X_E + 3]
     S = X[X_S:X_S + 3]
     Einv = X[X_EINV:X_EINV + 3]
@@ -1074,12 +893,10 @@ def _follow_path(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_
                 if stop_dir[s, e] * g >= 0.0:
                     stopped = True
         if OTHER_METHODS and method == ADAPTIVE and opt[O_DENSE] > 0.0 and not stopped:
-            st, row, stopped, gstep = adaptive_segment(
-                params, y, nst, s, X, mode, W, aux, cnt, opt, info, finfo, floor, lo, hi, Jm,
-                stop_code, stop_dir, stop_val, qbuf, out_y, out_seg, out_sub, out_rhs, out_err,
-                row, gstep)
+            st, row, stopped, gstep = adaptive_segment(params, y, nst, s, mode, w, path, out,
+                                                       row, gstep)
             if st != OK:
-                record_failure(info, gstep, s, aux, fail_y, y, fail_ctl, X, mode)
+                record_failure(out, gstep, s, w, y, mode)
                 cnt[C_ROWS] = row
                 return st, row
             nst = 0  # the segment is done
@@ -1090,17 +907,15 @@ def _follow_path(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_
                 ysave[i] = y[i]
             c_rhs0 = cnt[C_RHS]
             c_steps0 = cnt[C_STEPS]
-            st = advance(method, params, ysave, 1.0, X, mode, ytry, W, aux, cnt, opt, info, finfo,
-                         floor, lo, hi, Jm, errmax)
+            st = advance(method, params, ysave, 1.0, mode, ytry, w)
             if st != OK:
                 finfo[F_HLAM] = aux[A_HLAM]
-                record_failure(info, gstep, s, aux, fail_y, ysave, fail_ctl, X, mode)
+                record_failure(out, gstep, s, w, ysave, mode)
                 cnt[C_ROWS] = row
                 return st, row
             # stop events: the earliest crossing inside the step, located on the fraction tau
             st, tau_best = earliest_event(False, method, params, ysave, ytry, 1.0, W[W_YBEST], s,
-                                          X, mode, W, aux, cnt, opt, info, finfo, floor, lo, hi,
-                                          Jm, errmax, stop_code, stop_dir, stop_val, qbuf)
+                                          mode, w, path)
             if st != OK:
                 info[I_STEP] = gstep
                 info[I_SEGMENT] = s
@@ -1108,8 +923,7 @@ def _follow_path(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_
                 return st, row
             if tau_best < 2.0:
                 if tau_best < 1.0:
-                    st = advance(method, params, ysave, tau_best, X, mode, ybest, W, aux, cnt, opt,
-                                 info, finfo, floor, lo, hi, Jm, errmax)
+                    st = advance(method, params, ysave, tau_best, mode, ybest, w)
                     if st != OK:
                         info[I_STEP] = gstep
                         info[I_SEGMENT] = s
@@ -1121,8 +935,8 @@ def _follow_path(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_
             for i in range(n):
                 y[i] = ytry[i]
             gstep += 1
-            new_row = _record(out_y, out_seg, out_sub, out_rhs, out_err, row, y, s,
-                              cnt[C_STEPS] - c_steps0, cnt[C_RHS] - c_rhs0, errmax[0], cnt)
+            new_row = _record(out, row, y, s, cnt[C_STEPS] - c_steps0, cnt[C_RHS] - c_rhs0,
+                              errmax[0])
             if new_row < 0:
                 cnt[C_ROWS] = row
                 info[I_STEP] = gstep
@@ -1148,18 +962,14 @@ def law_rate_only(params, y, deps, dsig, stress_given, out):
 
 
 @njit(cache=True, parallel=True)
-def drive_points(method, params, y0, seg_row, seg_kind, seg_value, seg_abs, seg_gsig, seg_mode,
-                 seg_steps, seg_inc, stop_code, stop_dir, stop_val, seg_end, opt, floor, lo, hi,
-                 out_y, out_seg, out_sub, out_rhs, out_err, cnt, info, finfo, fail_y, fail_ctl,
-                 status, rows):
-    """:func:`drive_point` over P points in parallel (``prange``); every per-point array has a
-    leading axis P. Memory is O(P x (rows x n_state)); with two rows, O(P x n_state)."""
+def drive_points(method, params, y0, path, opt, floor, lo, hi, out, status, rows):
+    """:func:`drive_point` over P points in parallel (``prange``): ``params``, ``y0``,
+    ``floor`` and every field of ``out`` have a leading axis P, and each point's status and
+    rows written land in ``status`` and ``rows``. Memory is O(P x (rows x n_state)); with two
+    rows, O(P x n_state)."""
     for p in prange(params.shape[0]):
-        st, r = drive_point(method, params[p], y0[p], seg_row, seg_kind, seg_value, seg_abs,
-                            seg_gsig, seg_mode, seg_steps, seg_inc, stop_code, stop_dir,
-                            stop_val, seg_end, opt, floor[p], lo, hi, out_y[p], out_seg[p],
-                            out_sub[p], out_rhs[p], out_err[p], cnt[p], info[p], finfo[p],
-                            fail_y[p], fail_ctl[p])
+        st, r = drive_point(method, params[p], y0[p], path, opt, floor[p], lo, hi,
+                            point_buffers(out, p))
         status[p] = st
         rows[p] = r
 

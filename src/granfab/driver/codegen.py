@@ -28,14 +28,13 @@ from functools import lru_cache
 from pathlib import Path
 from types import ModuleType
 
-from granfab.driver import _kernels, _stub
+from granfab.driver import _kernels, _stub, butcher, methods, numerics
 
 BINDING_MARK = "# LAW-BINDING"
 NRT_MARK = "# LAW-NRT"
 METHODS_MARK = "# LAW-METHODS"
 #: integrator families a driver module can be compiled for: (explicit fixed-step, the others)
 FAMILIES = {"all": (True, True), "explicit": (True, False), "other": (False, True)}
-EXPLICIT_IDS = (_kernels.FORWARD_EULER, _kernels.HEUN, _kernels.RK4)
 
 
 def kernel_dir() -> Path:
@@ -88,11 +87,12 @@ def _package_sources(module_name: str) -> list[Path]:
 
 def _granfab_kernel_sources() -> list[Path]:
     """The files of granfab that compiled law code can reach: the theory kernels, the law
-    protocol (and its borrow helper) and the driver's stubs. The template itself is hashed as
-    text; the command line, calibration, io... are not, so editing them keeps the cache."""
+    protocol (and its borrow helper), the driver's stubs and the modules the template imports
+    (numerical helpers, tableaux, method codes). The template itself is hashed as text; the
+    command line, calibration, io... are not, so editing them keeps the cache."""
     root = Path(_stub.__file__).resolve().parents[1]
     return [*sorted((root / "theory").rglob("*.py")), *sorted((root / "laws").rglob("*.py")),
-            Path(_stub.__file__).resolve()]
+            *(Path(m.__file__).resolve() for m in (_stub, numerics, butcher, methods))]
 
 
 def _source_digest(fn) -> str:
@@ -147,7 +147,7 @@ def _template_text() -> str:
 
 def family(method_id: int) -> str:
     """The smallest :data:`FAMILIES` entry that compiles integrator ``method_id``."""
-    return "explicit" if method_id in EXPLICIT_IDS else "other"
+    return "explicit" if method_id in methods.EXPLICIT else "other"
 
 
 @lru_cache(maxsize=64)

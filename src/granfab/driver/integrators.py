@@ -28,6 +28,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from granfab.driver import _kernels as kn
+from granfab.driver.methods import Method
 from granfab.errors import InputError
 
 
@@ -47,7 +48,7 @@ class Integrator:
     """
 
     name: ClassVar[str] = ""
-    method_id: ClassVar[int] = -1
+    method_id: ClassVar[Method]
     order: ClassVar[int] = 0
     stability_bound: ClassVar[float] = math.inf
     suggest_instead: ClassVar[str] = ""
@@ -93,7 +94,7 @@ class Integrator:
 @dataclass(frozen=True)
 class ForwardEuler(Integrator):
     name: ClassVar[str] = "forward_euler"
-    method_id: ClassVar[int] = kn.FORWARD_EULER
+    method_id: ClassVar[Method] = Method.FORWARD_EULER
     order: ClassVar[int] = 1
     stability_bound: ClassVar[float] = 2.0
     suggest_instead: ClassVar[str] = "backward_euler (or adaptive with a smaller rtol)"
@@ -102,7 +103,7 @@ class ForwardEuler(Integrator):
 @dataclass(frozen=True)
 class Heun(Integrator):
     name: ClassVar[str] = "heun"
-    method_id: ClassVar[int] = kn.HEUN
+    method_id: ClassVar[Method] = Method.HEUN
     order: ClassVar[int] = 2
     stability_bound: ClassVar[float] = 2.0
     suggest_instead: ClassVar[str] = "backward_euler or reference (Radau)"
@@ -111,7 +112,7 @@ class Heun(Integrator):
 @dataclass(frozen=True)
 class RK4(Integrator):
     name: ClassVar[str] = "rk4"
-    method_id: ClassVar[int] = kn.RK4
+    method_id: ClassVar[Method] = Method.RK4
     order: ClassVar[int] = 4
     stability_bound: ClassVar[float] = 2.785
     suggest_instead: ClassVar[str] = "backward_euler or reference (Radau)"
@@ -128,7 +129,7 @@ class Adaptive(Integrator):
     cost follows the smoothness of the solution rather than the number of output rows."""
 
     name: ClassVar[str] = "adaptive"
-    method_id: ClassVar[int] = kn.ADAPTIVE
+    method_id: ClassVar[Method] = Method.ADAPTIVE
     order: ClassVar[int] = 2
     stability_bound: ClassVar[float] = 2.0
     suggest_instead: ClassVar[str] = "backward_euler or reference (Radau)"
@@ -143,7 +144,7 @@ class Adaptive(Integrator):
 @dataclass(frozen=True)
 class BackwardEuler(Integrator):
     name: ClassVar[str] = "backward_euler"
-    method_id: ClassVar[int] = kn.BACKWARD_EULER
+    method_id: ClassVar[Method] = Method.BACKWARD_EULER
     order: ClassVar[int] = 1
 
 
@@ -152,7 +153,7 @@ class Reference(Integrator):
     """scipy ``solve_ivp`` (``method`` Radau or LSODA) at tight tolerance: the yardstick."""
 
     name: ClassVar[str] = "reference"
-    method_id: ClassVar[int] = 99
+    method_id: ClassVar[Method] = Method.REFERENCE
     order: ClassVar[int] = 5
     rtol: float = 1e-10
     atol: float = 1e-14

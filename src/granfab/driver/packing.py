@@ -8,40 +8,16 @@ control (``law.supports_stress_control`` False).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from granfab_dem.loadpath import ControlKind, LoadPath
 
 from granfab.driver import _kernels as kn
+from granfab.driver.records import PackedPath
 from granfab.errors import InputError
 
 _BUILTIN = {"p": -1, "q": -2, "eta": -3, "strain_xx": 0, "strain_yy": 1, "strain_xy": 2,
             "stress_xx": 3, "stress_yy": 4, "stress_xy": 5}
-
-
-@dataclass(frozen=True)
-class PackedPath:
-    """Arrays of :func:`granfab.driver._kernels.drive_point` (see its docstring)."""
-
-    seg_row: np.ndarray
-    seg_kind: np.ndarray
-    seg_value: np.ndarray
-    seg_abs: np.ndarray
-    seg_gsig: np.ndarray
-    seg_mode: np.ndarray
-    seg_steps: np.ndarray
-    seg_inc: np.ndarray
-    stop_code: np.ndarray
-    stop_dir: np.ndarray
-    stop_val: np.ndarray
-    seg_end: np.ndarray
-    n_rows: int
-
-    def arrays(self) -> tuple:
-        return (self.seg_row, self.seg_kind, self.seg_value, self.seg_abs, self.seg_gsig,
-                self.seg_mode, self.seg_steps, self.seg_inc, self.stop_code, self.stop_dir,
-                self.stop_val, self.seg_end)
 
 
 def quantity_code(name: str, law) -> int | None:
@@ -61,18 +37,9 @@ def pack_path(path: LoadPath, law, y0: np.ndarray, steps: int | None = None) -> 
     step count."""
     n = len(path.segments)
     m = max([len(s.stop) for s in path.segments] + [1])
-    seg_row = np.zeros((n, 3, 3))
-    seg_kind = np.zeros((n, 3), np.int64)
-    seg_value = np.zeros((n, 3))
-    seg_abs = np.zeros((n, 3), np.int64)
-    seg_gsig = np.zeros((n, 3))
-    seg_mode = np.zeros(n, np.int64)
-    seg_steps = np.zeros(n, np.int64)
-    seg_inc = np.zeros(n)
-    stop_code = np.zeros((n, m), np.int64)
-    stop_dir = np.zeros((n, m), np.int64)
-    stop_val = np.zeros((n, m))
-    seg_end = np.zeros(n, np.int64)
+    packed = PackedPath.empty(n, m)
+    (seg_row, seg_kind, seg_value, seg_abs, seg_gsig, seg_mode, seg_steps, seg_inc, stop_code,
+     stop_dir, stop_val, seg_end, _) = packed
     stress_ok = getattr(law, "supports_stress_control", True)
     strain = np.array(y0[0:3], float)
     stress = np.array(y0[3:6], float)
@@ -123,5 +90,4 @@ def pack_path(path: LoadPath, law, y0: np.ndarray, steps: int | None = None) -> 
             strain = strain + np.linalg.solve(E, R)
         if not math.isfinite(rows):
             rows = 1
-    return PackedPath(seg_row, seg_kind, seg_value, seg_abs, seg_gsig, seg_mode, seg_steps,
-                      seg_inc, stop_code, stop_dir, stop_val, seg_end, int(rows))
+    return packed._replace(n_rows=int(rows))

@@ -25,13 +25,14 @@ from granfab.driver import _kernels as kn
 from granfab.driver.bounds import error_floors, state_bounds
 from granfab.driver.codegen import kernels_for
 from granfab.driver.packing import pack_path
+from granfab.driver.records import N_COUNTERS, N_CTL, N_FINFO
 from granfab.driver.result import COUNTER_NAMES, DriveResult, DriveStatus
 
 
 def _control_vector(X: np.ndarray, mode: int) -> np.ndarray:
-    """A segment's step control in the case-file layout (N_CTL: E, S, Rr, gs, mode), the same
-    as the compiled ``record_failure`` writes."""
-    ctl = np.zeros(kn.N_CTL)
+    """A segment's step control in the case-file layout (:data:`N_CTL`: E, S, Rr, gs, mode), the
+    same as the compiled ``record_failure`` writes."""
+    ctl = np.zeros(N_CTL)
     ctl[0:9] = X[kn.X_E:kn.X_E + 3].ravel()
     ctl[9:18] = X[kn.X_S:kn.X_S + 3].ravel()
     ctl[18:21] = X[kn.X_RR]
@@ -52,8 +53,8 @@ def drive_reference(card, lp, integ, steps) -> DriveResult:
     packed = pack_path(lp, law, card.y0, steps)
     lo, hi = state_bounds(law)
     opt = integ.options_vector()
-    cnt = np.zeros(kn.N_COUNTERS, np.int64)
-    finfo = np.zeros(kn.N_FINFO)
+    cnt = np.zeros(N_COUNTERS, np.int64)
+    finfo = np.zeros(N_FINFO)
     floor = error_floors(law, card.y0)
     y = card.y0.copy()
     rows, segs, nfev = [y.copy()], [0], [0]

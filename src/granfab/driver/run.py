@@ -25,8 +25,9 @@ from granfab.driver.card import DriveCard, bind, for_run, load_card
 from granfab.driver.cases import control_dict, step_path, write_case
 from granfab.driver.codegen import family, kernels_for
 from granfab.driver.integrators import Integrator, Reference, get_integrator
-from granfab.driver.packing import PackedPath, pack_path
+from granfab.driver.packing import pack_path
 from granfab.driver.paths import is_run_file, resolve_path
+from granfab.driver.records import DriveBuffers, PackedPath
 from granfab.driver.result import COUNTER_NAMES, DriveResult, DriveStatus
 from granfab.errors import InputError, UnstableError
 
@@ -81,28 +82,15 @@ def _warm(mod, method: int, law, n_params: int, parallel: bool) -> float:
                    mod.drive_points if parallel else mod.drive_point)
     t0 = time.perf_counter()
     n = law.n_state
-    empty = PackedPath(np.zeros((0, 3, 3)), np.zeros((0, 3), np.int64), np.zeros((0, 3)),
-                       np.zeros((0, 3), np.int64), np.zeros((0, 3)), np.zeros(0, np.int64),
-                       np.zeros(0, np.int64), np.zeros(0), np.zeros((0, 1), np.int64),
-                       np.zeros((0, 1), np.int64), np.zeros((0, 1)), np.zeros(0, np.int64), 2)
-    opt = np.zeros(kn.N_OPTIONS)
-    lo, hi = np.zeros(n), np.zeros(n)
+    empty, opt, lo, hi = PackedPath.empty(0), np.zeros(kn.N_OPTIONS), np.zeros(n), np.zeros(n)
+    out = DriveBuffers.allocate(1, 2, n)
     if parallel:
-        P = 1
-        mod.drive_points(method, np.zeros((P, n_params)), np.zeros((P, n)), *empty.arrays(),
-                         opt, np.ones((P, n)), lo, hi, np.zeros((P, 2, n)),
-                         np.zeros((P, 2), np.int64), np.zeros((P, 2), np.int64),
-                         np.zeros((P, 2), np.int64), np.zeros((P, 2)),
-                         np.zeros((P, kn.N_COUNTERS), np.int64), np.zeros((P, kn.N_INFO),
-                                                                         np.int64),
-                         np.zeros((P, kn.N_FINFO)), np.zeros((P, n)),
-                         np.zeros((P, kn.N_CTL)), np.zeros(P, np.int64), np.zeros(P, np.int64))
+        mod.drive_points(method, np.zeros((1, n_params)), np.zeros((1, n)), empty, opt,
+                         np.ones((1, n)), lo, hi, out, np.zeros(1, np.int64),
+                         np.zeros(1, np.int64))
     else:
-        mod.drive_point(method, np.zeros(n_params), np.zeros(n), *empty.arrays(), opt,
-                        np.ones(n), lo, hi, np.zeros((2, n)), np.zeros(2, np.int64),
-                        np.zeros(2, np.int64), np.zeros(2, np.int64), np.zeros(2),
-                        np.zeros(kn.N_COUNTERS, np.int64), np.zeros(kn.N_INFO, np.int64),
-                        np.zeros(kn.N_FINFO), np.zeros(n), np.zeros(kn.N_CTL))
+        mod.drive_point(method, np.zeros(n_params), np.zeros(n), empty, opt, np.ones(n), lo, hi,
+                        out.point(0))
     return time.perf_counter() - t0
 
 
@@ -288,44 +276,30 @@ def _drive_single(card, lp, integ, steps, record_all, rows=None,
                   refollow=True) -> DriveResult:
     law = card.law
     mod = kernels_for(law, family(integ.method_id))
-    n = law.n_state
     packed = pack_path(lp, law, card.y0, steps)
     K = (rows or packed.n_rows) if record_all else 2
-    compile_s = _warm(mod, integ.method_id, law, len(card.params), False)
+    compile_s = _warm(mod, int(integ.method_id), law, len(card.params), False)
     lo, hi = state_bounds(law)
-    out_y = np.zeros((K, n))
-    out_seg = np.zeros(K, np.int64)
-    out_sub = np.zeros(K, np.int64)
-    out_rhs = np.zeros(K, np.int64)
-    out_err = np.zeros(K)
-    cnt = np.zeros(kn.N_COUNTERS, np.int64)
-    info = np.zeros(kn.N_INFO, np.int64)
-    finfo = np.zeros(kn.N_FINFO)
-    fail_y = np.zeros(n)
-    fail_ctl = np.zeros(kn.N_CTL)
+    out = DriveBuffers.allocate(1, K, law.n_state).point(0)
     t0 = time.perf_counter()
-    st, nrow = mod.drive_point(integ.method_id, card.params, card.y0, *packed.arrays(),
-                               integ.options_vector(), error_floors(law, card.y0), lo, hi,
-                               out_y, out_seg, out_sub, out_rhs, out_err, cnt, info, finfo,
-                               fail_y, fail_ctl)
+    st, nrow = mod.drive_point(int(integ.method_id), card.params, card.y0, packed,
+                               integ.options_vector(), error_floors(law, card.y0), lo, hi, out)
     run_s = time.perf_counter() - t0
     if st == kn.BUFFER_FULL:
         return _drive_single(card, lp, integ, steps, record_all, rows=2 * K, refollow=refollow)
-    counters = {name: int(cnt[i]) for i, name in COUNTER_NAMES.items()}
+    counters = {name: int(out.cnt[i]) for i, name in COUNTER_NAMES.items()}
     stiff, advice = _stiff_advice(integ, counters)
-    res = DriveResult(law, card.params, integ, lp, out_y[:nrow], out_seg[:nrow],
-                      out_sub[:nrow], out_rhs[:nrow], out_err[:nrow], DriveStatus(st), "",
-                      counters, stiff=stiff, advice=advice, compile_seconds=compile_s,
-                      run_seconds=run_s)
+    res = DriveResult(law, card.params, integ, lp, *out.rows(nrow), DriveStatus(st), "", counters,
+                      stiff=stiff, advice=advice, compile_seconds=compile_s, run_seconds=run_s)
     if st != kn.OK:
-        res.failed_step = int(info[kn.I_STEP])
-        res.failed_state = fail_y.copy()
-        res.failed_control = fail_ctl.copy()
-        near = state_reached(card, integ, res) if refollow else fail_y
-        cause = _cause(st, law, card.params, near, info, finfo, integ, lo, hi)
+        res.failed_step = int(out.info[kn.I_STEP])
+        res.failed_state = out.fail_y.copy()
+        res.failed_control = out.fail_ctl.copy()
+        near = state_reached(card, integ, res) if refollow else out.fail_y
+        cause = _cause(st, law, card.params, near, out.info, out.finfo, integ, lo, hi)
         if stiff:
             cause += f"; {advice}"
-        res.message = _failure_message(res, res.failed_step, int(info[kn.I_SEGMENT]), cause)
+        res.message = _failure_message(res, res.failed_step, int(out.info[kn.I_SEGMENT]), cause)
     else:
         res.message = "the path was followed to its end" + (f"; {advice}" if stiff else "")
     return res
@@ -343,51 +317,39 @@ def _blank_after_failure(y: np.ndarray, status: np.ndarray, nrows: np.ndarray) -
 def _drive_many(card, lp, integ, steps, record_all, points, rows=None) -> DriveResult:
     law = card.law
     mod = kernels_for(law, family(integ.method_id))
-    n = law.n_state
     Pm, Y = _points_arrays(card, points)
     P = len(Pm)
     packed = pack_path(lp, law, Y[0], steps)
     K = (rows or packed.n_rows) if record_all else 2
-    compile_s = _warm(mod, integ.method_id, law, Pm.shape[1], True)
+    compile_s = _warm(mod, int(integ.method_id), law, Pm.shape[1], True)
     lo, hi = state_bounds(law)
-    out_y = np.zeros((P, K, n))
-    out_seg = np.zeros((P, K), np.int64)
-    out_sub = np.zeros((P, K), np.int64)
-    out_rhs = np.zeros((P, K), np.int64)
-    out_err = np.zeros((P, K))
-    cnt = np.zeros((P, kn.N_COUNTERS), np.int64)
-    info = np.zeros((P, kn.N_INFO), np.int64)
-    finfo = np.zeros((P, kn.N_FINFO))
-    fail_y = np.zeros((P, n))
-    fail_ctl = np.zeros((P, kn.N_CTL))
+    out = DriveBuffers.allocate(P, K, law.n_state)
     status = np.zeros(P, np.int64)
     nrows = np.zeros(P, np.int64)
     t0 = time.perf_counter()
-    mod.drive_points(integ.method_id, Pm, Y, *packed.arrays(), integ.options_vector(),
-                     error_floors(law, Y), lo, hi, out_y, out_seg, out_sub, out_rhs, out_err,
-                     cnt, info, finfo, fail_y, fail_ctl, status, nrows)
+    mod.drive_points(int(integ.method_id), Pm, Y, packed, integ.options_vector(),
+                     error_floors(law, Y), lo, hi, out, status, nrows)
     run_s = time.perf_counter() - t0
     if np.any(status == kn.BUFFER_FULL):
         return _drive_many(card, lp, integ, steps, record_all, points, rows=2 * K)
-    counters = {name: cnt[:, i].copy() for i, name in COUNTER_NAMES.items()}
+    counters = {name: out.cnt[:, i].copy() for i, name in COUNTER_NAMES.items()}
     stiff, advice = _stiff_advice(integ, counters)
     kmax = int(nrows.max())
-    res = DriveResult(law, Pm, integ, lp, out_y[:, :kmax], out_seg[:, :kmax],
-                      out_sub[:, :kmax], out_rhs[:, :kmax], out_err[:, :kmax], status, "",
-                      counters, stiff=stiff, advice=advice, compile_seconds=compile_s,
-                      run_seconds=run_s, extra={"n_rows": nrows})
+    res = DriveResult(law, Pm, integ, lp, *out.rows(kmax), status, "", counters, stiff=stiff,
+                      advice=advice, compile_seconds=compile_s, run_seconds=run_s,
+                      extra={"n_rows": nrows})
     _blank_after_failure(res.y, status, nrows)
     bad = np.flatnonzero(status != kn.OK)
     if len(bad):
         k = int(bad[0])
-        res.failed_step = int(info[k, kn.I_STEP])
-        res.failed_state = fail_y[k].copy()
-        res.failed_control = fail_ctl[k].copy()
+        res.failed_step = int(out.info[k, kn.I_STEP])
+        res.failed_state = out.fail_y[k].copy()
+        res.failed_control = out.fail_ctl[k].copy()
         res.extra["failed_point"] = k
         near = state_reached(DriveCard(law, Pm[k], Y[k]), integ, res)
-        cause = _cause(int(status[k]), law, Pm[k], near, info[k], finfo[k], integ, lo, hi)
+        cause = _cause(int(status[k]), law, Pm[k], near, out.info[k], out.finfo[k], integ, lo, hi)
         res.message = (f"{len(bad)} of {P} points failed; first, point {k}: "
-                       + _failure_message(res, res.failed_step, int(info[k, kn.I_SEGMENT]),
+                       + _failure_message(res, res.failed_step, int(out.info[k, kn.I_SEGMENT]),
                                           cause))
     else:
         res.message = f"the path was followed to its end at all {P} points"
