@@ -172,6 +172,12 @@ X_DSIG = 18  # the stress rate handed to the law's Jacobian
 N_X = 19
 N_OUTPUTS_MAX = 32  # outputs a law's output kernel may write
 
+# stop-event quantity codes besides a state slot (>= 0): see quantity
+Q_P = -1
+Q_Q = -2
+Q_ETA = -3
+Q_OUTPUT0 = -100  # output k of the law's output kernel is Q_OUTPUT0 - k
+
 
 @njit(cache=True, inline="always")
 def tangent(params, y, deps, D, tmp, tmp2, zero, d, cnt, first):
@@ -506,6 +512,22 @@ def jacobian_at(params, y, deps, dsig, stress_given, J):
     return law_jacobian(params, y, deps, dsig, stress_given, J)
 
 
+@njit(cache=True, inline="always")
+def attempt(method, params, y, T, h, tau, mode, y1, w):
+    """(status, h): one substep from ``y`` at fraction ``T`` of ``tau`` into ``y1``, its size
+    ``h`` stretched to end exactly at ``tau`` when it falls short by round-off only, the result
+    checked against the state bounds."""
+    if tau - T - h <= 1e-14 * tau:
+        h = tau - T
+    ystart = w.W[W_YSTART]
+    for i in range(y.shape[0]):
+        ystart[i] = y[i]
+    st = substep(method, params, ystart, h, mode, y1, w)
+    if st == OK:
+        st = check_state(y1, w.lo, w.hi, w.info, w.finfo)
+    return st, h
+
+
 @njit(cache=True, _nrt=STAGE_NRT)
 def advance(method, params, y0, tau, mode, y, w):
     """Integrate the fraction ``tau`` of the nominal step from ``y0`` into ``y``.
@@ -514,13 +536,11 @@ def advance(method, params, y0, tau, mode, y, w):
     ``opt[O_MAX_CUT]`` times) and the size doubles back after each success. The adaptive scheme
     (Sloan 1987, modified Euler with its Euler error estimate) keeps its own ΔT across steps.
     """
-    W, aux, cnt, opt, info, finfo = w.W, w.aux, w.cnt, w.opt, w.info, w.finfo
-    lo, hi, errmax = w.lo, w.hi, w.errmax
+    aux, cnt, opt, errmax = w.aux, w.cnt, w.opt, w.errmax
     n = y0.shape[0]
     for i in range(n):
         y[i] = y0[i]
-    y1 = W[W_Y1]
-    ystart = W[W_YSTART]
+    y1 = w.W[W_Y1]
     errmax[0] = 0.0
     T = 0.0
     if OTHER_METHODS and method == ADAPTIVE:
@@ -528,14 +548,7 @@ def advance(method, params, y0, tau, mode, y, w):
         dT = min(aux[A_DT], 1.0)
         last_fail = False
         while T < tau:
-            h = min(dT, tau - T)
-            if tau - T - h <= 1e-14 * tau:
-                h = tau - T
-            for i in range(n):
-                ystart[i] = y[i]
-            st = substep(method, params, ystart, h, mode, y1, w)
-            if st == OK:
-                st = check_state(y1, lo, hi, info, finfo)
+            st, h = attempt(method, params, y, T, min(dT, tau - T), tau, mode, y1, w)
             err = aux[A_ERR] if st == OK else np.inf
             if st == OK and err <= rtol:
                 for i in range(n):
@@ -561,14 +574,7 @@ def advance(method, params, y0, tau, mode, y, w):
     level = 0
     maxcut = int(opt[O_MAX_CUT])
     while T < tau:
-        h = min(tau / 2.0**level, tau - T)
-        if tau - T - h <= 1e-14 * tau:
-            h = tau - T
-        for i in range(n):
-            ystart[i] = y[i]
-        st = substep(method, params, ystart, h, mode, y1, w)
-        if st == OK:
-            st = check_state(y1, lo, hi, info, finfo)
+        st, h = attempt(method, params, y, T, min(tau / 2.0**level, tau - T), tau, mode, y1, w)
         if st == OK:
             for i in range(n):
                 y[i] = y1[i]
@@ -638,19 +644,20 @@ def stiff_bookkeeping(aux, cnt, opt):
 
 @njit(cache=True, _nrt=True)  # the law's output kernel may allocate
 def quantity(code, y, params, qbuf):
-    """A stop-event quantity: a state slot (code >= 0), p (-1), q (-2), eta = q/p (-3), or
-    output ``-100 - code`` of the law's output kernel (Z, a_c ... of laws whose state holds them
-    only implicitly, e.g. per-direction densities)."""
+    """A stop-event quantity: a state slot (code >= 0), p (Q_P), q (Q_Q), eta = q/p (Q_ETA),
+    or output ``Q_OUTPUT0 - code`` of the law's output kernel (Z, a_c ... of laws whose state
+    holds them only implicitly, e.g. per-direction densities). The one definition every
+    integrator uses, the scipy reference included."""
     if code >= 0:
         return y[code]
-    if code <= -100:
+    if code <= Q_OUTPUT0:
         st = law_outputs(params, y, qbuf)
-        return qbuf[-100 - code] if st == 0 else np.nan
+        return qbuf[Q_OUTPUT0 - code] if st == 0 else np.nan
     p = 0.5 * (y[3] + y[4])
     q = math.hypot(0.5 * (y[3] - y[4]), y[5])
-    if code == -1:
+    if code == Q_P:
         return p
-    if code == -2:
+    if code == Q_Q:
         return q
     return q / p if p != 0.0 else np.inf
 

@@ -16,8 +16,8 @@ from granfab.driver import _kernels as kn
 from granfab.driver.records import PackedPath
 from granfab.errors import InputError
 
-_BUILTIN = {"p": -1, "q": -2, "eta": -3, "strain_xx": 0, "strain_yy": 1, "strain_xy": 2,
-            "stress_xx": 3, "stress_yy": 4, "stress_xy": 5}
+_BUILTIN = {"p": kn.Q_P, "q": kn.Q_Q, "eta": kn.Q_ETA, "strain_xx": 0, "strain_yy": 1,
+            "strain_xy": 2, "stress_xx": 3, "stress_yy": 4, "stress_xy": 5}
 
 
 def quantity_code(name: str, law) -> int | None:
@@ -28,7 +28,7 @@ def quantity_code(name: str, law) -> int | None:
         return law.state_names.index(name)
     names = tuple(getattr(law, "output_kernel_names", ()) or ())
     if getattr(law, "output_kernel", None) is not None and name in names:
-        return -100 - names.index(name)
+        return kn.Q_OUTPUT0 - names.index(name)
     return None
 
 
