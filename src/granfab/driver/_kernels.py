@@ -25,8 +25,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from granfab.driver import butcher
 from granfab.driver._stub import law_jacobian, law_outputs, law_rate, law_tangent  # LAW-BINDING
-from granfab.driver.butcher import RK_A_DEN, RK_A_NUM, RK_B_DEN, RK_B_NUM, RK_C, RK_STAGES
 from granfab.driver.methods import Method
 from granfab.driver.numerics import (
     check_finite,
@@ -171,6 +171,12 @@ X_DIR = 17  # a trial strain rate (finite-difference tangent)
 X_DSIG = 18  # the stress rate handed to the law's Jacobian
 N_X = 19
 N_OUTPUTS_MAX = 32  # outputs a law's output kernel may write
+
+# the explicit schemes' Butcher tableaux as compile-time constants (granfab.driver.butcher)
+TAB_FORWARD_EULER = butcher.constants(Method.FORWARD_EULER)
+TAB_HEUN = butcher.constants(Method.HEUN)
+TAB_RK4 = butcher.constants(Method.RK4)
+TAB_ADAPTIVE = butcher.constants(Method.ADAPTIVE)
 
 # stop-event quantity codes besides a state slot (>= 0): see quantity
 Q_P = -1
@@ -391,52 +397,71 @@ def rk_combine(y0, h, W, num, den, m, out):
         out[i] = y0[i] + h * acc / den
 
 
-@njit(cache=True, _nrt=STAGE_NRT)
-def substep(method, params, y0, h, mode, y1, w):
-    """One step of size ``h`` (fraction of the nominal step) from ``y0`` into ``y1``."""
-    X, W, aux, cnt, opt, finfo, floor = w.X, w.W, w.aux, w.cnt, w.opt, w.finfo, w.floor
+@njit(cache=True, inline="always")
+def explicit_rk(tab, params, y0, h, mode, y1, w):
+    """(status, h|λ|): one explicit Runge–Kutta step of the tableau ``tab``
+    (:func:`granfab.driver.butcher.constants`) from ``y0`` into ``y1``, its first slope already
+    in ``W[W_K1]``. h|λ| from the first two slopes, or for one stage from the slopes of this
+    step and the step before."""
+    a_num, a_den, b_num, b_den, c2 = tab
+    W, aux = w.W, w.aux
     n = y0.shape[0]
     k1 = W[W_K1]
     k2 = W[W_K2]
     ya = W[W_YA]
-    st = mixed_rate(params, y0, X, mode, k1, W, aux, cnt, opt, finfo)
+    ns = len(b_num)
+    for j in range(1, ns):  # stage j from the stages before it, then its slope
+        rk_combine(y0, h, W, a_num[j], a_den[j], j, ya)
+        st = mixed_rate(params, ya, w.X, mode, W[W_K1 + j], W, aux, w.cnt, w.opt, w.finfo)
+        if st != OK:
+            return st, 0.0
+    rk_combine(y0, h, W, b_num, b_den, ns, y1)
+    hlam = 0.0
+    if ns > 1:
+        for i in range(n):
+            ya[i] = k2[i] - k1[i]
+        nk, nd = wnorm2(k1, ya, y0, w.floor)
+        if nk > 0.0:
+            hlam = nd / nk / c2
+    else:
+        prev_k = W[W_PREV_K]
+        prev_y = W[W_PREV_Y]
+        if aux[A_HAS_PREV] > 0.0:
+            for i in range(n):
+                ya[i] = y0[i] - prev_y[i]
+                k2[i] = k1[i] - prev_k[i]
+            dy, dk = wnorm2(ya, k2, y0, w.floor)
+            if dy > 0.0:
+                hlam = h * dk / dy
+        for i in range(n):
+            prev_k[i] = k1[i]
+            prev_y[i] = y0[i]
+        aux[A_HAS_PREV] = 1.0
+    return OK, hlam
+
+
+@njit(cache=True, _nrt=STAGE_NRT)
+def substep(method, params, y0, h, mode, y1, w):
+    """One step of size ``h`` (fraction of the nominal step) from ``y0`` into ``y1``."""
+    W, aux = w.W, w.aux
+    st = mixed_rate(params, y0, w.X, mode, W[W_K1], W, aux, w.cnt, w.opt, w.finfo)
     if st != OK:
         return st
     hlam = 0.0
-    if (EXPLICIT_METHODS and method <= RK4) or (OTHER_METHODS and method == ADAPTIVE):
-        ns = RK_STAGES[method]
-        for j in range(1, ns):  # stage j from the stages before it, then its slope
-            rk_combine(y0, h, W, RK_A_NUM[method, j], RK_A_DEN[method, j], j, ya)
-            st = mixed_rate(params, ya, X, mode, W[W_K1 + j], W, aux, cnt, opt, finfo)
-            if st != OK:
-                return st
-        rk_combine(y0, h, W, RK_B_NUM[method], RK_B_DEN[method], ns, y1)
-        if ns > 1:  # h|λ| from the first two slopes
-            for i in range(n):
-                ya[i] = k2[i] - k1[i]
-            nk, nd = wnorm2(k1, ya, y0, floor)
-            if nk > 0.0:
-                hlam = nd / nk / RK_C[method, 1]
-        else:  # one stage: h|λ| from the slopes of this step and the step before
-            prev_k = W[W_PREV_K]
-            prev_y = W[W_PREV_Y]
-            if aux[A_HAS_PREV] > 0.0:
-                for i in range(n):
-                    ya[i] = y0[i] - prev_y[i]
-                    k2[i] = k1[i] - prev_k[i]
-                dy, dk = wnorm2(ya, k2, y0, floor)
-                if dy > 0.0:
-                    hlam = h * dk / dy
-            for i in range(n):
-                prev_k[i] = k1[i]
-                prev_y[i] = y0[i]
-            aux[A_HAS_PREV] = 1.0
-        if OTHER_METHODS and method == ADAPTIVE:
-            aux[A_ERR] = sloan_error(k1, k2, h, y1, floor)
+    if EXPLICIT_METHODS and method == FORWARD_EULER:
+        st, hlam = explicit_rk(TAB_FORWARD_EULER, params, y0, h, mode, y1, w)
+    elif EXPLICIT_METHODS and method == HEUN:
+        st, hlam = explicit_rk(TAB_HEUN, params, y0, h, mode, y1, w)
+    elif EXPLICIT_METHODS and method == RK4:
+        st, hlam = explicit_rk(TAB_RK4, params, y0, h, mode, y1, w)
+    elif OTHER_METHODS and method == ADAPTIVE:
+        st, hlam = explicit_rk(TAB_ADAPTIVE, params, y0, h, mode, y1, w)
+        if st == OK:
+            aux[A_ERR] = sloan_error(W[W_K1], W[W_K2], h, y1, w.floor)
     elif OTHER_METHODS:  # BACKWARD_EULER: y1 = y0 + h f(y1), Newton with the law's Jacobian
         st = backward_euler(params, y0, h, mode, y1, w)
-        if st != OK:
-            return st
+    if st != OK:
+        return st
     aux[A_HLAM] = hlam
     return OK
 

@@ -1,10 +1,11 @@
 """The explicit Runge–Kutta schemes of the driver as Butcher tableaux, packed for numba.
 
 A tableau (``a`` strictly lower triangular, weights ``b``, nodes ``c``) is written in exact
-fractions; :func:`packed` turns each row into integer numerators over one denominator, so the
-compiled stage sum ``y0 + h (Σ_j num_j k_j) / den`` rounds exactly as the hand-written schemes
-did (``y0 + h (k1 + 2 k2 + 2 k3 + k4) / 6`` for RK4; halving is exact in binary). The adaptive
-scheme (Sloan's modified Euler) takes its stages from Heun's tableau.
+fractions; :func:`constants` turns each row into integer numerators over one denominator, as
+nested tuples that numba folds into the compiled code (each scheme compiles to straight-line
+stage sums). The compiled sum ``y0 + h (Σ_j num_j k_j) / den`` rounds exactly as the
+hand-written schemes did (``y0 + h (k1 + 2 k2 + 2 k3 + k4) / 6`` for RK4; halving is exact in
+binary). The adaptive scheme (Sloan's modified Euler) takes its stages from Heun's tableau.
 
 The node ``c_2`` of the second stage also scales the stiffness estimate: ``k2 − k1 ≈ c_2 h J k1``,
 so ``h |λ| ≈ |k2 − k1| / (c_2 |k1|)``.
@@ -15,8 +16,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from fractions import Fraction
 from math import lcm
-
-import numpy as np
 
 from granfab.driver.methods import Method
 
@@ -46,35 +45,20 @@ TABLEAUX: dict[Method, Tableau] = {
                         b=_q("1/6", "1/3", "1/3", "1/6"), c=_q("0", "1/2", "1/2", "1")),
     Method.ADAPTIVE: _HEUN,
 }
-MAX_STAGES = max(t.stages for t in TABLEAUX.values())
-
-
 def _row(values: tuple[Fraction, ...]) -> tuple[list[float], float]:
     den = lcm(*(v.denominator for v in values)) if values else 1
     return [float(v * den) for v in values], float(den)
 
 
-def packed() -> tuple[np.ndarray, ...]:
-    """(stages (M,), a_num (M, S, S), a_den (M, S), b_num (M, S), b_den (M,), c (M, S)) with M
-    the largest tableau method code + 1 and S = :data:`MAX_STAGES`; rows of methods without a
-    tableau are zero."""
-    m = max(TABLEAUX) + 1
-    s = MAX_STAGES
-    stages = np.zeros(m, np.int64)
-    a_num = np.zeros((m, s, s))
-    a_den = np.ones((m, s))
-    b_num = np.zeros((m, s))
-    b_den = np.ones(m)
-    c = np.zeros((m, s))
-    for method, tab in TABLEAUX.items():
-        stages[method] = tab.stages
-        for i, row in enumerate(tab.a):
-            num, a_den[method, i] = _row(row)
-            a_num[method, i, :len(num)] = num
-        num, b_den[method] = _row(tab.b)
-        b_num[method, :len(num)] = num
-        c[method, :tab.stages] = [float(v) for v in tab.c]
-    return stages, a_num, a_den, b_num, b_den, c
-
-
-RK_STAGES, RK_A_NUM, RK_A_DEN, RK_B_NUM, RK_B_DEN, RK_C = packed()
+def constants(method: Method) -> tuple:
+    """The tableau of ``method`` as nested tuples of floats, which numba folds into the compiled
+    code as constants (so each scheme's stage sums compile to straight-line code): (a numerators
+    (s rows of s), a denominators (s), b numerators (s), b denominator, c_2)."""
+    tab = TABLEAUX[method]
+    s = tab.stages
+    rows = [_row(tab.a[i]) for i in range(s)]
+    a_num = tuple(tuple(num + [0.0] * (s - len(num))) for num, _ in rows)
+    a_den = tuple(den for _, den in rows)
+    b_num, b_den = _row(tab.b)
+    c2 = float(tab.c[1]) if s > 1 else 0.0
+    return a_num, a_den, tuple(b_num), b_den, c2
