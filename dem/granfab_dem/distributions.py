@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import numpy as np
@@ -34,6 +35,22 @@ class LinearFit(NamedTuple):
     n_below: int  # samples at or below the fit range's end
 
 
+@functools.lru_cache(maxsize=16)
+def _cdf_design(x_max: float, n_grid: int, order: int):
+    """The fit's grid ``x``, design matrix ``X``, ``(X^T X)^-1`` and ``a`` with ``b = a . y``.
+
+    They depend on the grid only, and the recorder fits on the same few grids at every output
+    point, so they are made once per grid (read-only arrays).
+    """
+    x = x_max * np.arange(1, n_grid + 1) / n_grid
+    X = np.stack([x**k for k in range(1, order + 1)], axis=1)
+    XtX_inv = np.linalg.inv(X.T @ X)
+    a = X @ XtX_inv[:, 0]  # b = a . y
+    for arr in (x, X, XtX_inv, a):
+        arr.flags.writeable = False
+    return x, X, XtX_inv, a
+
+
 def linear_cdf_fit(
     samples, scale: float, x_max: float, *, n_grid: int = 50, z: float = 1.96,
     poisson: bool = False, order: int = 2,
@@ -51,12 +68,9 @@ def linear_cdf_fit(
     samples = np.sort(np.asarray(samples, dtype=float))
     if scale <= 0.0 or samples.size == 0:
         return LinearFit(0.0, 0.0, 0.0, 0)
-    x = x_max * np.arange(1, n_grid + 1) / n_grid
+    x, X, XtX_inv, a = _cdf_design(float(x_max), int(n_grid), int(order))
     counts = np.searchsorted(samples, x, side="right").astype(float)
     y = counts / scale
-    X = np.stack([x**k for k in range(1, order + 1)], axis=1)
-    XtX_inv = np.linalg.inv(X.T @ X)
-    a = X @ XtX_inv[:, 0]  # b = a . y
     coef = XtX_inv @ (X.T @ y)
     b = float(coef[0])
     # exact covariance of an empirical CDF at fixed points, evaluated at the fitted curve
@@ -130,9 +144,14 @@ def force_p0_by_direction(theta, fn_elastic, n_bins: int, *, x_max: float = 0.1)
     theta = np.asarray(theta, dtype=float)
     f = np.asarray(fn_elastic, dtype=float)
     k = np.clip(np.floor(theta * (n_bins / np.pi)).astype(np.int64), 0, n_bins - 1)
+    # one stable sort by bin instead of a mask per bin: each bin's forces in their own order
+    order = np.argsort(k, kind="stable")
+    fs = f[order]
+    bounds = np.searchsorted(k[order], np.arange(n_bins + 1))
     out = np.zeros(n_bins)
     for b in range(n_bins):
-        fb = f[(k == b) & (f > 0.0)]
+        fb = fs[bounds[b]:bounds[b + 1]]
+        fb = fb[fb > 0.0]
         if fb.size:
             out[b] = force_p0(fb, x_max=x_max).value
     return out

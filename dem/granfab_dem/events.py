@@ -42,6 +42,7 @@ from typing import NamedTuple
 import numpy as np
 
 from granfab_dem.contactset import ContactSet
+from granfab_dem.table import merge_keys
 
 
 class ContactDiff(NamedTuple):
@@ -69,18 +70,17 @@ class MechanismSplit(NamedTuple):
 
 
 def diff_keys(prev_key: np.ndarray, cur_key: np.ndarray) -> ContactDiff:
-    """Diff two strictly increasing key arrays (O(M log M))."""
-    _, ip, ic = np.intersect1d(prev_key, cur_key, assume_unique=True, return_indices=True)
+    """Diff two strictly increasing key arrays by one sorted merge (O(M)).
+
+    Persisting pairs come in increasing key order (so both index arrays increase).
+    """
+    src = merge_keys(np.asarray(prev_key, dtype=np.int64), np.asarray(cur_key, dtype=np.int64))
+    hit = src >= 0
+    ic = np.flatnonzero(hit)
+    ip = src[ic]
     lost_mask = np.ones(prev_key.shape[0], dtype=bool)
     lost_mask[ip] = False
-    gained_mask = np.ones(cur_key.shape[0], dtype=bool)
-    gained_mask[ic] = False
-    return ContactDiff(
-        np.flatnonzero(lost_mask),
-        np.flatnonzero(gained_mask),
-        ip.astype(np.int64),
-        ic.astype(np.int64),
-    )
+    return ContactDiff(np.flatnonzero(lost_mask), np.flatnonzero(~hit), ip, ic)
 
 
 def nn_voigt(normal: np.ndarray) -> np.ndarray:

@@ -88,8 +88,8 @@ def particle_rows(pi, pj, n):
 
 
 @njit(cache=True)
-def _merge(old_key, new_key):
-    """For each new row, the old row with the same key, or -1 (both sorted increasing)."""
+def merge_keys(old_key, new_key):
+    """For each new row, the old row with the same key, or -1 (both strictly increasing)."""
     src = np.full(new_key.shape[0], -1, dtype=np.int64)
     a = 0
     for b in range(new_key.shape[0]):
@@ -107,7 +107,7 @@ def transfer_history(old: ContactTable, new: ContactTable) -> int:
     Returns the number of *contacts* (rows with fn_el > 0) of ``old`` that found no row in
     ``new``; it must be 0 (a contact cannot leave the near list between two force evaluations).
     """
-    src = _merge(old.key, new.key)
+    src = merge_keys(old.key, new.key)
     hit = src >= 0
     s = src[hit]
     for name in ("xi", "slip", "sliding", "fn", "fn_el", "ft", "fx", "fy"):
@@ -136,7 +136,7 @@ def restore_history(table: ContactTable, keys: np.ndarray, xi: np.ndarray) -> in
     order = np.argsort(keys, kind="stable")
     keys = np.asarray(keys, dtype=np.int64)[order]
     xi = np.asarray(xi, dtype=np.float64)[order]
-    src = _merge(keys, table.key)
+    src = merge_keys(keys, table.key)
     hit = src >= 0
     table.xi[hit] = xi[src[hit]]
     return int(keys.shape[0] - np.count_nonzero(hit))
