@@ -47,6 +47,7 @@ from granfab_dem.step import (
     Phase,
     StepStatus,
     advance,
+    packed_rows,
 )
 from granfab_dem.table import (
     ContactTable,
@@ -233,6 +234,7 @@ class Simulation:
         u = until or Until()
         stop_comp = u.component
         numba.set_num_threads(self.threads)
+        self._pp = packed_rows(self.n, self._pp)  # aligned once, then kept
         return advance(
             self.s, self.v, self.om, self.frc, self.tq, self.r, self.inv_m, self.inv_I,
             self.s_ref, self._pp, self.H, self.Hdot, self.H_ref_inv,

@@ -24,7 +24,8 @@ Parallel loops run over a fixed number of chunks (``N_CHUNKS``), each summing it
 and reduced serially in a fixed order, so every result is bitwise independent of the thread
 count. Each chunk works on views of its rows (or particles) indexed from 0, so that the compiled
 loops carry no negative-index fix-up per array access; together with ``ERROR_MODEL`` (no
-zero-division test per division) this made the step about 15 % faster with the same bits.
+zero-division test per division) and the cache-line-aligned packed rows ``pp``
+(:func:`packed_rows`) this saves about 5-10 % of a step with the same bits.
 
 Particles carry only the fluctuating velocity; the fictitious forces of the moving frame are
 neglected (quasi-static loading, ``|L| dt << 1``), which is what makes the energy balance close
@@ -60,6 +61,20 @@ FASTMATH = {"arcp", "nsz"}
 # ZeroDivisionError test before every division: the compiled pair loop then has no branch per
 # division; the results of a finite run are the same bits.
 ERROR_MODEL = "numpy"
+
+
+def packed_rows(n: int, out: np.ndarray | None = None) -> np.ndarray:
+    """The (n, 8) float64 scratch ``pp`` of :func:`advance`, each row on one 64-byte cache line.
+
+    NumPy aligns a large buffer to 16 bytes only, so without this every row the pair loop reads
+    straddles two cache lines. ``out`` is returned as it is when it already fits. The contents
+    need not be kept: :func:`advance` rewrites every row before the pair loop reads it.
+    """
+    if out is not None and out.shape == (n, 8) and out.ctypes.data % 64 == 0:
+        return out
+    buf = np.zeros(n * 8 + 8)
+    first = (-buf.ctypes.data % 64) // 8
+    return buf[first:first + n * 8].reshape(n, 8)
 
 
 class StepStatus(IntEnum):
