@@ -51,6 +51,15 @@ def _cdf_design(x_max: float, n_grid: int, order: int):
     return x, X, XtX_inv, a
 
 
+def _cdf_coefficients(samples, scale: float, x_max: float, n_grid: int, order: int):
+    """The least-squares coefficients of the CDF fit (:func:`linear_cdf_fit`), with its design
+    ``X``, the row ``a`` (slope = ``a . y``) and the counts on the grid."""
+    x, X, XtX_inv, a = _cdf_design(float(x_max), int(n_grid), int(order))
+    counts = np.searchsorted(np.sort(samples), x, side="right").astype(float)
+    y = counts / scale
+    return X, a, XtX_inv @ (X.T @ y), counts
+
+
 def linear_cdf_fit(
     samples, scale: float, x_max: float, *, n_grid: int = 50, z: float = 1.96,
     poisson: bool = False, order: int = 2,
@@ -65,13 +74,10 @@ def linear_cdf_fit(
     particle (``b = rho_0``; ``poisson=True``: counts not bounded by ``scale``,
     ``Cov = C(min(a, b)) / scale``). Returns a :class:`LinearFit` (all zero without samples).
     """
-    samples = np.sort(np.asarray(samples, dtype=float))
+    samples = np.asarray(samples, dtype=float)
     if scale <= 0.0 or samples.size == 0:
         return LinearFit(0.0, 0.0, 0.0, 0)
-    x, X, XtX_inv, a = _cdf_design(float(x_max), int(n_grid), int(order))
-    counts = np.searchsorted(samples, x, side="right").astype(float)
-    y = counts / scale
-    coef = XtX_inv @ (X.T @ y)
+    X, a, coef, counts = _cdf_coefficients(samples, scale, x_max, n_grid, order)
     b = float(coef[0])
     # exact covariance of an empirical CDF at fixed points, evaluated at the fitted curve
     c = np.clip(X @ coef, 0.0, None)
@@ -151,7 +157,7 @@ def force_p0_by_direction(theta, fn_elastic, n_bins: int, *, x_max: float = 0.1)
     out = np.zeros(n_bins)
     for b in range(n_bins):
         fb = fs[bounds[b]:bounds[b + 1]]
-        fb = fb[fb > 0.0]
-        if fb.size:
-            out[b] = force_p0(fb, x_max=x_max).value
+        xi = normalised_forces(fb)
+        if xi.size:  # force_p0(fb).value, without the interval that is not stored
+            out[b] = float(_cdf_coefficients(xi, float(xi.size), x_max, 50, 2)[2][0])
     return out
