@@ -49,6 +49,7 @@ from granfab_dem.step import (
     N_PART,
     Phase,
     StepStatus,
+    packed_rows,
 )
 from granfab_dem.steprecords import Cell, Counters, Particles, Servo, StepOptions
 from granfab_dem.table import (
@@ -249,6 +250,7 @@ class Simulation:
         u = until or Until()
         stop_comp = u.component
         numba.set_num_threads(self.threads)
+        self._pp = packed_rows(self.n, self._pp)  # aligned once, then kept
         return self._step.advance(
             Particles(self.s, self.v, self.om, self.frc, self.tq, self.r, self.inv_m, self.inv_I,
                       self.s_ref, self._pp),

@@ -55,6 +55,24 @@ N_CHUNKS = 64
 # and the kicks at a call's end and the next call's start; without contraction a run split
 # anywhere (outputs, servo updates, checkpoints) gives the same bits as an unsplit one.
 FASTMATH = {"arcp", "nsz"}
+# Float division by zero gives inf/nan (caught by the isfinite checks) instead of a
+# ZeroDivisionError test before every division: the compiled pair loop then has no branch per
+# division; the results of a finite run are the same bits.
+ERROR_MODEL = "numpy"
+
+
+def packed_rows(n: int, out: np.ndarray | None = None) -> np.ndarray:
+    """The (n, 8) float64 scratch ``pp`` of :func:`advance`, each row on one 64-byte cache line.
+
+    NumPy aligns a large buffer to 16 bytes only, so without this every row the pair loop reads
+    straddles two cache lines. ``out`` is returned as it is when it already fits. The contents
+    need not be kept: :func:`advance` rewrites every row before the pair loop reads it.
+    """
+    if out is not None and out.shape == (n, 8) and out.ctypes.data % 64 == 0:
+        return out
+    buf = np.zeros(n * 8 + 8)
+    first = (-buf.ctypes.data % 64) // 8
+    return buf[first:first + n * 8].reshape(n, 8)
 
 
 class StepStatus(IntEnum):
@@ -102,13 +120,13 @@ MODE_STRAIN_RATE = 0
 MODE_STRESS = 1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model=ERROR_MODEL)
 def _inv2(a00, a01, a10, a11):
     det = a00 * a11 - a01 * a10
     return a11 / det, -a01 / det, -a10 / det, a00 / det
 
 
-@njit(cache=True, inline="always", fastmath=FASTMATH)
+@njit(cache=True, inline="always", fastmath=FASTMATH, error_model=ERROR_MODEL)
 def _half_kick(k, v, om, frc, tq, inv_m, inv_I, dt, keep, use_drag):
     """First half kick and optional drag of particle k; stores and returns (v_x, v_y, omega)
     and the drag energy."""
@@ -128,7 +146,7 @@ def _half_kick(k, v, om, frc, tq, inv_m, inv_I, dt, keep, use_drag):
     return vx, vy, w, edrag
 
 
-@njit(cache=True, inline="always", fastmath=FASTMATH)
+@njit(cache=True, inline="always", fastmath=FASTMATH, error_model=ERROR_MODEL)
 def _drift(k, s, s_ref, pp, vx, vy, w, dt, move):
     """Drift of particle k by ``dt`` (``move``: :func:`_next_cell`), refreshing its row of ``pp``
     (the packed copy the pair loop reads); returns |displacement since the rebuild|^2."""
@@ -149,7 +167,7 @@ def _drift(k, s, s_ref, pp, vx, vy, w, dt, move):
     return ux * ux + uy * uy
 
 
-@njit(cache=True, inline="always", fastmath=FASTMATH)
+@njit(cache=True, inline="always", fastmath=FASTMATH, error_model=ERROR_MODEL)
 def _kick(k, frc, tq, v, om, inv_m, inv_I, gx, gy, t, h):
     """Store k's gathered force and torque and give it the half kick of a step ``h`` (the second
     half of a step, at a call's end or fused with the next step's first half)."""
@@ -161,7 +179,7 @@ def _kick(k, frc, tq, v, om, inv_m, inv_I, gx, gy, t, h):
     om[k] += 0.5 * h * t * inv_I[k]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model=ERROR_MODEL)
 def _gather(k, i_start, j_start, j_row, fx, fy, ft, r):
     """Net force and torque on particle k: its rows as i (contiguous) and as j (CSR)."""
     gx = 0.0
@@ -179,7 +197,7 @@ def _gather(k, i_start, j_start, j_row, fx, fy, ft, r):
     return gx, gy, -r[k] * t
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
 def advance(pt, cell, table, params, servo, counters, opt):
     """Run up to ``opt.max_steps`` steps; returns a StepStatus value (see the module docstring).
 
@@ -237,7 +255,7 @@ def advance(pt, cell, table, params, servo, counters, opt):
     return 0
 
 
-@njit(cache=True, parallel=True, fastmath=FASTMATH)
+@njit(cache=True, parallel=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
 def _pack_rows(pt, C, full):
     """Fill the packed rows ``pp`` the pair loop reads: (s, v, omega, r) when ``full`` (a call
     that starts after a drift), else the radii only (the kick + drift writes the rest)."""
@@ -258,7 +276,7 @@ def _pack_rows(pt, C, full):
                 pp[k, 5] = r[k]
 
 
-@njit(cache=True, inline="always", fastmath=FASTMATH)
+@njit(cache=True, inline="always", fastmath=FASTMATH, error_model=ERROR_MODEL)
 def _next_cell(H, Hdot, dt):
     """``(H_mid^-1, H_new)`` of a drift by ``dt``: ``H_new = H + dt Hdot``, H_mid the mean."""
     Hn00 = H[0, 0] + dt * Hdot[0, 0]
@@ -272,7 +290,7 @@ def _next_cell(H, Hdot, dt):
     return m00, m01, m10, m11, Hn00, Hn01, Hn10, Hn11
 
 
-@njit(cache=True, parallel=True, fastmath=FASTMATH)
+@njit(cache=True, parallel=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
 def _kick_drift_all(pt, part, dt, keep, use_drag, move):
     """Stage 1: half kick + drift of every particle; per chunk, the largest displacement since
     the last rebuild and the drag energy into ``part[:, 6:8]``."""
@@ -295,7 +313,7 @@ def _kick_drift_all(pt, part, dt, keep, use_drag, move):
         part[c, 7] = edrag
 
 
-@njit(cache=True, parallel=True, fastmath=FASTMATH)
+@njit(cache=True, parallel=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
 def _gather_kick_drift_all(pt, table, part, dt, keep, use_drag, move):
     """Stage 4b: gather + second half kick of this step fused with stage 1 of the next."""
     s, v, om, frc, tq, r, inv_m, inv_I, s_ref, pp = pt
@@ -320,7 +338,7 @@ def _gather_kick_drift_all(pt, table, part, dt, keep, use_drag, move):
         part[c, 7] = edrag
 
 
-@njit(cache=True, parallel=True, fastmath=FASTMATH)
+@njit(cache=True, parallel=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
 def _gather_kick_all(pt, table, C, h):
     """Stage 4a: gather + second half kick of a step ``h`` (the call returns after it)."""
     s, v, om, frc, tq, r, inv_m, inv_I, s_ref, pp = pt
@@ -335,7 +353,7 @@ def _gather_kick_all(pt, table, C, h):
             _kick(k, frc, tq, v, om, inv_m, inv_I, gx, gy, t, h)
 
 
-@njit(cache=True, inline="always", fastmath=FASTMATH)
+@njit(cache=True, inline="always", fastmath=FASTMATH, error_model=ERROR_MODEL)
 def _velocity_gradient(H, Hdot, dt, phase):
     """``(H, L, dt_force)`` for the pair forces: the cell now, ``L = Hdot H_mid^-1`` of the step
     just drifted, and the step the contact law integrates over (0 for a force evaluation)."""
@@ -356,7 +374,7 @@ def _velocity_gradient(H, Hdot, dt, phase):
     return (h00, h01, h10, h11), (L00, L01, L10, L11), dtf
 
 
-@njit(cache=True, parallel=True, fastmath=FASTMATH)
+@njit(cache=True, parallel=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
 def _pair_forces(pp, table, params, part, h, a, dtf):
     """Stage 2: geometry and the contact law of every row; per chunk, the virial, the largest
     overlap, a non-finite flag, dissipation and make/break counts into ``part``.
@@ -454,7 +472,7 @@ def _pair_forces(pp, table, params, part, h, a, dtf):
         part[c, 11] = broken
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
 def _bookkeeping(cell, servo, counters, opt, h, L, phase, it):
     """Stage 3 (serial, fixed order): reduce the chunks, stress, stability checks, boundary
     work, strain, the servo's next rate; returns the StepStatus to return with, or -1."""
@@ -527,7 +545,7 @@ def _bookkeeping(cell, servo, counters, opt, h, L, phase, it):
     return status
 
 
-@njit(cache=True)
+@njit(cache=True, error_model=ERROR_MODEL)
 def _cell_and_check(H, move, H_ref_inv, part, acc, skin, cutoff):
     """Commit the new cell (``move[4:8]``, :func:`_next_cell`), add the drag energy, and apply
     the Verlet-skin criterion."""
@@ -549,7 +567,7 @@ def _cell_and_check(H, move, H_ref_inv, part, acc, skin, cutoff):
     return 2.0 * np.sqrt(dmax) + enorm * cutoff >= skin
 
 
-@njit(cache=True)
+@njit(cache=True, error_model=ERROR_MODEL)
 def _servo(Hdot, h, servo, acc, dt):
     """Next strain rate per Voigt component (rate or PI stress servo), then Hdot = L H."""
     h00, h01, h10, h11 = h
