@@ -218,10 +218,10 @@ def advance(pt, cell, table, params, servo, counters, opt):
     keep = 1.0 / (1.0 + opt.drag * dt)
     use_drag = opt.drag > 0.0
     phase = istate[1]
-    if phase != 0:
-        _pack_rows(pt, C, True)
+    if phase != 0:  # np.bool_: a literal would compile _pack_rows once per value
+        _pack_rows(pt, C, np.bool_(True))
     else:
-        _pack_rows(pt, C, False)
+        _pack_rows(pt, C, np.bool_(False))
         # 1. kick + drift (only at entry; later steps fuse it with the gather)
         move = _next_cell(H, Hdot, dt)
         _kick_drift_all(pt, part, dt, keep, use_drag, move)

@@ -76,10 +76,10 @@ STEP_TOO_SMALL = 6
 BUFFER_FULL = 7
 MIXED_NOT_CONVERGED = 8
 
-#: False as a value read at run time, for the law's ``stress_given`` argument where the driver
-#: knows it is False: a literal ``False`` there would make numba compile the law's rate kernel a
-#: second time, for the argument type Literal[bool](False) beside bool (about 10 s per law)
-NOT_GIVEN = np.zeros(1, dtype=np.bool_)
+# A literal argument (False, 0, 1, a Method member) makes numba compile the function it calls once
+# more, for that Literal type beside the run-time one: the law's rate kernel (about 10 s a law)
+# and the template's own stages. Such arguments are therefore passed as np.bool_(...) or
+# np.int64(...), which numba types as bool and int64.
 
 # control modes of a segment
 MIXED = 0
@@ -211,7 +211,7 @@ def tangent(params, y, deps, D, tmp, tmp2, zero, d, cnt, first):
             for i in range(3):
                 d[i] = 0.0
             d[j] = 1.0
-            st = law_rate(params, y, d, zero, NOT_GIVEN[0], tmp2)
+            st = law_rate(params, y, d, zero, np.bool_(False), tmp2)
             cnt[C_RHS] += 1
             if st != 0:
                 return st
@@ -220,7 +220,7 @@ def tangent(params, y, deps, D, tmp, tmp2, zero, d, cnt, first):
         return 0
     for i in range(3):
         d[i] = deps[i]
-    st = law_rate(params, y, d, zero, NOT_GIVEN[0], tmp)
+    st = law_rate(params, y, d, zero, np.bool_(False), tmp)
     cnt[C_RHS] += 1
     if st != 0:
         return st
@@ -228,7 +228,7 @@ def tangent(params, y, deps, D, tmp, tmp2, zero, d, cnt, first):
     for j in range(3):
         h = 1e-7 * dn
         d[j] = deps[j] + h
-        st = law_rate(params, y, d, zero, NOT_GIVEN[0], tmp2)
+        st = law_rate(params, y, d, zero, np.bool_(False), tmp2)
         cnt[C_RHS] += 1
         d[j] = deps[j]
         if st != 0:
@@ -347,7 +347,7 @@ def mixed_rate(params, y, X, mode, out, W, aux, cnt, opt, finfo):
         deps[0] = d0
         deps[1] = d1
         deps[2] = d2
-        st = law_rate(params, y, deps, gs, NOT_GIVEN[0], out)
+        st = law_rate(params, y, deps, gs, np.bool_(False), out)
         cnt[C_RHS] += 1
         if st != 0:
             aux[A_LAW_STATUS] = st
@@ -642,7 +642,7 @@ def earliest_event(within_substep, method, params, y0, y1, h, ytrial, s, mode, w
             continue
         g0 = d * (quantity(stop_code[s, e], y0, params, qbuf) - stop_val[s, e])
         a, ga, b, gb = 0.0, g0, 1.0, g1
-        side = 0
+        side = np.int64(0)
         tol = opt[O_EVENT_TOL] * max(abs(stop_val[s, e]), 1e-300)
         for _it in range(200):
             if b - a <= 1e-15 or gb <= tol:
@@ -650,7 +650,7 @@ def earliest_event(within_substep, method, params, y0, y1, h, ytrial, s, mode, w
             c = illinois_point(a, ga, b, gb)
             cnt[C_EVENT_ITER] += 1
             if OTHER_METHODS and within_substep:
-                st = substep(ADAPTIVE, params, y0, c * h, mode, ytrial, w)
+                st = substep(np.int64(ADAPTIVE), params, y0, c * h, mode, ytrial, w)
             else:
                 st = advance(method, params, y0, c, mode, ytrial, w)
             if st != OK:
@@ -751,7 +751,7 @@ def adaptive_segment(params, y, nst, s, mode, w, path, out, row, gstep):
         last = h >= nst - T
         for i in range(n):
             ya[i] = y[i]
-        st = substep(ADAPTIVE, params, ya, h, mode, y1, w)
+        st = substep(np.int64(ADAPTIVE), params, ya, h, mode, y1, w)
         if st == OK:
             st = check_state(y1, lo, hi, info, finfo)
         err = aux[A_ERR] if st == OK else np.inf
@@ -772,13 +772,14 @@ def adaptive_segment(params, y, nst, s, mode, w, path, out, row, gstep):
         hb = h
         Tb = float(nst) if last else T + h
         # stop events inside this substep (errmax, the W[W_SEG_E] slot, is advance's only)
-        st, tau_best = earliest_event(True, ADAPTIVE, params, ya, yb, h, ye, s, mode, w, path)
+        st, tau_best = earliest_event(np.bool_(True), np.int64(ADAPTIVE), params, ya, yb, h, ye,
+                                      s, mode, w, path)
         if st != OK:
             return st, row, stopped, gstep
         if tau_best < 2.0:
             stopped = True
             if tau_best < 1.0:
-                st = substep(ADAPTIVE, params, ya, tau_best * h, mode, yb, w)
+                st = substep(np.int64(ADAPTIVE), params, ya, tau_best * h, mode, yb, w)
                 if st != OK:
                     return st, row, stopped, gstep
                 hb = tau_best * h
@@ -888,8 +889,8 @@ def _follow_path(method, params, y0, path, out, w, y, ysave, ytry, ybest):
     out_sub[0] = 0
     out_rhs[0] = 0
     out_err[0] = 0.0
-    row = 1
-    gstep = 0
+    row = np.int64(1)
+    gstep = np.int64(0)
     for s in range(n_seg):
         for i in range(3):
             for j in range(3):
@@ -951,8 +952,8 @@ def _follow_path(method, params, y0, path, out, w, y, ysave, ytry, ybest):
                 cnt[C_ROWS] = row
                 return st, row
             # stop events: the earliest crossing inside the step, located on the fraction tau
-            st, tau_best = earliest_event(False, method, params, ysave, ytry, 1.0, W[W_YBEST], s,
-                                          mode, w, path)
+            st, tau_best = earliest_event(np.bool_(False), method, params, ysave, ytry, 1.0,
+                                          W[W_YBEST], s, mode, w, path)
             if st != OK:
                 info[I_STEP] = gstep
                 info[I_SEGMENT] = s
@@ -1023,7 +1024,7 @@ def kernel_loop(params, y, deps, n):
         nudge = 1.0 + 1e-12 * (k & 1)
         for i in range(3):
             d[i] = deps[i] * nudge
-        st = law_rate(params, y, d, zero, NOT_GIVEN[0], out)
+        st = law_rate(params, y, d, zero, np.bool_(False), out)
         acc += out[y.shape[0] - 1] + st
     return acc
 
