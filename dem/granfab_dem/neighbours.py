@@ -16,12 +16,35 @@ Compiled code never raises: :func:`count_pairs` and :func:`fill_pairs` return an
 from __future__ import annotations
 
 from enum import IntFlag
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
 
 from granfab_dem.cell import widths
 from granfab_dem.contactset import IMAGE_RANGE
+
+
+class Bins(NamedTuple):
+    """The particles sorted into ``nbx * nby`` bins of the reduced cell (:func:`bin_particles`):
+    each particle's bin, and the particles of bin b as ``order[start[b]:start[b + 1]]``."""
+
+    nbx: int
+    nby: int
+    bin_of: np.ndarray  # (N,) int64
+    start: np.ndarray  # (nbx * nby + 1,) int64
+    order: np.ndarray  # (N,) int64
+
+
+class PairArrays(NamedTuple):
+    """Where :func:`fill_pairs` writes the near pairs: particle indices ``pi < pj``, the image
+    ``kx, ky`` of j relative to the wrapped positions, and the contact key."""
+
+    pi: np.ndarray  # int32
+    pj: np.ndarray  # int32
+    kx: np.ndarray  # int32
+    ky: np.ndarray  # int32
+    key: np.ndarray  # int64
 
 
 class NeighbourError(IntFlag):
@@ -77,8 +100,9 @@ def _wrap_bin(c, nb):
 
 
 @njit(cache=True, parallel=True)
-def count_pairs(s, r, H, skin, nbx, nby, bin_of, start, order, counts):
+def count_pairs(s, r, H, skin, bins, counts):
     """Number of near pairs (i < j) per particle i, written into ``counts`` (stencil search)."""
+    nbx, nby, bin_of, start, order = bins  # unpacked before prange (see steprecords)
     n = s.shape[0]
     for i in prange(n):
         b = bin_of[i]
@@ -98,12 +122,14 @@ def count_pairs(s, r, H, skin, nbx, nby, bin_of, start, order, counts):
 
 
 @njit(cache=True, parallel=True)
-def fill_pairs(s, r, H, skin, nbx, nby, bin_of, start, order, offsets, w, n_total,
-               pi, pj, kx_out, ky_out, key, err):
-    """Write the pairs of every i into its segment, sorted by contact key.
+def fill_pairs(s, r, H, skin, bins, offsets, w, n_total, out, err):
+    """Write the pairs of every i into its segment of ``out`` (a :class:`PairArrays`), sorted
+    by contact key.
 
     ``err[i]`` receives the NeighbourError bits of particle i's pairs.
     """
+    nbx, nby, bin_of, start, order = bins  # unpacked before prange (see steprecords)
+    pi, pj, kx_out, ky_out, key = out
     n = s.shape[0]
     half = IMAGE_RANGE // 2
     for i in prange(n):
@@ -236,10 +262,10 @@ def build_pairs(s, r, H, skin, w, buffers: PairBuffers, growth: float = 1.25):
     if nbx < 3 or nby < 3:
         pi, pj, kx, ky, key = all_pairs(s, r, H, skin, w)
         return pi, pj, kx, ky, key
-    bin_of, start, order = bin_particles(s, nbx, nby)
+    bins = Bins(nbx, nby, *bin_particles(s, nbx, nby))
     n = s.shape[0]
     counts = np.empty(n, dtype=np.int64)
-    count_pairs(s, r, H, skin, nbx, nby, bin_of, start, order, counts)
+    count_pairs(s, r, H, skin, bins, counts)
     offsets = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(counts, out=offsets[1:])
     total = int(offsets[-1])
@@ -247,8 +273,8 @@ def build_pairs(s, r, H, skin, w, buffers: PairBuffers, growth: float = 1.25):
         buffers.allocate(int(total * growth) + 16)
     b = buffers
     err = np.zeros(n, dtype=np.int64)
-    fill_pairs(s, r, H, skin, nbx, nby, bin_of, start, order, offsets, w, total,
-               b.pi, b.pj, b.kx, b.ky, b.key, err)
+    fill_pairs(s, r, H, skin, bins, offsets, w, total, PairArrays(b.pi, b.pj, b.kx, b.ky, b.key),
+               err)
     if np.bitwise_or.reduce(err) & NeighbourError.IMAGE_RANGE:
         raise OverflowError("periodic image beyond the contact-key range")
     return b.pi[:total], b.pj[:total], b.kx[:total], b.ky[:total], b.key[:total]
