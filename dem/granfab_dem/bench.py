@@ -53,7 +53,9 @@ def bench_scene(n: int, seed: int = 1):
 
 def prepared_bench_packing(n: int, seed: int = 1):
     """A prepared (frictionless, then relaxed at mu = 0.5) bench packing of ``n`` disks."""
-    from granfab_dem.prepare import compress_and_relax, random_packing, relax
+    from dataclasses import replace
+
+    from granfab_dem.prepare import QuasiStatic, compress_and_relax, random_packing, relax
     from granfab_dem.simulation import Simulation
 
     scene = bench_scene(n, seed)
@@ -63,9 +65,8 @@ def prepared_bench_packing(n: int, seed: int = 1):
     compress_and_relax(sim, scene)
     sim.set_friction(scene.contact.mu)
     pr = scene.prepare
-    relax(sim, pr.pressure, tol=pr.pressure_tolerance, kinetic_ratio=pr.kinetic_ratio,
-          unbalanced=pr.unbalanced_force, rate_max=1e-3, max_steps=pr.max_steps,
-          what="relaxation at mu")
+    relax(sim, pr.pressure, replace(QuasiStatic.of_scene(scene), stagnation_steps=0),
+          rate_max=1e-3, what="relaxation at mu")
     return scene, sim.packing()
 
 

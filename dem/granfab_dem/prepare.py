@@ -172,16 +172,39 @@ def prepare_rate(scene, inertial_number: float) -> float:
     return inertial_number * math.sqrt(p0 / scene.particles.density) / scene.mean_diameter
 
 
-def relax(sim, target: float, *, tol: float, kinetic_ratio: float, unbalanced: float,
-          rate_max: float, max_steps: int, chunk: int = 200, drag: float = 0.0,
-          progress=None, what: str = "relaxation", stagnation_steps: int = 0,
-          stop=None) -> RelaxReport:
-    """Hold an isotropic stress ``target`` until quasi-static (module docstring).
+@dataclass(frozen=True)
+class QuasiStatic:
+    """When a relaxation counts as quasi-static, and how long it may take: both normal stresses
+    within ``tol`` of the target (relative), kinetic/elastic energy below ``kinetic_ratio``,
+    unbalanced-force ratio below ``unbalanced``; at most ``max_steps`` steps, and a stop after
+    ``stagnation_steps`` without progress (0: never)."""
 
-    Raises UnstableError after ``max_steps``, or earlier when the measures stagnate for
-    ``stagnation_steps`` (:class:`StagnationWatch`); :class:`~granfab_dem.interrupts.Interrupted`
-    when ``stop`` (a :class:`~granfab_dem.interrupts.StopRequest`) has caught a signal.
+    tol: float
+    kinetic_ratio: float
+    unbalanced: float
+    max_steps: int
+    stagnation_steps: int = 0
+
+    @classmethod
+    def of_scene(cls, scene) -> QuasiStatic:
+        """The criteria of the scene's ``[prepare]`` table."""
+        pr = scene.prepare
+        return cls(pr.pressure_tolerance, pr.kinetic_ratio, pr.unbalanced_force, pr.max_steps,
+                   pr.stagnation_steps)
+
+
+def relax(sim, target: float, until: QuasiStatic, *, rate_max: float, chunk: int = 200,
+          drag: float = 0.0, progress=None, what: str = "relaxation",
+          stop=None) -> RelaxReport:
+    """Hold an isotropic stress ``target`` until quasi-static by ``until`` (module docstring).
+
+    Raises UnstableError after ``until.max_steps``, or earlier when the measures stagnate for
+    ``until.stagnation_steps`` (:class:`StagnationWatch`);
+    :class:`~granfab_dem.interrupts.Interrupted` when ``stop`` (a
+    :class:`~granfab_dem.interrupts.StopRequest`) has caught a signal.
     """
+    tol, kinetic_ratio, unbalanced = until.tol, until.kinetic_ratio, until.unbalanced
+    max_steps, stagnation_steps = until.max_steps, until.stagnation_steps
     sim.set_program(isotropic_stress(target, what), rate_max)
     sim.set_drag(drag)
     start = sim.step_count
@@ -236,10 +259,8 @@ def compress_and_relax(sim, scene, progress=None, stop=None) -> RelaxReport:
     pr = scene.prepare
     sim.set_friction(pr.mu)
     drag = pr.background_damping * math.sqrt(sim.kn / float(sim.m.min()))
-    report = relax(sim, pr.pressure, tol=pr.pressure_tolerance, kinetic_ratio=pr.kinetic_ratio,
-                   unbalanced=pr.unbalanced_force,
-                   rate_max=prepare_rate(scene, pr.inertial_number), max_steps=pr.max_steps,
-                   drag=drag, progress=progress, what="preparation",
-                   stagnation_steps=pr.stagnation_steps, stop=stop)
+    report = relax(sim, pr.pressure, QuasiStatic.of_scene(scene),
+                   rate_max=prepare_rate(scene, pr.inertial_number), drag=drag,
+                   progress=progress, what="preparation", stop=stop)
     sim.reset_loading_counters()  # strain, work and dissipation count from the prepared state
     return report

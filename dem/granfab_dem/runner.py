@@ -27,7 +27,7 @@ from granfab_dem import control as ctl
 from granfab_dem.checkpoint import LoopPosition, prefixed, unprefixed
 from granfab_dem.errors import InputError
 from granfab_dem.health import HealthLimits, HealthMonitor
-from granfab_dem.prepare import prepare_rate, relax
+from granfab_dem.prepare import QuasiStatic, prepare_rate, relax
 from granfab_dem.runfile import RunWriter
 from granfab_dem.step import ACC_OUT_PATH, StepStatus
 
@@ -238,10 +238,9 @@ def run_programs(sim, scene, programs, writer=None, progress=None, chunk: int = 
     if scene.loading.relax:
         sim.set_friction(scene.contact.mu)
         pr = scene.prepare
-        relax(sim, scene.loading.lateral_stress, tol=pr.pressure_tolerance,
-              kinetic_ratio=pr.kinetic_ratio, unbalanced=pr.unbalanced_force,
-              rate_max=prepare_rate(scene, pr.inertial_number), max_steps=pr.max_steps,
-              what="relaxation before loading", stagnation_steps=pr.stagnation_steps, stop=stop)
+        relax(sim, scene.loading.lateral_stress, QuasiStatic.of_scene(scene),
+              rate_max=prepare_rate(scene, pr.inertial_number), what="relaxation before loading",
+              stop=stop)
     sim.set_friction(scene.contact.mu)
     sim.reset_loading_counters()
     rec = RunRecorder(sim, scene, writer)
