@@ -325,14 +325,6 @@ class EvolutionLaw(ABC):
         return not (getattr(self.rate_kernel, "allocation_free", False)
                     and (tangent is None or getattr(tangent, "allocation_free", False)))
 
-    @property
-    def max_step_kernel(self) -> Callable[..., float] | None:
-        return None
-
-    @property
-    def increment_kernel(self) -> Callable[..., int] | None:
-        return None
-
     output_kernel_names: ClassVar[tuple[str, ...]] = ()
 
     @property
