@@ -58,7 +58,10 @@ def test_an_explicit_integrator_compiles_only_its_family():
     # keep no signatures of their own) ...
     assert mod.drive_point.signatures
     assert not mod.backward_euler.signatures  # ... and the other family's code never was
-    assert not mod.adaptive_segment.signatures and not mod.sloan_error.signatures
+    assert not mod.adaptive_segment.signatures
+    # (the error norm is not the module's own: granfab.driver.numerics compiles it once for
+    # every law, so another test's adaptive drive in this process may have compiled it)
+    assert mod.sloan_error.py_func.__module__ == "granfab.driver.numerics"
     assert res.success and len(res.y) == 6
     other = kernels_for(_FROZEN, "other")
     assert other is not mod and "= False, True" in Path(other.__file__).read_text()
