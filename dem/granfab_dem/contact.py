@@ -70,6 +70,18 @@ class LinearParams(NamedTuple):
 
 
 @njit(cache=True, inline="always")
+def coulomb_limit(fn, mu, friction_cap):
+    """The largest tangential force [N/m] Coulomb allows at the total normal force ``fn``:
+    ``mu fn`` in compression; in tension ``mu |fn|`` with the "absolute" cap
+    (``friction_cap != 0``, LAMMPS's convention), else 0. Every contact law caps with it."""
+    if fn > 0.0:
+        return mu * fn
+    if friction_cap != 0:
+        return -mu * fn
+    return 0.0
+
+
+@njit(cache=True, inline="always")
 def linear_coulomb(params, overlap, v_n, v_t, xi, dt, c_n):
     """Linear spring-dashpot normal force, linear tangential spring with a Coulomb limit.
 
@@ -94,12 +106,7 @@ def linear_coulomb(params, overlap, v_n, v_t, xi, dt, c_n):
         fn = 0.0
     xi_trial = xi + v_t * dt
     ft = -kt * xi_trial
-    if fn > 0.0:
-        f_max = mu * fn
-    elif friction_cap != 0:
-        f_max = -mu * fn
-    else:
-        f_max = 0.0
+    f_max = coulomb_limit(fn, mu, friction_cap)
     if abs(ft) > f_max:  # rare in quasi-static loading: a predictable branch
         ft = f_max if ft > 0.0 else -f_max
         xi_new = -ft * inv_kt

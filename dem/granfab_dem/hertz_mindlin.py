@@ -32,7 +32,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from granfab_dem.contact import DampingMode, FrictionCap
+from granfab_dem.contact import DampingMode, FrictionCap, coulomb_limit
 
 
 class HertzMindlinParams(NamedTuple):
@@ -71,12 +71,7 @@ def hertz_mindlin_force(params, pair, hist, p, overlap, v_n, v_t, dt):
     kt = pair[p, 1] * root
     xi_trial = hist[p, 0] + v_t * dt
     ft = -kt * xi_trial
-    if fn > 0.0:
-        f_max = mu * fn
-    elif friction_cap != 0:
-        f_max = -mu * fn
-    else:
-        f_max = 0.0
+    f_max = coulomb_limit(fn, mu, friction_cap)
     if abs(ft) > f_max:  # |ft| > 0 needs kt > 0
         ft = f_max if ft > 0.0 else -f_max
         xi_new = -ft / kt
