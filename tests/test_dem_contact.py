@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _tiny_scene import disk_scene
 from granfab_dem.contact import (
     DampingMode,
     FrictionCap,
@@ -13,23 +14,11 @@ from granfab_dem.contact import (
     restitution_coefficient,
 )
 from granfab_dem.control import ControlProgram, Mode, Until
-from granfab_dem.scene import parse_scene
 from granfab_dem.simulation import Simulation
 
 
 def _scene(extra_contact: str = "", engine: str = "", r_min: float = 1.0, n: int = 2):
-    return parse_scene(f"""
-[particles]
-n = {n}
-r_min = {r_min}
-r_max = 1.0
-density = 1.0
-[contact]
-kn = 1e5
-{extra_contact}
-[engine]
-{engine}
-""")
+    return disk_scene(extra_contact, engine, n=n, r_min=r_min)
 
 
 @pytest.mark.parametrize("mode,value", [("critical_fraction", 0.3), ("mass_rate", 100.0),

@@ -22,28 +22,16 @@ import sys
 
 import numpy as np
 import pytest
-from _tiny_scene import BIAXIAL_4E3, tiny_scene
+from _tiny_scene import BIAXIAL_4E3, disk_scene, tiny_scene
 from granfab_dem.errors import InputError
 from granfab_dem.scene import parse_scene
 from granfab_dem.simulation import Simulation
 
-E_STAR = 1.0e5
+E_STAR = 1.0e5  # the kn of disk_scene, which the Hertz law reads as E*
 
 
 def _scene(contact: str = "", engine: str = "dt = 1.0e-5", n: int = 2, r_min: float = 0.5):
-    return parse_scene(f"""
-[particles]
-n = {n}
-r_min = {r_min}
-r_max = 1.0
-density = 1.0
-[contact]
-law = "hertz_mindlin"
-kn = {E_STAR}
-{contact}
-[engine]
-{engine}
-""", source="hertz test scene")
+    return disk_scene(f'law = "hertz_mindlin"\n{contact}', engine, n=n, r_min=r_min)
 
 
 def _pair(scene, r0, r1, gap, v=0.0):
