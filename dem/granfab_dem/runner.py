@@ -24,6 +24,7 @@ import numpy as np
 
 from granfab_dem import cell as cellmod
 from granfab_dem import control as ctl
+from granfab_dem import prepcache
 from granfab_dem.checkpoint import LoopPosition, prefixed, unprefixed
 from granfab_dem.errors import InputError
 from granfab_dem.health import HealthLimits, HealthMonitor
@@ -312,7 +313,7 @@ def _run_loop(sim, scene, programs, rec, rate_max, progress, chunk, at: LoopPosi
 
 
 def run_scene(scene, out, *, programs=None, packing_file: str | None = None,
-              load_path: str | None = None, progress=None, stop=None):
+              load_path: str | None = None, progress=None, stop=None, prepared_cache=None):
     """A fresh run of ``scene`` into the run file ``out``; returns (simulation, recorder).
 
     The packing is placed and prepared (or read from ``packing_file``), then the scene's loading
@@ -320,10 +321,13 @@ def run_scene(scene, out, *, programs=None, packing_file: str | None = None,
     preparation's, and ``load_path`` when given) are the same whoever starts the run: ``granfab
     dem run``, the demo, an ensemble sample. A failure inside the loading leaves a valid run
     file with status "unstable"; one in preparation leaves none. ``stop``: see
-    :func:`run_programs`.
+    :func:`run_programs`. ``prepared_cache``: a folder of prepared states
+    (:mod:`granfab_dem.prepcache`) to start from, and to fill, when the packing is placed at
+    random: every dataset of the run file is the same bit for bit either way (the attribute
+    ``preparation_cached`` says which it was).
     """
     sim, info = initial_simulation(scene, packing_file=packing_file, progress=progress,
-                                   stop=stop)
+                                   stop=stop, prepared_cache=prepared_cache)
     attrs = {"engine": "granfab_dem", "dt": sim.dt, "n_particles": sim.n,
              **contact_attrs(scene)}
     if load_path is not None:
@@ -429,7 +433,7 @@ def complete_run(out, scene) -> bool:
 
 
 def initial_simulation(scene, packing_file: str | None = None, progress=None, stop=None,
-                       force_prepare: bool = False):
+                       force_prepare: bool = False, prepared_cache=None):
     """The simulation a run starts from, and a dict describing how it was made.
 
     A packing file (``--packing`` or ``[packing] file``) is read with
@@ -437,7 +441,9 @@ def initial_simulation(scene, packing_file: str | None = None, progress=None, st
     ``granfab dem prepare`` (attribute ``prepared = 1``) or a scene with ``packing.prepared``
     skips the preparation, unless ``force_prepare`` (``granfab dem prepare`` always prepares:
     re-preparing a packing at another stiffness or pressure starts from it). Otherwise the
-    disks are placed at random and prepared (:func:`granfab_dem.prepare.compress_and_relax`).
+    disks are placed at random and prepared (:func:`granfab_dem.prepare.compress_and_relax`),
+    or, with a ``prepared_cache`` folder holding this scene's prepared state, that state is
+    taken instead (:mod:`granfab_dem.prepcache`; ``info["preparation_cached"]`` is then True).
     """
     from granfab_dem.packings import packing_format, read_packing, read_packing_h5
     from granfab_dem.prepare import compress_and_relax, random_packing
@@ -462,6 +468,10 @@ def initial_simulation(scene, packing_file: str | None = None, progress=None, st
             info["prepared"] = "imported"
             return sim, info
     else:
+        if prepared_cache is not None:
+            hit = prepcache.load(prepared_cache, scene)
+            if hit is not None:
+                return hit[0], {**hit[1], "preparation_cached": True}
         H, x, r = random_packing(scene, rng)
         sim = Simulation(scene, H, x, r, mu=scene.prepare.mu, rng=rng)
     report = compress_and_relax(sim, scene, progress=progress, stop=stop)
@@ -469,4 +479,6 @@ def initial_simulation(scene, packing_file: str | None = None, progress=None, st
                 preparation_pressure=report.pressure, preparation_Z=report.Z,
                 preparation_kinetic_ratio=report.kinetic_ratio,
                 preparation_unbalanced_force=report.unbalanced_force)
+    if prepared_cache is not None and not path:
+        prepcache.store(prepared_cache, scene, sim, info)
     return sim, info

@@ -73,6 +73,7 @@ def run_demo(scene_file: Path, out: Path, *, quick: bool = False, seed: int | No
 
 def _run_demo(scene_file: Path, out: Path, *, quick: bool, seed: int | None, progress: bool,
               say: Callable[[str], None]) -> dict:
+    from granfab_dem import prepcache
     from granfab_dem.loadpath import from_series
     from granfab_dem.runner import run_scene
     from granfab_dem.scene import load_scene
@@ -89,13 +90,16 @@ def _run_demo(scene_file: Path, out: Path, *, quick: bool, seed: int | None, pro
     t0 = time.perf_counter()
     summary: dict = {"scene": str(scene_file), "quick": bool(quick), "seed": scene.seed}
 
+    kept = prepcache.default_folder()
+    reuse = prepcache.has_entry(kept, scene)
     say(f"1/6 DEM: {scene.particles.n} disks, drained biaxial to eps_a = "
-        f"{scene.loading.axial_strain:g} ({scene_file.name})")
+        f"{scene.loading.axial_strain:g} ({scene_file.name})"
+        + ("; the packing as an earlier run prepared it (the same bits)" if reuse else ""))
     engine_notice(scene.contact.law)
     run_file = out / "run.h5"
     bar = ProgressBar(progress)
     try:
-        run_scene(scene, run_file, progress=bar)
+        run_scene(scene, run_file, progress=bar, prepared_cache=kept)
     finally:
         bar.close()
     compile_jobs(CompileJob(law, fam) for law, fam in COMPILE_JOBS[::-1])
