@@ -23,12 +23,18 @@ its independent packings. For each held-out scene:
 ``--outside RUN.h5 ...`` drives the ``--start`` card (default ``models/cards/disks_family.toml``,
 calibrated on the whole family) as it is along runs made outside the family (another N,
 preparation or unit system); ``--scenes`` with no names leaves the family out.
+``--cards-from DIR`` drives the held-out cards an earlier run kept with ``--cards DIR`` instead
+of fitting them again (each was fitted without its scene, so the check stays out of sample):
+a change of the law's integration or of a baseline is then re-measured in minutes.
+
+Every law is driven with its own default integrator (:attr:`EvolutionLaw.default_integrator`:
+``adaptive`` for ``loss_gain_cs``, ``rk4`` with one step a row for the baselines).
 
 Usage (from the repository root; a fit takes about a minute, the first drives compile)::
 
     python benchmarks/model_validation.py [--scenes dense_mu0.5_k1e4 ...] [--family DIR]
         [--laws loss_gain_cs,loss_gain_2nd,frozen,loss_gain_plastic_2nd] [--no-baselines]
-        [--max-nfev N] [--cards DIR] [--curves FILE.npz]
+        [--max-nfev N] [--cards DIR | --cards-from DIR] [--curves FILE.npz]
         [--outside RUN.h5 ...] [--start CARD]
 """
 
@@ -169,6 +175,9 @@ def main() -> None:
                          "the nearest friction), frozen")
     ap.add_argument("--max-nfev", type=int, default=60, help="least-squares evaluations a fit")
     ap.add_argument("--cards", default=None, help="keep the held-out cards in this folder")
+    ap.add_argument("--cards-from", default=None,
+                    help="drive the held-out cards an earlier --cards run kept in this folder "
+                         "(without_SCENE.toml) instead of fitting them again")
     ap.add_argument("--curves", default=None, help="write every curve to this .npz file")
     ap.add_argument("--outside", nargs="*", help="run files outside the family: driven with the "
                     "--start card as it is (no fit)")
@@ -225,8 +234,15 @@ def main() -> None:
         t_fit = time.time()
         fit_warnings: list = []
         card_path = None
+        n_train = None
         if "loss_gain_cs" not in wanted:
             pass
+        elif given_card is None and args.cards_from:
+            card_path = Path(args.cards_from) / f"without_{name}.toml"
+            if not card_path.is_file():
+                sys.exit(f"model_validation: no held-out card {card_path}")
+            seen = re.search(r"on (\d+) runs", card_path.read_text().splitlines()[0])
+            n_train = int(seen[1]) if seen else None
         elif given_card is None:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
@@ -290,7 +306,8 @@ def main() -> None:
                        "dem_mean": dem_mean, "dem_se": dem_se, "bounds": bnd,
                        "messages": messages, "fit_seconds": round(t_fit, 1),
                        "drive_seconds": {k: round(v, 3) for k, v in costs.items()},
-                       "fit_warnings": fit_warnings})
+                       "fit_warnings": fit_warnings,
+                       **({"n_train_runs": n_train} if n_train is not None else {})})
         all_curves[name] = curves
         print(f"{name}: ok={ok}", file=sys.stderr, flush=True)
     if args.curves:
@@ -299,7 +316,8 @@ def main() -> None:
     line = {"benchmark": "model_validation", "law": "loss_gain_cs", "strains": list(STRAINS),
             "quantities": list(QUANTITIES), "n_runs": len(runs), "scenes": scenes,
             "n_ok": sum(s["ok"] for s in scenes), "n_scenes": len(scenes),
-            "seconds": round(time.time() - t0, 1), "cards": str(card_dir)}
+            "seconds": round(time.time() - t0, 1),
+            "cards": str(args.cards_from or card_dir), "refitted": not args.cards_from}
     print(json.dumps(line, allow_nan=True))
 
 

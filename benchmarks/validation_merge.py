@@ -2,11 +2,13 @@
 
     python benchmarks/validation_merge.py A.json B.json [--curves A.npz B.npz OUT.npz] > OUT.json
 
-A scene in a later line replaces the same scene of an earlier one, unless the later line has no
-``loss_gain_cs`` (``model_validation.py --laws`` without it): then its laws are added to the scene.
+A later line's laws replace the same laws of the same scene in an earlier one and add the laws
+it lacks; the scene's verdicts (``ok``: every bound met by ``loss_gain_cs``; ``beats_baselines``)
+are taken again from the merged errors. So a line of ``loss_gain_cs`` alone (re-driven with
+``model_validation.py --cards-from``) updates that law and keeps the baselines measured before.
 Each scene keeps the number of runs its ``loss_gain_cs`` calibration saw (``n_train_runs``, from
-its line's ``n_runs`` minus its seeds), so a scene validated before the family was complete says
-so. The strains and quantities of all lines must agree.
+its line's ``n_runs`` minus its seeds, unless the line names it), so a scene validated before the
+family was complete says so. The strains and quantities of all lines must agree.
 """
 
 from __future__ import annotations
@@ -14,14 +16,32 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 
 def _last_line(path: str) -> dict:
     with open(path) as fh:
         lines = [ln for ln in fh.read().splitlines() if ln.strip()]
     return json.loads(lines[-1])
+
+
+def verdicts(scene: dict) -> None:
+    """Set ``ok`` and ``beats_baselines`` of ``scene`` from its errors and bounds (as
+    model_validation.py does)."""
+    from model_validation import score
+
+    err, bnd = scene["errors"], scene["bounds"]
+    if "loss_gain_cs" not in err:
+        return
+    scene["ok"] = all(abs(e) <= b for q in bnd for e, b in zip(err["loss_gain_cs"][q], bnd[q]))
+    if {"loss_gain_2nd", "frozen"} <= set(err):
+        s_new = score(err["loss_gain_cs"], bnd)
+        scene["beats_baselines"] = all(s_new < score(err[b], bnd)
+                                       for b in ("loss_gain_2nd", "frozen"))
 
 
 def main() -> None:
@@ -40,11 +60,15 @@ def main() -> None:
         for s in p["scenes"]:
             s = dict(s, n_train_runs=s.get("n_train_runs", p["n_runs"] - len(s["seeds"])))
             old = scenes.get(s["name"])
-            if old is not None and "loss_gain_cs" not in s["errors"]:  # more laws, same scene
-                for key in ("errors", "messages", "drive_seconds"):
-                    old[key] = {**old.get(key, {}), **s.get(key, {})}
-            else:
+            if old is None:
                 scenes[s["name"]] = s
+                continue
+            merged = dict(old) if "loss_gain_cs" not in s["errors"] else dict(s)
+            for key in ("errors", "messages", "drive_seconds"):
+                merged[key] = {**old.get(key, {}), **s.get(key, {})}
+            scenes[s["name"]] = merged
+    for s in scenes.values():
+        verdicts(s)
     merged = dict(first, scenes=list(scenes.values()), n_scenes=len(scenes),
                   n_ok=sum(s["ok"] for s in scenes.values()),
                   n_runs=max(p["n_runs"] for p in parts),

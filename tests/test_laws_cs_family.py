@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -98,3 +99,33 @@ def test_family_card_drives_a_run_along_its_own_control(tmp_path):
     eta = 0.5 * (s["stress"][:, 0] - s["stress"][:, 1]) / (0.5 * (s["stress"][:, 0]
                                                                   + s["stress"][:, 1]))
     assert 0.25 < eta[-1] < 0.45
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not CARD.exists(), reason="models/cards/disks_family.toml not made")
+def test_the_default_integrator_follows_a_stiff_run_that_one_rk4_step_a_row_cannot():
+    """At kappa = 1e5 the Z relaxation runs (1e5 / 1e4) ** a_beta ~ 15 times faster than at
+    1e4: one RK4 step a row of the run is beyond its stability limit near the peak and ends in
+    an invalid state, while the law's default (error-controlled) integrator reaches 1e-2 with Z
+    staying near Z_cs instead of plunging below it."""
+    from granfab.driver import drive
+    from granfab.driver.card import for_run, load_card
+    from granfab.driver.paths import resolve_path
+    from granfab.laws import get_law
+
+    assert get_law("loss_gain_cs").default_integrator == "adaptive"
+    run = FAMILY / "dense_mu0.5_k1e5_s1.h5"
+    card = for_run(load_card(CARD), run, extrapolate=True)
+    path = resolve_path(str(run), control="run")
+    coarse = drive(card, path, "rk4", check=False)
+    assert not coarse.success
+    res = drive(card, path, check=False)
+    assert res.integrator.name == "adaptive"
+    assert res.success, res.message
+    ea = res.y[:, 0] - res.y[0, 0]
+    assert ea[-1] == pytest.approx(1e-2, rel=1e-3)
+    Z = res.law.derived(res.params, res.y)["Z"]
+    tables = tomllib.loads(CARD.read_text())["tables"]
+    z_cs = float(np.interp(0.5, tables["mu"], tables["Z_cs"]))
+    assert abs(Z[-1] - z_cs) < 0.1
+    assert Z.min() > z_cs - 0.1

@@ -258,6 +258,10 @@ class LossGainCSLaw(EvolutionLaw):
     parameter_slots = tuple(_J[p.name] for p in PARAMETERS)  # after the loss/gain block
     initial_keys = ("strain", "stress", "Z", "a_c", "theta_c", "phi")
     calibration = "granfab_models.cs_calibration:calibrate_runs"
+    # the Z relaxation's pace grows with kappa ** a_beta (15x from kappa = 1e4 to 1e5 with the
+    # family card): one RK4 step a path row is then beyond its stability limit near the peak,
+    # where the plastic multiplier is largest, and the drive ends in an invalid state
+    default_integrator = "adaptive"
 
     @property
     def state_variables(self) -> tuple[Variable, ...]:

@@ -186,7 +186,7 @@ def _resolve(law_or_card, params, initial, law_options=None) -> DriveCard:
 def drive(
     law_or_card: Any,
     path: LoadPath | str | Any,
-    integrator: str | Integrator | type = "rk4",
+    integrator: str | Integrator | type | None = None,
     rtol: float | None = None,
     points: Any = None,
     *,
@@ -209,6 +209,7 @@ def drive(
             file (its measured path: axial strain and lateral stress imposed).
         integrator: ``forward_euler``, ``heun``, ``rk4``, ``adaptive``, ``backward_euler``,
             ``reference``, or an :class:`Integrator`; ``rtol`` and ``options`` set its fields.
+            None: the law's ``default_integrator`` (``rk4``; ``adaptive`` for ``loss_gain_cs``).
         points: None (one point), an int P, or a mapping of parameter / initial-state names to
             arrays of length P (a sweep): the path is followed at every point in parallel.
         steps: overrides the number of steps of every segment.
@@ -227,6 +228,8 @@ def drive(
     if check is None:
         check = points is None
     lp = resolve_path(path)
+    if integrator is None:
+        integrator = card.law.default_integrator
     integ = get_integrator(integrator, rtol=rtol, **options)
     record = record or ("all" if points is None else "final")
     if record not in ("all", "final"):

@@ -188,6 +188,9 @@ class EvolutionLaw(ABC):
     #: the law's own status codes (IntEnum classes, values other than LawStatus's)
     status_codes: ClassVar[tuple[type[IntEnum], ...]] = ()
     calibration: ClassVar[str | None] = None  # "module:function" (see the module docstring)
+    #: the integrator a drive uses when the caller names none; a law whose rates grow stiff
+    #: (a relaxation that speeds up with the stiffness number, say) asks for error control
+    default_integrator: ClassVar[str] = "rk4"
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)

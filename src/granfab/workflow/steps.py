@@ -119,7 +119,7 @@ def card_of(cal):
     return bind(get_law(cal.law, **dict(cal.options)), dict(cal.parameters), dict(cal.initial))
 
 
-def drive_to_file(card, path, out: str | Path, integrator: str = "rk4", *, card_text: str,
+def drive_to_file(card, path, out: str | Path, integrator: str | None = None, *, card_text: str,
                   path_text: str, **options) -> tuple[Any, UnstableError | None]:
     """Drive ``card`` along ``path`` and write the drive file ``out`` (also when the drive
     stops early: up to the failed step). Returns ``(result, failure)``, ``failure`` the
