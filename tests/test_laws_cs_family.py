@@ -120,7 +120,7 @@ def test_the_default_integrator_follows_a_stiff_run_that_one_rk4_step_a_row_cann
     coarse = drive(card, path, "rk4", check=False)
     assert not coarse.success
     res = drive(card, path, check=False)
-    assert res.integrator.name == "adaptive"
+    assert res.integrator.name == "adaptive" and res.integrator.rtol == 1e-4
     assert res.success, res.message
     ea = res.y[:, 0] - res.y[0, 0]
     assert ea[-1] == pytest.approx(1e-2, rel=1e-3)

@@ -262,6 +262,10 @@ class LossGainCSLaw(EvolutionLaw):
     # family card): one RK4 step a path row is then beyond its stability limit near the peak,
     # where the plastic multiplier is largest, and the drive ends in an invalid state
     default_integrator = "adaptive"
+    # on family runs (kappa 1e4 and 1e5, dense and loose) the states stay within 1.5e-5 of
+    # their scale from an rtol = 1e-8 drive, far inside any validation bound, at a quarter of
+    # the rate evaluations of the integrator's own 1e-6
+    default_rtol = 1e-4
 
     @property
     def state_variables(self) -> tuple[Variable, ...]:

@@ -26,8 +26,8 @@ def register(sub) -> None:
     p.add_argument("-o", "--out", help="drive file to write (HDF5)")
     p.add_argument("--integrator", default=None,
                    help="forward_euler, heun, rk4, adaptive, backward_euler, reference "
-                        "(default: the law's own, rk4 but for loss_gain_cs: adaptive; with "
-                        "--replay: the case's)")
+                        "(default: the law's own, rk4 but for loss_gain_cs: adaptive with rtol "
+                        "1e-4; with --replay: the case's)")
     p.add_argument("--rtol", type=float, default=None, help="tolerance (adaptive, reference)")
     p.add_argument("--steps", type=int, default=None, help="steps per segment (overrides)")
     p.add_argument("--dense", action="store_true",
@@ -121,11 +121,10 @@ def run(args) -> int:
         card = _for_run(card, args.path, args.extrapolate, for_run)
     out = Path(args.out)
     case = out.with_name(out.name + ".case.json")
-    integrator = args.integrator or card.law.default_integrator
-    _say(args, f"{card.law.name} along {path.name!r} with {integrator} (compiling on "
-               "first use)")
+    shown = args.integrator or card.law.default_integrator
+    _say(args, f"{card.law.name} along {path.name!r} with {shown} (compiling on first use)")
     extra = {"dense_output": True} if args.dense else {}
-    res, failure = drive_to_file(card, path, out, integrator,
+    res, failure = drive_to_file(card, path, out, args.integrator,
                                  card_text=card.text, path_text=path.text or Path(args.path).name,
                                  rtol=args.rtol, steps=args.steps, case_file=str(case), **extra)
     _say(args, f"{len(res.y)} rows, {res.counters['n_rhs']} rate evaluations, "

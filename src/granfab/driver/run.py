@@ -209,7 +209,8 @@ def drive(
             file (its measured path: axial strain and lateral stress imposed).
         integrator: ``forward_euler``, ``heun``, ``rk4``, ``adaptive``, ``backward_euler``,
             ``reference``, or an :class:`Integrator`; ``rtol`` and ``options`` set its fields.
-            None: the law's ``default_integrator`` (``rk4``; ``adaptive`` for ``loss_gain_cs``).
+            None: the law's ``default_integrator`` with its ``default_rtol`` unless ``rtol`` is
+            given (``rk4``; ``adaptive`` with ``rtol`` 1e-4 for ``loss_gain_cs``).
         points: None (one point), an int P, or a mapping of parameter / initial-state names to
             arrays of length P (a sweep): the path is followed at every point in parallel.
         steps: overrides the number of steps of every segment.
@@ -230,6 +231,7 @@ def drive(
     lp = resolve_path(path)
     if integrator is None:
         integrator = card.law.default_integrator
+        rtol = card.law.default_rtol if rtol is None else rtol
     integ = get_integrator(integrator, rtol=rtol, **options)
     record = record or ("all" if points is None else "final")
     if record not in ("all", "final"):

@@ -191,6 +191,8 @@ class EvolutionLaw(ABC):
     #: the integrator a drive uses when the caller names none; a law whose rates grow stiff
     #: (a relaxation that speeds up with the stiffness number, say) asks for error control
     default_integrator: ClassVar[str] = "rk4"
+    #: its tolerance (``rtol``) when the caller gives none; None: the integrator's own
+    default_rtol: ClassVar[float | None] = None
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
