@@ -71,6 +71,7 @@ from granfab_models._lossgain_core import (
     rate_p0,
     stress_rate_scalars,
 )
+from granfab_models._scatter_moments import scatter_loss_moments
 from granfab_models._second_order_jacobian import second_order_jacobian
 from granfab_models._second_order_parts import gain_moments, state_status
 from granfab_models._second_order_step import second_order_increment
@@ -81,32 +82,44 @@ _INV_PI = 1.0 / math.pi
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay, spread, c, s):
-    """(lost-rate density at phi, m) with weight 1 + ax cos phi + ay sin phi."""
+def _loss_value(params, p0, stress, rate, w, spread, c, s):
+    """(lost-rate density at phi, m) with weight 1 + ax cos phi + ay sin phi.
+
+    stress = (p, d, sxy, dn, sxyn); rate = (dp, ddn, dsxyn, depsv); w = (ax, ay)."""
+    p, d, sxy, dn, sxyn = stress
+    dp, ddn, dsxyn, depsv = rate
     g = p + 2.0 * (dn * c + sxyn * s)
     m = (dp + 2.0 * (ddn * c + dsxyn * s)) / g - depsv
     br, _, _ = loss_bracket(m, spread)
-    return p0_direction(params, p0, p, d, sxy, c, s) * br * (1.0 + ax * c + ay * s), m
+    return p0_direction(params, p0, p, d, sxy, c, s) * br * (1.0 + w[0] * c + w[1] * s), m
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _loss_moments(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay):
+def _loss_moments(params, p0, stress, rate, w):
     """Integrals over phi in [0, 2 pi) of the lost-rate density times 1, cos phi, sin phi.
 
-    The common case (no scatter, a uniform P(0)) is inlined; the others are in
-    :func:`_loss_moments_quadrature`, compiled once rather than in each inlined copy."""
-    if params[I_SF] == 0.0 and params[I_P0SLOPE] == 0.0:  # the common case, in closed form
-        M1, Mc, Ms = loss_arc_moments(p, 2.0 * dn, 2.0 * sxyn, dp, 2.0 * ddn, 2.0 * dsxyn,
-                                      depsv, ax, ay)
+    stress, rate, w as in :func:`_loss_value`. A uniform P(0) is in closed form without scatter
+    (inlined: the common case) and by the scatter quadrature of
+    :mod:`granfab_models._scatter_moments` with it; a direction-dependent P(0) is in
+    :func:`_loss_moments_quadrature`. Both are compiled once rather than in each inlined copy."""
+    if params[I_P0SLOPE] == 0.0:
+        p, _, _, dn, sxyn = stress
+        dp, ddn, dsxyn, depsv = rate
+        if params[I_SF] == 0.0:  # the common case, in closed form
+            M1, Mc, Ms = loss_arc_moments(p, 2.0 * dn, 2.0 * sxyn, dp, 2.0 * ddn, 2.0 * dsxyn,
+                                          depsv, w[0], w[1])
+        else:
+            M1, Mc, Ms = scatter_loss_moments(p, (2.0 * dn, 2.0 * sxyn),
+                                              (dp, 2.0 * ddn, 2.0 * dsxyn), depsv, w,
+                                              params[I_SF])
         return p0 * M1, p0 * Mc, p0 * Ms
-    return _loss_moments_quadrature(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax,
-                                    ay)
+    return _loss_moments_quadrature(params, p0, stress, rate, w)
 
 
 @njit(cache=True, error_model="numpy")
-def _loss_moments_quadrature(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay):
-    """:func:`_loss_moments` with scatter (trapezoidal rule) or a direction-dependent P(0)
-    (Romberg on the arc)."""
+def _loss_moments_quadrature(params, p0, stress, rate, w):
+    """:func:`_loss_moments` with a direction-dependent P(0): with scatter the trapezoidal rule
+    on 48 nodes, without it Romberg on the arc."""
     I0 = 0.0
     Ic = 0.0
     Is = 0.0
@@ -116,13 +129,14 @@ def _loss_moments_quadrature(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, de
         c = 1.0
         s = 0.0
         for _ in range(_TRAP):
-            _, m = _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay,
-                               0.0, c, s)
+            _, m = _loss_value(params, p0, stress, rate, w, 0.0, c, s)
             m2 += m * m
             c, s = c * _TRAP_C - s * _TRAP_S, s * _TRAP_C + c * _TRAP_S
         spread = sf * math.sqrt(m2 / _TRAP)
         kind = 2
     else:
+        p, _, _, dn, sxyn = stress
+        dp, ddn, dsxyn, depsv = rate
         spread = 0.0
         kind, ca, sa, cs, ss, _ = _arc(dp - depsv * p, 2.0 * (ddn - depsv * dn),
                                        2.0 * (dsxyn - depsv * sxyn))
@@ -132,20 +146,18 @@ def _loss_moments_quadrature(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, de
         c = 1.0
         s = 0.0
         for _ in range(_TRAP):
-            v, _ = _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay,
-                               spread, c, s)
+            v, _ = _loss_value(params, p0, stress, rate, w, spread, c, s)
             I0 += v
             Ic += v * c
             Is += v * s
             c, s = c * _TRAP_C - s * _TRAP_S, s * _TRAP_C + c * _TRAP_S
-        w = _TWO_PI / _TRAP
-        return I0 * w, Ic * w, Is * w
+        h = _TWO_PI / _TRAP
+        return I0 * h, Ic * h, Is * h
     # an arc with a direction-dependent P(0): Romberg on equal steps (smooth on the closed arc)
     c = ca
     s = sa
     for j in range(_N_ARC + 1):
-        v, _ = _loss_value(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay, 0.0,
-                           c, s)
+        v, _ = _loss_value(params, p0, stress, rate, w, 0.0, c, s)
         v *= _ROMBERG[j]
         I0 += v
         Ic += v * c
@@ -167,15 +179,21 @@ def _cf_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd, dsxy, depsv, ded
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _quad_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd, dsxy, depsv, p0, dZg, dWxg,
-              dWyg, dax, day):
-    """Quadrature (L0, Lc, Ls, dax', day') for a guess (dax, day) of the fabric rate."""
+def _quad_map(params, p0, state, stress, rate, gains, dax, day):
+    """Quadrature (L0, Lc, Ls, dax', day') for a guess (dax, day) of the fabric rate.
+
+    state = (Z, ax, ay); stress = (p, d, sxy, dn, sxyn, c0); rate = (dp, dd, dsxy, depsv), the
+    stress and volumetric strain rates; gains = (dZ, d(Z ax), d(Z ay)) of the gains alone."""
+    Z, ax, ay = state
+    p, d, sxy, dn, sxyn, c0 = stress
+    dp, dd, dsxy, depsv = rate
     ddn, dsxyn = normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy, dax, day)
-    L0, Lc, Ls = _loss_moments(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, ax, ay)
-    tZ = dZg - Z * L0 * _INV_TWO_PI
+    L0, Lc, Ls = _loss_moments(params, p0, (p, d, sxy, dn, sxyn), (dp, ddn, dsxyn, depsv),
+                               (ax, ay))
+    tZ = gains[0] - Z * L0 * _INV_TWO_PI
     iZ = 1.0 / Z
-    return (L0, Lc, Ls, (dWxg - Z * Lc * _INV_PI - ax * tZ) * iZ,
-            (dWyg - Z * Ls * _INV_PI - ay * tZ) * iZ)
+    return (L0, Lc, Ls, (gains[1] - Z * Lc * _INV_PI - ax * tZ) * iZ,
+            (gains[2] - Z * Ls * _INV_PI - ay * tZ) * iZ)
 
 
 @njit(cache=True, error_model="numpy")
@@ -283,18 +301,19 @@ def _rate_values(params, exx, eyy, exy, sxx, syy, sxy, Z, ax, ay, de0, de1, de2,
         L0 = 0.0
         Lc = 0.0
         Ls = 0.0
+        state = (Z, ax, ay)
+        stress = (p, d, sxy, dn, sxyn, c0)
+        rate = (dp, dd, dsxy, depsv)
+        gains = (dZ, dWx, dWy)
         for _ in range(FIXED_POINT_ITERATIONS):
-            L0, Lc, Ls, nax, nay = _quad_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd,
-                                             dsxy, depsv, p0, dZ, dWx, dWy, dax, day)
+            L0, Lc, Ls, nax, nay = _quad_map(params, p0, state, stress, rate, gains, dax, day)
             if kap < 0.0 or abs(nax - dax) + abs(nay - day) <= FIXED_POINT_TOL * (
                     scale + abs(nax) + abs(nay)):
                 converged = True
                 break
             hh = 1e-7 * (scale + abs(dax) + abs(day)) + 1e-300
-            _, _, _, gxx, gyx = _quad_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd,
-                                          dsxy, depsv, p0, dZ, dWx, dWy, dax + hh, day)
-            _, _, _, gxy, gyy = _quad_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd,
-                                          dsxy, depsv, p0, dZ, dWx, dWy, dax, day + hh)
+            _, _, _, gxx, gyx = _quad_map(params, p0, state, stress, rate, gains, dax + hh, day)
+            _, _, _, gxy, gyy = _quad_map(params, p0, state, stress, rate, gains, dax, day + hh)
             dax, day = newton2(dax, day, nax, nay, gxx, gyx, gxy, gyy, hh)
         if not converged:
             return core._NOT_CONVERGED, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
