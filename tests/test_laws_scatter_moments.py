@@ -1,8 +1,9 @@
 """The scatter quadrature of loss_gain_2nd's loss moments (granfab_models._scatter_moments).
 
-Its parts against brute force (the normal tail against erfc, the closed-form mean of m^2 against
-a fine trapezoidal rule), and the moments against a fine reference and against the fixed
-48-node rule the law used before, over random states with s_f in [0.2, 1.5].
+Its parts against brute force (the table of the loss bracket against exp and erfc, the
+closed-form mean of m^2 against a fine trapezoidal rule), and the moments against a fine
+reference and against the fixed 48-node rule the law used before, over random states with s_f
+in [0.2, 1.5].
 """
 
 from __future__ import annotations
@@ -13,10 +14,12 @@ import numpy as np
 import pytest
 from granfab_models._lossgain_core import I_SF, param_tuple
 from granfab_models._scatter_moments import (
+    BRACKET_RANGE,
     MAX_NODES,
+    exact_bracket,
     mean_square_ratio,
-    normal_pdf_tail,
     scatter_loss_moments,
+    standard_bracket,
 )
 from granfab_models.loss_gain_2nd import _loss_moments, _loss_moments_quadrature
 from scipy.special import ndtr
@@ -51,14 +54,16 @@ def _rel(got, ref, spread):
     return float(np.max(np.abs(np.asarray(got) - ref)) / (abs(ref[0]) + 1e-3 * spread))
 
 
-def test_normal_tail_and_pdf_match_erfc_and_exp():
-    for u in np.concatenate([np.linspace(-30.0, 30.0, 6001), [0.0, 0.46875 * math.sqrt(2.0),
-                                                               4.0 * math.sqrt(2.0)]]):
-        pdf, tail = normal_pdf_tail(u)
-        assert tail == pytest.approx(0.5 * math.erfc(u / math.sqrt(2.0)), rel=1e-12, abs=0.0)
-        assert pdf == pytest.approx(math.exp(-0.5 * u * u) / math.sqrt(2.0 * math.pi),
-                                    rel=1e-12, abs=0.0)
-        assert tail + normal_pdf_tail(-u)[1] == pytest.approx(1.0, abs=2e-16)
+def test_bracket_table_matches_exp_and_erfc():
+    u = np.concatenate([np.linspace(-12.0, 12.0, 48001), [-BRACKET_RANGE, BRACKET_RANGE, 0.0]])
+    exact = np.exp(-0.5 * u * u) / math.sqrt(2.0 * math.pi) - u * ndtr(-u)
+    table = np.array([standard_bracket(v) for v in u])
+    assert np.max(np.abs(table - exact)) <= 5e-14
+    assert np.all(table >= 0.0)
+    assert standard_bracket(0.0) == pytest.approx(1.0 / math.sqrt(2.0 * math.pi), rel=1e-13)
+    assert exact_bracket(1.3) == pytest.approx(float(exact[np.argmin(np.abs(u - 1.3))]),
+                                               rel=1e-12)
+    assert math.isnan(standard_bracket(math.nan))
 
 
 def test_mean_square_closed_form_matches_brute_force():

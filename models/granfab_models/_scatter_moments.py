@@ -11,9 +11,10 @@ Three things keep it cheap:
 
 * the mean of m^2 is a closed form (:func:`mean_square_ratio`): means over the circle of
   ``1/g^2``, ``cos/g^2`` ... in the frame of g, no quadrature pass;
-* ``pdf`` and ``Phi`` share one exponential (:func:`normal_pdf_tail`): the normal tail is
-  ``exp(-x^2)`` times W. J. Cody's rational approximations of erfc (Cody 1969), accurate to
-  about 1e-16 relative;
+* ``B(m, s) = s b(m/s)`` with ``b(u) = pdf(u) - u Phi(-u)``, which is read from a table of
+  polynomials (:func:`standard_bracket`: degree 9 on intervals of 0.5 over [-8, 8], its
+  Chebyshev interpolant, within 2e-14 of b; ``b = -u`` below and 0 above): no exponential and
+  no erfc per node, about half the cost of the two;
 * the periodic trapezoidal rule converges exponentially, but how fast depends on the state
   (the spread against the variation of m; how close ``r = |(g1, g2)|`` is to p), so the number
   of nodes is chosen per call: 12, then nested doublings (every earlier node kept) until two
@@ -26,7 +27,9 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
+from numpy.polynomial import chebyshev
 
 FIRST_NODES = 12  # the coarsest rule; each refinement doubles it
 REFINEMENTS = 3  # doublings at most: 96 nodes
@@ -36,54 +39,53 @@ _FLOOR = 1e-3  # ... or of this fraction of the spread, when the losses are smal
 _TWO_PI = 2.0 * math.pi
 _INV_SQRT2 = 1.0 / math.sqrt(2.0)
 _INV_SQRT2PI = 1.0 / math.sqrt(2.0 * math.pi)
-_INV_SQRTPI = 1.0 / math.sqrt(math.pi)
 # (cos, sin) of the step 2 pi / n and of half of it, for n = FIRST_NODES, 2 FIRST_NODES, ...
 _STEPS = tuple((math.cos(_TWO_PI / n), math.sin(_TWO_PI / n), math.cos(math.pi / n),
                 math.sin(math.pi / n)) for n in (FIRST_NODES * 2**k for k in range(REFINEMENTS)))
 
-# W. J. Cody (1969), rational Chebyshev approximations of erf and erfc: erf(x) = x A(x^2)/B(x^2)
-# for |x| <= 0.46875; erfc(x) = exp(-x^2) C(x)/D(x) for 0.46875 < x <= 4; erfc(x) = exp(-x^2)/x
-# (1/sqrt(pi) - z P(z)/Q(z)), z = 1/x^2, beyond.
-_A = (3.16112374387056560e00, 1.13864154151050156e02, 3.77485237685302021e02,
-      3.20937758913846947e03, 1.85777706184603153e-1)
-_B = (2.36012909523441209e01, 2.44024637934444173e02, 1.28261652607737228e03,
-      2.84423683343917062e03)
-_C = (5.64188496988670089e-1, 8.88314979438837594e00, 6.61191906371416295e01,
-      2.98635138197400131e02, 8.81952221241769090e02, 1.71204761263407058e03,
-      2.05107837782607147e03, 1.23033935479799725e03, 2.15311535474403846e-8)
-_D = (1.57449261107098347e01, 1.17693950891312499e02, 5.37181101862009858e02,
-      1.62138957456669019e03, 3.29079923573345963e03, 4.36261909014324716e03,
-      3.43936767414372164e03, 1.23033935480374942e03)
-_P = (3.05326634961232344e-1, 3.60344899949804439e-1, 1.25781726111229246e-1,
-      1.60837851487422766e-2, 6.58749161529837803e-4, 1.63153871373020978e-2)
-_Q = (2.56852019228982242e00, 1.87295284992346725e00, 5.27905102951428412e-1,
-      6.05183413124413191e-2, 2.33520497626869185e-3)
+BRACKET_RANGE = 8.0  # b(u) = -u below -8 and 0 above 8, to within b(8) < 1e-16
+_PIECE = 0.5  # the width of one polynomial piece
+_DEGREE = 9
+_N_PIECES = int(2.0 * BRACKET_RANGE / _PIECE)
+
+
+def exact_bracket(u: float) -> float:
+    """b(u) = pdf(u) - u Phi(-u) from exp and erfc (what the table interpolates)."""
+    return math.exp(-0.5 * u * u) * _INV_SQRT2PI - u * 0.5 * math.erfc(u * _INV_SQRT2)
+
+
+def _bracket_table() -> np.ndarray:
+    """Monomial coefficients (highest first, in y in [-1, 1] across the piece) of the Chebyshev
+    interpolant of b on each piece, read-only."""
+    table = np.empty((_N_PIECES, _DEGREE + 1))
+    for j in range(_N_PIECES):
+        lo = -BRACKET_RANGE + j * _PIECE
+
+        def f(y, lo=lo):
+            return np.array([exact_bracket(lo + 0.5 * _PIECE * (v + 1.0)) for v in y])
+
+        table[j] = chebyshev.cheb2poly(chebyshev.chebinterpolate(f, _DEGREE))[::-1]
+    table.flags.writeable = False
+    return table
+
+
+_TABLE = _bracket_table()
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def normal_pdf_tail(u):
-    """(pdf(u), Phi(-u)) of the standard normal, from one exponential (Cody 1969)."""
-    x = abs(u) * _INV_SQRT2
-    z = x * x
-    e = math.exp(-z)
-    if x <= 0.46875:
-        num = (((_A[4] * z + _A[0]) * z + _A[1]) * z + _A[2]) * z + _A[3]
-        den = (((z + _B[0]) * z + _B[1]) * z + _B[2]) * z + _B[3]
-        tail = 0.5 - 0.5 * x * num / den  # Phi(-|u|) = erfc(x) / 2
-    elif x <= 4.0:
-        num = ((((((((_C[8] * x + _C[0]) * x + _C[1]) * x + _C[2]) * x + _C[3]) * x + _C[4]) * x
-                  + _C[5]) * x + _C[6]) * x + _C[7])
-        den = (((((((x + _D[0]) * x + _D[1]) * x + _D[2]) * x + _D[3]) * x + _D[4]) * x + _D[5]) * x
-               + _D[6]) * x + _D[7]
-        tail = 0.5 * e * num / den
-    else:
-        w = 1.0 / z
-        num = (((((_P[5] * w + _P[0]) * w + _P[1]) * w + _P[2]) * w + _P[3]) * w + _P[4]) * w
-        den = ((((w + _Q[0]) * w + _Q[1]) * w + _Q[2]) * w + _Q[3]) * w + _Q[4]
-        tail = 0.5 * e * (_INV_SQRTPI - num / den) / x
-    if u < 0.0:
-        tail = 1.0 - tail
-    return e * _INV_SQRT2PI, tail
+def standard_bracket(u):
+    """b(u) = pdf(u) - u Phi(-u) >= 0, the lost fraction per unit spread at m = u s [-]."""
+    if u >= BRACKET_RANGE:
+        return 0.0
+    if u <= -BRACKET_RANGE:
+        return -u
+    t = (u + BRACKET_RANGE) * (1.0 / _PIECE)
+    j = min(max(int(t), 0), _N_PIECES - 1)  # NaN: any piece, and the NaN goes through
+    y = 2.0 * (t - j) - 1.0
+    acc = _TABLE[j, 0]
+    for i in range(1, _DEGREE + 1):
+        acc = acc * y + _TABLE[j, i]
+    return acc
 
 
 @njit(cache=True, error_model="numpy")
@@ -111,17 +113,16 @@ def mean_square_ratio(p, g1, g2, H0, H1, H2):
 
 @njit(cache=True, error_model="numpy")
 def _node_sums(q, c, s, cd, sd, n):
-    """Sums over n nodes, phi stepped by (cd, sd) from (c, s), of B(m, s) w times 1, cos, sin.
+    """Sums over n nodes, phi stepped by (cd, sd) from (c, s), of b(m/s) w times 1, cos, sin.
 
-    q = (p, g1, g2, H0, H1, H2, ax, ay, spread, 1/spread)."""
-    p, g1, g2, H0, H1, H2, ax, ay, spread, ispread = q
+    q = (p, g1, g2, H0, H1, H2, ax, ay, 1/s)."""
+    p, g1, g2, H0, H1, H2, ax, ay, ispread = q
     S0 = 0.0
     Sc = 0.0
     Ss = 0.0
     for _ in range(n):
         m = (H0 + H1 * c + H2 * s) / (p + g1 * c + g2 * s)
-        pdf, tail = normal_pdf_tail(m * ispread)
-        v = (spread * pdf - m * tail) * (1.0 + ax * c + ay * s)
+        v = standard_bracket(m * ispread) * (1.0 + ax * c + ay * s)
         S0 += v
         Sc += v * c
         Ss += v * s
@@ -146,9 +147,9 @@ def scatter_loss_moments(p, g, h, depsv, w, sf):
     spread = sf * math.sqrt(ms)
     if spread == 0.0:  # m = 0 everywhere: nothing is lost
         return 0.0, 0.0, 0.0
-    q = (p, g1, g2, H0, H1, H2, w[0], w[1], spread, 1.0 / spread)
+    q = (p, g1, g2, H0, H1, H2, w[0], w[1], 1.0 / spread)
     n = FIRST_NODES
-    step = _TWO_PI / n
+    step = _TWO_PI / n * spread  # B = s b(m/s): the spread goes with the weights
     S0, Sc, Ss = _node_sums(q, 1.0, 0.0, _STEPS[0][0], _STEPS[0][1], n)
     T0 = S0 * step
     Tc = Sc * step

@@ -13,8 +13,10 @@ ratio of first harmonics times the fabric weight, integrated in closed form
 (:mod:`granfab_models._arc_moments`); only a direction-dependent P(0|theta) falls back to
 Romberg's rule on 32 equal steps. The gains (a first-harmonic driver with a first-harmonic
 weight) use the closed forms I, J, K of docs/theory.md §6 (``granfab.theory.second_order``).
-With scatter (``s_f > 0`` or ``s_g > 0``) the integrand is smooth on the whole circle and the
-periodic trapezoidal rule (48 nodes) is used. Option ``integration = "closed_form"`` uses instead
+With force scatter (``s_f > 0``) the loss integrand is smooth on the whole circle: its spread is
+a closed form and the periodic trapezoidal rule nests 12, 24, 48 or 96 nodes until two
+successive rules agree (:mod:`granfab_models._scatter_moments`); with a direction-dependent
+P(0) as well, the rule has 48 nodes. Option ``integration = "closed_form"`` uses instead
 the closed forms of :mod:`granfab.theory`
 (:func:`granfab.theory.second_order.second_order_rates_xy`, the I, J, K integrals), which weight
 the losses by ``1/f_n(theta)`` to first order in ``a_n``: faster, exact at ``a_n = 0``, about
