@@ -11,8 +11,9 @@ ratio ``r_in`` (x, y) the loading started from (fixed).
   ``psi = phi_cs - phi`` (Li & Dafalias 2012), and a critical state ``eta = M``.
 * **Structure.** The stress rate just computed drives the second-order loss/gain law
   (``loss_gain_2nd``'s kernel, stress given): losses where the normal force a direction carries
-  falls, with the measured spread of force increments ``s_f``; gains from the near-neighbour gaps
-  approached by the strain. On top, the plastic shear strain ``L`` relaxes the network towards
+  falls, with the measured spread of force increments ``s_f`` (integrated over direction by
+  :mod:`granfab_models._scatter_moments`); gains from the near-neighbour gaps approached by the
+  strain. On top, the plastic shear strain ``L`` relaxes the network towards
   its critical state, paced by ``d gamma = (kappa / 1e4)^a_beta L`` (elastic strain ranges scale
   with ``p / k_n``, so a plastic strain normalised by it transfers across stiffness levels)::
 
