@@ -12,11 +12,13 @@ Two ratios, both in CPU seconds of this process (time.process_time, best of ``--
 * **drive**: the compiled drive (RK4, the run's own mixed control: axial strain imposed,
   lateral stress as measured) of each card from the run's initial state, along the path cut
   at eps_a = ``--until`` (``loss_gain_2nd`` with ``dem_like_2nd`` stops at its normal-force
-  limit further on). Only the compiled path follower is timed, not the Python set-up.
+  limit further on). Only the compiled path follower is timed, not the Python set-up; a
+  sample is the mean of ``--drives`` drives in a row.
 
 Prints ONE JSON line.
 
     NUMBA_NUM_THREADS=1 python benchmarks/cs_cost.py [--run dense_mu0.5_k1e4_s1] [--repeat 7]
+        [--drives 50] [--at 2e-3] [--until 5e-4]
 """
 
 from __future__ import annotations
@@ -74,8 +76,9 @@ def rate_cost(card: DriveCard, y: np.ndarray, deps: np.ndarray, n: int, repeat: 
     return best
 
 
-def drive_cost(card: DriveCard, path, repeat: int) -> tuple[float, int]:
-    """(best CPU seconds of the compiled RK4 drive of ``card`` along ``path``, rate calls)."""
+def drive_cost(card: DriveCard, path, repeat: int, drives: int) -> tuple[float, int]:
+    """(best CPU seconds of the compiled RK4 drive of ``card`` along ``path``, rate calls): the
+    best of ``repeat`` means over ``drives`` drives in a row."""
     res = drive(card, path, check=False)  # compiles or loads the kernels, checks it follows
     if not res.success:
         raise RuntimeError(f"{card.law.name}: the drive failed: {res.message}")
@@ -87,12 +90,14 @@ def drive_cost(card: DriveCard, path, repeat: int) -> tuple[float, int]:
     floors = error_floors(law, card.y0)
     opt = integ.options_vector()
     best = np.inf
+    outs = [DriveBuffers.allocate(1, packed.n_rows, law.n_state).point(0)
+            for _ in range(drives)]
     for _ in range(repeat):
-        out = DriveBuffers.allocate(1, packed.n_rows, law.n_state).point(0)
         c = time.process_time()
-        mod.drive_point(int(integ.method_id), card.params, card.y0, packed, opt, floors, lo,
-                        hi, out)
-        best = min(best, time.process_time() - c)
+        for out in outs:
+            mod.drive_point(int(integ.method_id), card.params, card.y0, packed, opt, floors,
+                            lo, hi, out)
+        best = min(best, (time.process_time() - c) / drives)
     return best, int(res.counters["n_rhs"])
 
 
@@ -103,6 +108,7 @@ def main() -> None:
     ap.add_argument("--until", type=float, default=5e-4, help="eps_a where the drives stop")
     ap.add_argument("--calls", type=int, default=200_000)
     ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--drives", type=int, default=50, help="drives per timed sample")
     args = ap.parse_args()
     run_file = FAMILY / f"{args.run}.h5"
     cs, second = cards(run_file)
@@ -117,8 +123,8 @@ def main() -> None:
     no_scatter.params[I_SF] = 0.0  # the loss/gain block's s_f, the slot the kernel reads
     t_cs0 = rate_cost(no_scatter, y, deps, args.calls, args.repeat)
     cut = until_axial_strain(path, args.until)
-    d_cs, n_cs = drive_cost(cs, cut, args.repeat)
-    d_2nd, n_2nd = drive_cost(second, cut, args.repeat)
+    d_cs, n_cs = drive_cost(cs, cut, args.repeat, args.drives)
+    d_2nd, n_2nd = drive_cost(second, cut, args.repeat, args.drives)
     result = {
         "benchmark": "cs_cost",
         "unit": "CPU seconds of this process (time.process_time), best of repeat, 1 thread",
