@@ -19,8 +19,10 @@ Three things keep it cheap:
   (the spread against the variation of m; how close ``r = |(g1, g2)|`` is to p), so the number
   of nodes is chosen per call: 12, then nested doublings (every earlier node kept) until two
   successive rules agree to ``NESTED_TOL`` of the loss rate (or of 1e-3 s when the losses are
-  smaller than that), at most ``MAX_NODES``. Along the family runs 24 nodes suffice; states
-  where m changes sign over a few degrees (small ``s_f``) or ``r`` near p take 48 or 96.
+  smaller than that), at most ``MAX_NODES``. Along the family runs 24 nodes suffice on 71 % of
+  the calls and 48 on the rest; states where m changes sign over a few degrees (small ``s_f``)
+  or ``r`` near p take 96. Where the count changes with the state the moments step by about the
+  rule's error (below 1e-6 of the loss rate), which a finite difference of the rate may see.
 """
 
 from __future__ import annotations
