@@ -21,8 +21,9 @@ Three things keep it cheap:
   successive rules agree to ``NESTED_TOL`` of the loss rate (or of 1e-3 s when the losses are
   smaller than that), at most ``MAX_NODES``. Along the family runs 24 nodes suffice on 71 % of
   the calls and 48 on the rest; states where m changes sign over a few degrees (small ``s_f``)
-  or ``r`` near p take 96. Where the count changes with the state the moments step by about the
-  rule's error (below 1e-6 of the loss rate), which a finite difference of the rate may see.
+  or ``r`` near p take up to 96. Where the count changes with the state the moments step by
+  about the rule's error (below 1e-6 of the loss rate), which a finite difference of the rate
+  may see.
 """
 
 from __future__ import annotations
