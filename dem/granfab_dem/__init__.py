@@ -6,4 +6,10 @@ loss/gain theory is checked against. This package imports nothing of ``granfab``
 errors (:mod:`granfab_dem.errors`) and its run-file format (:mod:`granfab_dem.runfile`).
 """
 
+from pathlib import Path as _Path
+
+from granfab_dem.kernelcache import guard as _guard
+
 __version__ = "0.1.0"
+
+_guard(_Path(__file__).resolve().parent)  # numba's cache must not outlive an edit of a callee

@@ -6,7 +6,15 @@ and its generated kernels (:mod:`granfab.theory`), the material-point driver
 (:mod:`granfab.driver`), calibration and comparison (:mod:`granfab.compare`) and the command line.
 """
 
+from pathlib import Path as _Path
+
+import granfab_dem as _engine
+from granfab_dem.kernelcache import guard as _guard
+
 __version__ = "0.1.0"
+
+# numba's cache must not outlive an edit of a callee (granfab_dem.kernelcache)
+_guard(_Path(__file__).resolve().parent, [_Path(_engine.__file__).resolve().parent])
 
 __all__ = ["__version__", "drive"]
 
