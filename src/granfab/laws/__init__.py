@@ -11,6 +11,7 @@ from granfab.laws.calibration import (
     RunMeasures,
     RunValues,
 )
+from granfab.laws.kernelcache import guard_kernel_cache
 from granfab.laws.protocol import (
     N_KINEMATIC,
     STRAIN,
@@ -38,5 +39,6 @@ __all__ = [
     "allocation_free",
     "available_laws",
     "get_law",
+    "guard_kernel_cache",
     "refresh_laws",
 ]
