@@ -3,8 +3,9 @@
 numba checks a cached kernel against the file that defines it only. A package of two modules, a
 callee ``a.k`` inlined into the cached ``b.f``: after ``a.py`` changes, a process of the
 unguarded package still gets the old value from the cache, while the guarded package (whose
-``__init__`` calls :func:`granfab_dem.kernelcache.guard`, as granfab's three packages do, the plugins through :func:`granfab.laws.guard_kernel_cache`) clears
-the stale entry and compiles the new one. An edit of a module without kernels keeps the cache.
+``__init__`` calls :func:`granfab_dem.kernelcache.guard`, as granfab's packages do; plugins
+call :func:`granfab.laws.guard_kernel_cache`) clears the stale entry and compiles the new one.
+An edit of a module without kernels keeps the cache.
 """
 
 from __future__ import annotations
