@@ -89,13 +89,40 @@ def test_generated_kernels_equal_mpmath_evaluation(derivations):
                 x = [float(v) for v in rng.uniform(0.05, hi, len(syms))]
                 if spec.matrix:
                     out = np.full(mat.shape, np.nan)
-                    fn(*x, out)
+                    fn(*spec.call_arguments(x), out)
                     got = list(out.ravel())
                 else:
-                    got = fn(*x)
+                    got = fn(*spec.call_arguments(x))
                     got = list(got) if isinstance(got, tuple) else [got]
                 wants = ref(*[mpmath.mpf(v) for v in x])
                 for g, want, e in zip(got, wants, exprs):
                     assert _close(float(g), want), (spec.name, x, g, want, e)
                     checked += 1
     assert checked > 500
+
+
+def test_grouped_arguments_become_tuple_parameters(tmp_path):
+    """A spec's argument groups are tuple parameters, unpacked in order; the docstring lists
+    each group's members; plain runs stay scalars; the hash tells the grouping apart."""
+    import importlib.util
+
+    import sympy as sp
+
+    from granfab.theory.derive_codegen import KernelSpec, derivation_hash, grouped, render_module
+
+    a, b, c, d = sp.symbols("a b c d", real=True)
+    flat = KernelSpec("f", ((a, "a [-]"), (b, "b [-]"), (c, "c [-]"), (d, "d [-]")),
+                      (("u", a - 2 * b, "u [-]"), ("v", c * d + a, "v [-]")), "A test kernel.")
+    spec = grouped(flat, (None, 1), ("pair", 2), (None, 1))
+    text = render_module("Test.", "tests", [spec])
+    assert "def f(a, pair, d):" in text and "    b, c = pair" in text
+    assert "pair: tuple (b, c) of\n            b: b [-]\n            c: c [-]" in text
+    assert derivation_hash([spec]) != derivation_hash([flat])
+    path = tmp_path / "grouped_kernel.py"
+    path.write_text(text)
+    loader = importlib.util.spec_from_file_location("grouped_kernel", path)
+    mod = importlib.util.module_from_spec(loader)
+    loader.loader.exec_module(mod)
+    assert mod.f(*spec.call_arguments([1.0, 2.0, 3.0, 4.0])) == (-3.0, 13.0)
+    with pytest.raises(AssertionError, match="do not cover"):
+        grouped(flat, ("pair", 2))

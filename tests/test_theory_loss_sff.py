@@ -227,15 +227,16 @@ def test_angle_variants_equal_the_theta_kernels():
         assert k.dlnT_rate_cs(c2, s2, *st) == pytest.approx(k.dlnT_rate(th, *st), rel=1e-12)
         assert k.loss_rate_bin_cs(N, P0, c2, s2, *st) == pytest.approx(
             k.loss_rate_bin(N, P0, th, *st), rel=1e-12, abs=1e-300)
-        assert k.loss_rate_bin_fluct_cs(N, P0, sx, c2, s2, *st) == pytest.approx(
-            k.loss_rate_bin_fluct(N, P0, sx, th, *st), rel=1e-12)
+        # the scatter kernels take the stress (p, snd, snxy) and its rate as tuples
+        fluct = k.loss_rate_bin_fluct_cs(N, P0, sx, c2, s2, st[0:3], st[3:6], st[6])
+        assert fluct == pytest.approx(k.loss_rate_bin_fluct(N, P0, sx, th, *st), rel=1e-12)
         a, b = np.zeros((1, 8)), np.zeros((1, 8))
         k.loss_rate_bin_jac(N, P0, th, *st, a)
         k.loss_rate_bin_cs_jac(N, P0, c2, s2, *st, b)
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
         a, b = np.zeros((1, 9)), np.zeros((1, 9))
         k.loss_rate_bin_fluct_jac(N, P0, sx, th, *st, a)
-        k.loss_rate_bin_fluct_cs_jac(N, P0, sx, c2, s2, *st, b)
+        k.loss_rate_bin_fluct_cs_jac(N, P0, sx, c2, s2, st[0:3], st[3:6], st[6], b)
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
         de = rng.normal(size=3) * 1e-3
         a_g, th_g = rng.uniform(-0.5, 0.5), rng.uniform(0, np.pi)
@@ -292,7 +293,7 @@ def test_cartesian_hs_tangent_and_its_state_jacobian():
         return out @ de
 
     jac = np.zeros((3, 3))
-    k.hs_stress_rate_jac_xy(*base, acx, acy, bK, bG, *de, jac)
+    k.hs_stress_rate_jac_xy(base, (acx, acy), (bK, bG), tuple(de), jac)
     x0 = np.array([base[0], acx, acy])
     for j in range(3):
         h = 1e-6

@@ -110,11 +110,19 @@ def _quadrature_rates(x, K=200_000):
             2 * dn_loss.sum() * dth, 2 * dn_gain.sum() * dth)
 
 
+def _grouped(x):
+    """The 20 flat inputs as the kernels' six tuples: state, stress, stress_rate, strain_rate,
+    loss, gain."""
+    x = [float(v) for v in x]
+    return (tuple(x[0:3]), tuple(x[3:6]), tuple(x[6:9]), tuple(x[9:12]), tuple(x[12:15]),
+            tuple(x[15:20]))
+
+
 def test_second_order_rates_equal_direct_quadrature():
     rng = np.random.Generator(np.random.PCG64(21))
     for _ in range(25):
         x = _random_inputs(rng)
-        got = np.array(so.second_order_rates(*x))
+        got = np.array(so.second_order_rates(*_grouped(x)))
         ref = np.array(_quadrature_rates(x))
         np.testing.assert_allclose(got, ref, rtol=1e-7, atol=1e-9)
 
@@ -123,16 +131,19 @@ def test_rates_are_positively_homogeneous_and_not_odd():
     rng = np.random.Generator(np.random.PCG64(22))
     x = np.array(_random_inputs(rng))
     rates = slice(6, 12)
+
+    def rates_at(v):
+        return np.array(so.second_order_rates(*_grouped(v)))
+
     y = x.copy()
     y[rates] *= 3.7
-    np.testing.assert_allclose(np.array(so.second_order_rates(*y)),
-                               3.7 * np.array(so.second_order_rates(*x)), rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(rates_at(y), 3.7 * rates_at(x), rtol=1e-12, atol=1e-14)
     z = x.copy()
     z[rates] *= -1.0
-    assert not np.allclose(so.second_order_rates(*z), -np.array(so.second_order_rates(*x)))
+    assert not np.allclose(rates_at(z), -rates_at(x))
     zero = x.copy()
     zero[rates] = 0.0
-    assert np.all(np.array(so.second_order_rates(*zero)) == 0.0)
+    assert np.all(rates_at(zero) == 0.0)
 
 
 def test_rotating_the_loading_rotates_the_fabric_rate():
@@ -146,7 +157,7 @@ def test_rotating_the_loading_rotates_the_fabric_rate():
     for i, j in ((4, 5), (7, 8), (10, 11)):  # deviators rotate by 2 alpha
         c, s = math.cos(2 * alpha), math.sin(2 * alpha)
         y[i], y[j] = c * x[i] - s * x[j], s * x[i] + c * x[j]
-    rx, ry = so.second_order_rates(*x), so.second_order_rates(*y)
+    rx, ry = so.second_order_rates(*_grouped(x)), so.second_order_rates(*_grouped(y))
     np.testing.assert_allclose([ry[0], ry[1], ry[2]], [rx[0], rx[1], rx[2]], rtol=1e-11)
     w = complex(rx[3], rx[4]) * complex(math.cos(2 * alpha), math.sin(2 * alpha))
     assert complex(ry[3], ry[4]) == pytest.approx(w, rel=1e-11)
@@ -156,7 +167,7 @@ def test_isotropic_change_keeps_the_fabric():
     """Identity 3 (docs/theory.md): isotropic unloading loses one fraction in every direction."""
     x = [4.0, 0.0, 0.0, 1.0, 0.0, 0.0, -0.2, 0.0, 0.0, 0.0, 0.0, 0.0,
          0.7, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0]
-    dZ, da_c, _, dWx, dWy, dZL, dZG = so.second_order_rates(*x)
+    dZ, da_c, _, dWx, dWy, dZL, dZG = so.second_order_rates(*_grouped(x))
     assert dZ == pytest.approx(-0.7 * 4.0 * 0.2, rel=1e-12)  # dZ/Z = -P0 <-dln p>_+
     assert abs(da_c) < 1e-13 and abs(dWx) < 1e-13 and abs(dWy) < 1e-13 and dZG == 0.0
 
@@ -166,7 +177,7 @@ def test_gain_closed_forms_of_theory_4_2():
     rho, chi, deq, Z = 5.0, 1.9, 1e-3, 4.0
     x = [Z, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, deq, 0.0,
          0.0, 0.0, 0.0, rho, 0.0, 0.0, chi, 1.0]
-    dZ, da_c, *_ = so.second_order_rates(*x)
+    dZ, da_c, *_ = so.second_order_rates(*_grouped(x))
     assert dZ == pytest.approx(rho * chi * deq / math.pi, rel=1e-13)
     assert da_c == pytest.approx(rho * chi * deq / (2 * Z), rel=1e-13)
 
@@ -176,14 +187,14 @@ def test_jacobian_equals_central_differences():
     out = np.zeros((5, so.N_SECOND_ORDER_INPUTS))
     for _ in range(6):
         x = np.array(_random_inputs(rng))
-        so.second_order_rates_jac(*x, out)
+        so.second_order_rates_jac(*_grouped(x), out)
         for j in range(x.size):
             h = 1e-6 * max(1.0, abs(x[j]))
             xp, xm = x.copy(), x.copy()
             xp[j] += h
             xm[j] -= h
-            fd = (np.array(so.second_order_rates(*xp))[:5]
-                  - np.array(so.second_order_rates(*xm))[:5]) / (2 * h)
+            fd = (np.array(so.second_order_rates(*_grouped(xp)))[:5]
+                  - np.array(so.second_order_rates(*_grouped(xm)))[:5]) / (2 * h)
             np.testing.assert_allclose(out[:, j], fd, rtol=2e-5, atol=2e-7,
                                        err_msg=f"column {j}")
 
@@ -202,27 +213,27 @@ def test_cartesian_state_variant_equals_the_polar_one_and_its_jacobian_is_exact(
     out = np.zeros((5, so.N_SECOND_ORDER_INPUTS))
     for trial in range(5):
         x = _random_inputs(rng)
-        r = so.second_order_rates(*x)
+        r = so.second_order_rates(*_grouped(x))
         y = np.array(_to_cartesian(x))
-        rx = so.second_order_rates_xy(*y)
+        rx = so.second_order_rates_xy(*_grouped(y))
         assert rx[0] == pytest.approx(r[0], rel=1e-12)
         np.testing.assert_allclose(rx[3:], r[3:], rtol=1e-11, atol=1e-14)
         # d(a_c e^{2i theta_c}) = (da_c + 2i a_c dtheta_c) e^{2i theta_c}
         dc = (r[1] + 2j * x[1] * r[2]) * np.exp(2j * x[2])
         assert complex(rx[1], rx[2]) == pytest.approx(dc, rel=1e-10, abs=1e-14)
         if trial < 3:
-            so.second_order_rates_xy_jac(*y, out)
+            so.second_order_rates_xy_jac(*_grouped(y), out)
             for j in range(y.size):
                 h = 1e-6 * max(1.0, abs(y[j]))
                 yp, ym = y.copy(), y.copy()
                 yp[j] += h
                 ym[j] -= h
-                fd = (np.array(so.second_order_rates_xy(*yp))[:5]
-                      - np.array(so.second_order_rates_xy(*ym))[:5]) / (2 * h)
+                fd = (np.array(so.second_order_rates_xy(*_grouped(yp)))[:5]
+                      - np.array(so.second_order_rates_xy(*_grouped(ym)))[:5]) / (2 * h)
                 np.testing.assert_allclose(out[:, j], fd, rtol=2e-5, atol=2e-7,
                                            err_msg=f"column {j}")
     # regular at a_c = 0, where the polar form needs dtheta_c := 0
     x = _random_inputs(rng)
     x[1] = 0.0
     y = _to_cartesian(x)
-    assert np.all(np.isfinite(so.second_order_rates_xy(*y)))
+    assert np.all(np.isfinite(so.second_order_rates_xy(*_grouped(y))))

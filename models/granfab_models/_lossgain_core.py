@@ -347,9 +347,9 @@ def stress_rate_scalars(params, Z, ax, ay, de0, de1, de2, ds0, ds1, ds2, stress_
         return ds0, ds1, ds2
     stiff = int(params[T_STIFF])
     if stiff == 2:
-        return hs_stress_rate_xy(Z, params[I_PHI], params[I_R2MEAN], params[I_LBAR],
-                                 params[I_KN], params[I_KT], ax, ay, params[I_BETAK],
-                                 params[I_BETAG], de0, de1, de2)
+        return hs_stress_rate_xy((Z, params[I_PHI], params[I_R2MEAN], params[I_LBAR],
+                                  params[I_KN], params[I_KT]), (ax, ay),
+                                 (params[I_BETAK], params[I_BETAG]), (de0, de1, de2))
     K, G, _, _ = moduli(params, Z)
     return (K + G) * de0 + (K - G) * de1, (K - G) * de0 + (K + G) * de1, 2.0 * G * de2
 

@@ -16,6 +16,9 @@ module turns such a list into the source text of one Python module of plain
   gives inf or NaN, which callers check (the law protocol turns it into a status code);
 * scalar kernels return a tuple (or one float); matrix kernels (Jacobians) write into an
   ``out`` array given as the last argument and return nothing;
+* a spec may group its arguments (:attr:`KernelSpec.groups`): each named group is one tuple
+  parameter of floats (a state, a stress, its rate ...), unpacked in the kernel's first lines,
+  so no kernel takes more than a dozen parameters; numba passes such a tuple by value;
 * the top of the file carries the sha256 of the derivation (sympy ``srepr`` of every
   expression, the argument lists and :data:`GENERATOR_VERSION`), so a stale file is obvious.
 
@@ -48,6 +51,9 @@ class KernelSpec:
         outputs: ordered ``(name, expression, description with unit)`` triples, or, for a
             matrix kernel, one ``(name, Matrix, description)`` triple.
         doc: one-paragraph summary (what, why, which assumption).
+        groups: ``(name, count)`` pairs splitting ``args`` in order into consecutive runs; a
+            named run is one tuple parameter of the kernel, a run named None stays plain
+            scalars. Empty (the default): every argument is its own parameter.
     """
 
     name: str
@@ -55,6 +61,40 @@ class KernelSpec:
     outputs: tuple
     doc: str
     matrix: bool = field(default=False)
+    groups: tuple = field(default=())
+
+    def __post_init__(self):
+        if self.groups:
+            assert sum(n for _, n in self.groups) == len(self.args), (
+                f"{self.name}: the groups {self.groups} do not cover its {len(self.args)} "
+                "arguments")
+
+    def parameters(self) -> list[tuple[str, tuple]]:
+        """The kernel's parameters in order: ``(name, members)``, members the ``(symbol,
+        description)`` pairs a tuple parameter unpacks to, or ``(name, ())`` for a scalar."""
+        if not self.groups:
+            return [(sym.name, ()) for sym, _ in self.args]
+        out, k = [], 0
+        for name, n in self.groups:
+            run = self.args[k:k + n]
+            k += n
+            if name is None:
+                out.extend((sym.name, ()) for sym, _ in run)
+            else:
+                out.append((name, tuple(run)))
+        return out
+
+    def call_arguments(self, values) -> list:
+        """The kernel's arguments for ``values`` given flat, in the order of ``args``: a
+        tuple per group (how a caller that holds the scalars one by one calls it)."""
+        values = list(values)
+        assert len(values) == len(self.args), (self.name, len(values))
+        out, k = [], 0
+        for _, members in self.parameters():
+            n = max(len(members), 1)
+            out.append(tuple(values[k:k + n]) if members else values[k])
+            k += n
+        return out
 
 
 def variant(spec: KernelSpec, name: str, replace: dict, subs: dict, doc: str) -> KernelSpec:
@@ -67,7 +107,13 @@ def variant(spec: KernelSpec, name: str, replace: dict, subs: dict, doc: str) ->
     gone = set(replace)
     for _, e, _ in outs:
         assert not (e.free_symbols & gone), f"{name}: {gone} left in the expression"
+    assert not spec.groups, f"{name}: group the arguments of the variant, not of {spec.name}"
     return KernelSpec(name, tuple(args), outs, f"{spec.doc} {doc}", spec.matrix)
+
+
+def grouped(spec: KernelSpec, *groups: tuple) -> KernelSpec:
+    """A copy of ``spec`` with its arguments grouped (:attr:`KernelSpec.groups`)."""
+    return KernelSpec(spec.name, spec.args, spec.outputs, spec.doc, spec.matrix, tuple(groups))
 
 
 class KernelPrinter(PythonCodePrinter):
@@ -109,6 +155,8 @@ def derivation_hash(specs) -> str:
         h.update(spec.name.encode())
         for sym, _ in spec.args:
             h.update(sp.srepr(sym).encode())
+        if spec.groups:  # (an ungrouped spec hashes as before the groups existed)
+            h.update(repr(spec.groups).encode())
         for name, expr, _ in spec.outputs:
             h.update(name.encode())
             h.update(sp.srepr(expr).encode())
@@ -117,8 +165,13 @@ def derivation_hash(specs) -> str:
 
 def _docstring(spec: KernelSpec) -> str:
     lines = [spec.doc.strip(), "", "Args (in this order):"]
-    for sym, desc in spec.args:
-        lines.append(f"    {sym.name}: {desc}")
+    descs = {sym.name: desc for sym, desc in spec.args}
+    for name, members in spec.parameters():
+        if not members:
+            lines.append(f"    {name}: {descs[name]}")
+            continue
+        lines.append(f"    {name}: tuple ({', '.join(sym.name for sym, _ in members)}) of")
+        lines.extend(f"        {sym.name}: {desc}" for sym, desc in members)
     if not spec.args and not spec.matrix:
         lines.append("    (none)")
     if spec.matrix:
@@ -138,18 +191,22 @@ def _docstring(spec: KernelSpec) -> str:
 
 def _kernel_source(spec: KernelSpec, printer: KernelPrinter) -> str:
     arg_names = [sym.name for sym, _ in spec.args]
+    params = [name for name, _ in spec.parameters()]
     if spec.matrix:
         name, mat, _ = spec.outputs[0]
         exprs = list(mat)
-        signature = ", ".join([*arg_names, "out"])
+        signature = ", ".join([*params, "out"])
     else:
         exprs = [expr for _, expr, _ in spec.outputs]
-        signature = ", ".join(arg_names)
-    taken = {n for n in arg_names}
+        signature = ", ".join(params)
+    taken = {n for n in arg_names} | set(params)
     gen = sp.numbered_symbols("t", start=0)
     repl, reduced = sp.cse(exprs, symbols=(s for s in gen if s.name not in taken),
                            order="canonical")
     out = [NJIT, f"def {spec.name}({signature}):", _docstring(spec)]
+    for name, members in spec.parameters():
+        if members:
+            out.append(f"    {', '.join(sym.name for sym, _ in members)} = {name}")
     for sym, expr in repl:
         out.append(f"    {sym.name} = {printer.doprint(expr)}")
     if spec.matrix:

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from granfab.theory.derive_codegen import KernelSpec, variant
+from granfab.theory.derive_codegen import KernelSpec, grouped, variant
 
 TITLE = "Directional loss driver, loss fractions and per-bin loss rates (docs/theory.md)."
 SOURCE = "granfab.theory.derive_loss"
@@ -168,4 +168,8 @@ def kernel_specs():
                  "loss_rate_bin_fluct_jac"):
         cs_name = name.replace("_jac", "_cs_jac") if name.endswith("_jac") else name + "_cs"
         specs.append(variant(by_name[name], cs_name, ANGLE_ARGS, ANGLE_SUBS, ANGLE_DOC))
-    return specs
+    # the scatter kernels of the angle form take 12 (13 with out) scalars: the stress and its
+    # rate as tuples (p, snd, snxy), (dp, dsnd, dsnxy)
+    groups = ((None, 5), ("stress", 3), ("stress_rate", 3), (None, 1))
+    return [grouped(s, *groups) if s.name.startswith("loss_rate_bin_fluct_cs") else s
+            for s in specs]

@@ -109,6 +109,10 @@ def kernel_specs():
     rate = D_xy * sp.Matrix([de_xx, de_yy, de_xy])
     fab_xy = tuple((s, DOC[s]) for s in (acx, acy))
     rates = tuple((s, DOC[s]) for s in (de_xx, de_yy, de_xy))
+    # the stress-rate kernels take 13 scalars: as four tuples (the packing and its contact
+    # stiffnesses, the Cartesian fabric, the reduction factors, the strain rate)
+    rate_groups = (("packing", len(base)), ("fabric", len(fab_xy)), ("reduction", len(red)),
+                   ("strain_rate", len(rates)))
     return [
         KernelSpec("hs_tangent_xy", base + fab_xy + red,
                    (("D", D_xy, "Voigt tangent, dσ = D dε [N/m]"),),
@@ -118,12 +122,12 @@ def kernel_specs():
                    tuple((n, rate[k], f"stress rate σ̇_{n[-2:]} = (D ε̇)_{n[-2:]} [N/m]")
                          for k, n in enumerate(("dsig_xx", "dsig_yy", "dsig_xy"))),
                    "The HS stress rate D(Z, fabric) ε̇ as values: the rate kernels' form (no "
-                   "array, so nothing is allocated per call)."),
+                   "array, so nothing is allocated per call).", groups=rate_groups),
         KernelSpec("hs_stress_rate_jac_xy", base + fab_xy + red + rates,
                    (("dsig", rate.jacobian(sp.Matrix([Z, acx, acy])),
                      "rows σ̇ (xx, yy, xy), columns d/d(Z, acx, acy)"),),
                    "Derivative of the HS stress rate D(Z, fabric) ε̇ with respect to the fabric "
-                   "state, for implicit integrators.", matrix=True),
+                   "state, for implicit integrators.", matrix=True, groups=rate_groups),
         KernelSpec("hs_moduli", base + red,
                    (("K", beta_K * K_hs, "bulk modulus β_K K_HS, Δp = K Δε_v [N/m]"),
                     ("G", beta_G * G_hs, "shear modulus β_G G_HS, Δq = 2G Δε_q [N/m]")),

@@ -82,6 +82,9 @@ HALF_WIDTHS = (
     (phis_G, "gain half-width φ*_G ∈ [0, π] [rad]"),
 )
 OUT_NAMES = ("dZ", "da_c", "dtheta_c", "dWx", "dWy", "dZ_loss", "dZ_gain")
+#: the kernels' tuple parameters, in order over INPUTS (or INPUTS_XY) + HALF_WIDTHS
+GROUPS = (("state", 3), ("stress", 3), ("stress_rate", 3), ("strain_rate", 3), ("loss", 3),
+          ("gain", 5), ("half_widths", 2))
 
 
 def moments(A_, Bc, Bs, wx, wy, ps):
@@ -168,21 +171,22 @@ def kernel_specs():
         KernelSpec("second_order_rates_xy_core", INPUTS_XY + HALF_WIDTHS,
                    tuple((n, e, d) for n, e, d in zip(OUT_NAMES_XY, outs_xy, docs_xy)),
                    "second_order_rates_core for the Cartesian state (Z, a_c cos 2θ_c, "
-                   "a_c sin 2θ_c), regular at a_c = 0; anisotropies a_n, a_g Cartesian too."),
+                   "a_c sin 2θ_c), regular at a_c = 0; anisotropies a_n, a_g Cartesian too.",
+                   groups=GROUPS),
         KernelSpec("second_order_rates_xy_core_jac", INPUTS_XY + HALF_WIDTHS,
                    (("jac", jac_xy, "rows (dZ, dacx, dacy, dWx, dWy), columns d/d(the 20 "
                      "inputs before phis_L, in order)"),),
                    "Jacobian of second_order_rates_xy_core (half-widths fixed: exact by Leibniz).",
-                   matrix=True),
+                   matrix=True, groups=GROUPS),
         KernelSpec("second_order_rates_core", args,
                    tuple((n, e, d) for n, e, d in zip(OUT_NAMES, outs, docs)),
                    "Closed-form (Z, a_c, θ_c) rates of the second-order representation "
-                   "(docs/theory.md §6) at given half-widths."),
+                   "(docs/theory.md §6) at given half-widths.", groups=GROUPS),
         KernelSpec("second_order_rates_core_jac", args,
                    (("jac", jac, "rows (dZ, da_c, dθ_c, dWx, dWy), columns d/d(the 20 inputs "
                      "before phis_L, in order)"),),
                    "Jacobian of second_order_rates_core w.r.t. its 20 physical inputs "
-                   "(half-widths fixed: exact by Leibniz).", matrix=True),
+                   "(half-widths fixed: exact by Leibniz).", matrix=True, groups=GROUPS),
         KernelSpec("benchmark_drained_biaxial",
                    ((eta, "stress ratio η = q/p, 0 ≤ η ≤ 1/(2ω_n) [-]"),
                     (omega_n, "normal share of the deviator, 1/2 < ω_n ≤ 1 [-]")),

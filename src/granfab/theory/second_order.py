@@ -8,7 +8,8 @@ the equations are in their module docstrings and in docs/theory.md):
   docs/theory.md §6 for every sign case of B (B < 0, B = 0, c = −A/B ≤ −1, c ≥ 1);
 * :func:`second_order_rates` — (dZ, da_c, dθ_c, dWx, dWy, dZ_loss, dZ_gain) per unit
   pseudo-time for the state (Z, a_c, θ_c) (losses H1–H3 with a first-order a_n weight, gains
-  with s_g → 0), and :func:`second_order_rates_jac`, its exact Jacobian (5 × 20);
+  with s_g → 0), and :func:`second_order_rates_jac`, its exact Jacobian (5 × 20); their 20
+  inputs come as six tuples of floats: state, stress, stress_rate, strain_rate, loss, gain;
 * :func:`second_order_rates_xy` and :func:`second_order_rates_xy_jac` — the same for the
   Cartesian state (Z, a_c cos 2θ_c, a_c sin 2θ_c), with a_n and a_g also Cartesian: regular at
   a_c = 0 (the state of the ``loss_gain_2nd`` law);
@@ -83,14 +84,18 @@ def pos_part_integrals(A, B, a):
 
 
 @njit(cache=True, error_model="numpy")
-def _regularised(p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy):
-    """Half-widths, and a tiny deviatoric amplitude where a driver has none (see module).
+def _regularised(stress, stress_rate, strain_rate):
+    """(stress rate, strain rate, half-widths): a tiny deviatoric amplitude where a driver has
+    none (see module), and the half-widths (φ*_L, φ*_G) of the loss and gain sectors.
 
     The half-width is computed from the unperturbed driver, so a driver that is zero or negative
     everywhere contributes exactly zero. "None" includes an amplitude below 1e-150: the
     generated closed forms square the amplitude, and a square that underflows to zero gave
     0/0 (a shear strain rate of 1e-240 beside O(1) stress rates, found by hypothesis).
     """
+    p, snd, snxy = stress
+    dp, dsnd, dsnxy = stress_rate
+    depsv, de_d, de_xy = strain_rate
     A_L = -(dp - depsv * p)
     sdd, sdxy = dsnd - depsv * snd, dsnxy - depsv * snxy
     phis_L = positive_half_width(A_L, 2.0 * math.hypot(sdd, sdxy))
@@ -100,71 +105,66 @@ def _regularised(p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy):
     phis_G = positive_half_width(A_G, math.hypot(de_d, de_xy))
     if math.hypot(de_d, de_xy) < _TINY_AMPLITUDE:
         de_d = max(1e-13 * abs(A_G), _TINY_AMPLITUDE)
-    return dsnd, de_d, phis_L, phis_G
+    return (dp, dsnd, dsnxy), (depsv, de_d, de_xy), (phis_L, phis_G)
 
 
 @njit(cache=True, error_model="numpy")
-def second_order_rates(Z, a_c, theta_c, p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy,
-                       P0, a_n, theta_n, rho_hat, a_g, theta_g, chi_g, ell_over_d):
+def second_order_rates(state, stress, stress_rate, strain_rate, loss, gain):
     """Rates of the second-order state: (dZ, da_c, dθ_c, dWx, dWy, dZ_loss, dZ_gain).
 
-    Arguments as in the generated ``second_order_rates_core`` (units there): state (Z, a_c,
-    θ_c), stress (p, snd, snxy) with snd/snxy the normal-force deviator s^n, their rates, the
-    strain rates (ε̇_v, ε̇_d, ε̇_xy), the loss parameters (P0, a_n, θ_n; a_n = 0 gives the
-    "a_n ≈ 0") and the gain parameters (ρ̂_g, a_g, θ_g, χ_g, ℓ̄/d̄). Rate independent: degree
-    one in the rates.
+    The arguments are tuples of floats, their members as in the generated
+    ``second_order_rates_core`` (units there): ``state`` (Z, a_c, θ_c), ``stress`` (p, snd,
+    snxy) with snd/snxy the normal-force deviator s^n, ``stress_rate`` their rates,
+    ``strain_rate`` (ε̇_v, ε̇_d, ε̇_xy), the ``loss`` parameters (P0, a_n, θ_n; a_n = 0 gives
+    the "a_n ≈ 0") and the ``gain`` parameters (ρ̂_g, a_g, θ_g, χ_g, ℓ̄/d̄): the 20 inputs.
+    Rate independent: degree one in the rates.
     """
-    dsnd, de_d, phis_L, phis_G = _regularised(p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy)
+    stress_rate, strain_rate, half_widths = _regularised(stress, stress_rate, strain_rate)
     dZ, da_c, dth, dWx, dWy, dZL, dZG = second_order_rates_core(
-        Z, a_c, theta_c, p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy, P0, a_n, theta_n,
-        rho_hat, a_g, theta_g, chi_g, ell_over_d, phis_L, phis_G)
-    if a_c == 0.0:
+        state, stress, stress_rate, strain_rate, loss, gain, half_widths)
+    if state[1] == 0.0:
         dth = 0.0
     return dZ, da_c, dth, dWx, dWy, dZL, dZG
 
 
 @njit(cache=True, error_model="numpy")
-def second_order_rates_jac(Z, a_c, theta_c, p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy,
-                           P0, a_n, theta_n, rho_hat, a_g, theta_g, chi_g, ell_over_d, out):
+def second_order_rates_jac(state, stress, stress_rate, strain_rate, loss, gain, out):
     """Jacobian of (dZ, da_c, dθ_c, dWx, dWy) w.r.t. the 20 inputs, written into out (5, 20).
 
-    Column order = argument order. Exact where the loss and gain sectors have interior edges
-    (the half-widths are held fixed, which Leibniz' rule makes exact). Row 2 (dθ_c) is set to 0
-    at a_c = 0, like :func:`second_order_rates`.
+    Column order = the members of the argument tuples in order. Exact where the loss and gain
+    sectors have interior edges (the half-widths are held fixed, which Leibniz' rule makes
+    exact). Row 2 (dθ_c) is set to 0 at a_c = 0, like :func:`second_order_rates`.
     """
-    dsnd, de_d, phis_L, phis_G = _regularised(p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy)
-    second_order_rates_core_jac(
-        Z, a_c, theta_c, p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy, P0, a_n, theta_n,
-        rho_hat, a_g, theta_g, chi_g, ell_over_d, phis_L, phis_G, out)
-    if a_c == 0.0:
+    stress_rate, strain_rate, half_widths = _regularised(stress, stress_rate, strain_rate)
+    second_order_rates_core_jac(state, stress, stress_rate, strain_rate, loss, gain,
+                                half_widths, out)
+    if state[1] == 0.0:
         for j in range(out.shape[1]):
             out[2, j] = 0.0
 
 
 @njit(cache=True, error_model="numpy")
-def second_order_rates_xy(Z, acx, acy, p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy,
-                          P0, anx, any_, rho_hat, agx, agy, chi_g, ell_over_d):
+def second_order_rates_xy(state, stress, stress_rate, strain_rate, loss, gain):
     """Rates of the Cartesian second-order state: (dZ, dacx, dacy, dWx, dWy, dZ_loss, dZ_gain).
 
-    acx, acy = a_c (cos 2θ_c, sin 2θ_c); anx, any_ = a_n (cos 2θ_n, sin 2θ_n) of the 1/f̄_n
-    weight; agx, agy = a_g (cos 2θ_g, sin 2θ_g). Other arguments as in
+    ``state`` is (Z, acx, acy) with acx, acy = a_c (cos 2θ_c, sin 2θ_c); ``loss`` is (P0, anx,
+    any_) with anx, any_ = a_n (cos 2θ_n, sin 2θ_n) of the 1/f̄_n weight; ``gain`` is (ρ̂_g, agx,
+    agy, χ_g, ℓ̄/d̄) with agx, agy = a_g (cos 2θ_g, sin 2θ_g). The other tuples as in
     :func:`second_order_rates`.
     """
-    dsnd, de_d, phis_L, phis_G = _regularised(p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy)
-    return second_order_rates_xy_core(
-        Z, acx, acy, p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy, P0, anx, any_,
-        rho_hat, agx, agy, chi_g, ell_over_d, phis_L, phis_G)
+    stress_rate, strain_rate, half_widths = _regularised(stress, stress_rate, strain_rate)
+    return second_order_rates_xy_core(state, stress, stress_rate, strain_rate, loss, gain,
+                                      half_widths)
 
 
 @njit(cache=True, error_model="numpy")
-def second_order_rates_xy_jac(Z, acx, acy, p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy,
-                              P0, anx, any_, rho_hat, agx, agy, chi_g, ell_over_d, out):
+def second_order_rates_xy_jac(state, stress, stress_rate, strain_rate, loss, gain, out):
     """Jacobian of (dZ, dacx, dacy, dWx, dWy) w.r.t. the 20 inputs of
-    :func:`second_order_rates_xy` (columns in argument order), written into out (5, 20)."""
-    dsnd, de_d, phis_L, phis_G = _regularised(p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy)
-    second_order_rates_xy_core_jac(
-        Z, acx, acy, p, snd, snxy, dp, dsnd, dsnxy, depsv, de_d, de_xy, P0, anx, any_,
-        rho_hat, agx, agy, chi_g, ell_over_d, phis_L, phis_G, out)
+    :func:`second_order_rates_xy` (columns: the members of the argument tuples in order),
+    written into out (5, 20)."""
+    stress_rate, strain_rate, half_widths = _regularised(stress, stress_rate, strain_rate)
+    second_order_rates_xy_core_jac(state, stress, stress_rate, strain_rate, loss, gain,
+                                   half_widths, out)
 
 
 @njit(cache=True, error_model="numpy")
@@ -176,8 +176,8 @@ def initial_loss_rates(omega_n):
     :func:`second_order_rates` at Z = 1, P0 = 1, p = 1, dp = dq = dη, ds^n = ω_n dη, no gains.
     """
     dZ, da_c, _, _, _, _, _ = second_order_rates(
-        1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, omega_n, 0.0, 0.0, 0.0, 0.0,
-        1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+        (1.0, 0.0, 0.0), (1.0, 0.0, 0.0), (1.0, omega_n, 0.0), (0.0, 0.0, 0.0),
+        (1.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0, 1.0))
     if omega_n <= 0.5:
         half = 0.0
     else:
