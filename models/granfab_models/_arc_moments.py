@@ -42,14 +42,16 @@ def _half_angle(c, s):
 
 
 @njit(cache=True, error_model="numpy")
-def _basis_recurrence(p, r, ir, ca, cb, cc, sc, hc, E0r, E1r, E1i, E2r, E2i):
+def _basis_recurrence(p, r, ir, ca, cb, cc, sc, hc, plain):
     """(A0..A3, B1..B3) = Re, Im of F_n by the closed forms and the recurrence (r/p large).
 
     ca, cb: cosines of the sector's ends in the psi frame; (cc, sc): its centre; hc: cosine of
-    its half-length hw; ir = 1/r; E_n = C_n + i S_n the plain integrals. Full circle: hc = -1.
+    its half-length hw; ir = 1/r; ``plain``: the plain integrals E_n = C_n + i S_n as the tuple
+    (C0, C1, S1, C2, S2, C3, S3) (E_3 is not used here). Full circle: hc = -1.
     The ends' half angles are the centre's turned by -+hw/2, which keeps the sines of hw and
     of the ends (two square roots and a division) off the chain to the arctangent.
     """
+    E0r, E1r, E1i, E2r, E2i, _, _ = plain
     t = math.sqrt((p - r) / (p + r))
     two_over_root = 2.0 / math.sqrt((p - r) * (p + r))  # off the atan2 chain: A0 is a product
     kc, ks = _half_angle(cc, sc)
@@ -76,8 +78,10 @@ def _basis_recurrence(p, r, ir, ca, cb, cc, sc, hc, E0r, E1r, E1i, E2r, E2i):
 
 
 @njit(cache=True, error_model="numpy")
-def _basis_series(p, r, ca, sa, cb, sb, E0r, E1r, E1i, E2r, E2i, E3r, E3i):
-    """(A0..A3, B1..B3) from the Fourier series of 1/(p + r cos psi) (r/p small)."""
+def _basis_series(p, r, ca, sa, cb, sb, plain):
+    """(A0..A3, B1..B3) from the Fourier series of 1/(p + r cos psi) (r/p small); ``plain`` as
+    in :func:`_basis_recurrence`."""
+    E0r, E1r, E1i, E2r, E2i, E3r, E3i = plain
     k = r / p
     root = math.sqrt((1.0 - k) * (1.0 + k))
     f = 1.0 / (p * root)
@@ -168,12 +172,11 @@ def loss_arc_moments(p, g1, g2, h0, h1, h2, depsv, ax, ay):
     E1r, E1i = sb - sa, ca - cb
     E2r, E2i = 0.5 * (s2b - s2a), 0.5 * (c2a - c2b)
     E3r, E3i = (s3b - s3a) * _THIRD, (c3a - c3b) * _THIRD
+    plain = (E0r, E1r, E1i, E2r, E2i, E3r, E3i)
     if r < K_SERIES * p:
-        A0, A1, A2, A3, B1, B2, B3 = _basis_series(p, r, ca, sa, cb, sb, E0r, E1r, E1i, E2r,
-                                                   E2i, E3r, E3i)
+        A0, A1, A2, A3, B1, B2, B3 = _basis_series(p, r, ca, sa, cb, sb, plain)
     else:
-        A0, A1, A2, A3, B1, B2, B3 = _basis_recurrence(p, r, ir, ca, cb, cc, sc, hc, E0r, E1r,
-                                                       E1i, E2r, E2i)
+        A0, A1, A2, A3, B1, B2, B3 = _basis_recurrence(p, r, ir, ca, cb, cc, sc, hc, plain)
     # numerator h w in the psi frame: P0 + Pc1 cos + Ps1 sin + Pc2 cos 2 + Ps2 sin 2
     H1p = h1 * cg + h2 * sg
     H2p = h2 * cg - h1 * sg

@@ -49,9 +49,16 @@ def _node(c, s, p, d, sxy, w, dp, dd, dsxy, depsv, Z, hs):
 
 
 @njit(cache=True, error_model="numpy")
-def _accumulate(params, p0, c, s, p, d, sxy, w, dp, dd, dsxy, depsv, Z, hs, ax, ay, spread,
-                dspread, weight, L, dL):
-    """Add one node: L[0:3] += weight f {1, c, s}; dL[k, 0:4] (stress, Z), dL[k, 4:6] (ax, ay)."""
+def _accumulate(params, p0, node, stress, w, rates, fabric, hs, spread, dspread, L, dL):
+    """Add one node: L[0:3] += weight f {1, c, s}; dL[k, 0:4] (stress, Z), dL[k, 4:6] (ax, ay).
+
+    Tuples of floats: ``node`` (c, s, weight: the direction cos phi, sin phi and the quadrature
+    weight), ``stress`` (p, d, sxy), ``rates`` (dp, dd, dsxy, d eps_v), ``fabric`` (Z, ax, ay).
+    """
+    c, s, weight = node
+    p, d, sxy = stress
+    dp, dd, dsxy, depsv = rates
+    Z, ax, ay = fabric
     m, m0, m1, m2, mz = _node(c, s, p, d, sxy, w, dp, dd, dsxy, depsv, Z, hs)
     br, br_m, br_s = loss_bracket(m, spread)
     slope = params[I_P0SLOPE]
@@ -146,20 +153,23 @@ def second_order_jacobian(params, y, deps, dsig, stress_given, J):
         else:
             kind, ca, sa, cs, ss, _ = _arc(dp - depsv * p, 2.0 * w * (dd - depsv * d),
                                            2.0 * w * (dsxy - depsv * sxy))
+        stress = (p, d, sxy)
+        rates = (dp, dd, dsxy, depsv)
+        fabric = (Z, ax, ay)
         if kind == 2:
             c = 1.0
             s = 0.0
             for _ in range(_TRAP):
-                _accumulate(params, p0, c, s, p, d, sxy, w, dp, dd, dsxy, depsv, Z, hs, ax, ay,
-                            spread, dspread, _TWO_PI / _TRAP, L, dL)
+                _accumulate(params, p0, (c, s, _TWO_PI / _TRAP), stress, w, rates, fabric, hs,
+                            spread, dspread, L, dL)
                 c, s = c * _TRAP_C - s * _TRAP_S, s * _TRAP_C + c * _TRAP_S
         elif kind == 1:
             hw = _N_ARC / 2 * math.atan2(ss, cs)
             c = ca
             s = sa
             for j in range(_N_ARC + 1):
-                _accumulate(params, p0, c, s, p, d, sxy, w, dp, dd, dsxy, depsv, Z, hs, ax, ay,
-                            0.0, dspread, _ROMBERG[j] * hw, L, dL)
+                _accumulate(params, p0, (c, s, _ROMBERG[j] * hw), stress, w, rates, fabric, hs,
+                            0.0, dspread, L, dL)
                 c, s = c * cs - s * ss, s * cs + c * ss
     k2 = 1.0 / _TWO_PI
     dZ = (G0 - Z * L[0]) * k2

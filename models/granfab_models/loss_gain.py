@@ -97,11 +97,16 @@ def _checked_fabric(y, K):
 
 
 @njit(cache=True, error_model="numpy")
-def _loss_pass(params, y, K, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv, spread, out, write):
+def _loss_pass(params, y, K, p0, stress, normal, normal_rate, depsv, spread, out, write):
     """One pass over the bins: lost rate per bin; returns (status, L, Lx, Ly, sum m^2).
 
-    With ``write`` the loss is subtracted from out[6+k] (and fed to the reservoir slots).
+    Tuples of floats: ``stress`` (p, d, sxy), ``normal`` (dn, sxyn: the normal deviator s^n),
+    ``normal_rate`` (dp, ddn, dsxyn: the rates of p and s^n). With ``write`` the loss is
+    subtracted from out[6+k] (and fed to the reservoir slots).
     """
+    p, d, sxy = stress
+    dn, sxyn = normal
+    dp, ddn, dsxyn = normal_rate
     c, s, cr, sr = bin_rotation(K)
     L = 0.0
     Lx = 0.0
@@ -149,19 +154,30 @@ def _static_gains(params, K, deps, v):
 
 
 @njit(cache=True, error_model="numpy")
-def _fabric_map(params, y, K, p0, p, d, sxy, ax, ay, c0, dn, sxyn, dp, dd, dsxy, depsv, Z, Gs,
-                Gx, Gy, dax, day, out):
+def _fabric_map(params, y, K, p0, stress, fabric, normal, stress_rate, depsv, gains, guess,
+                out):
     """Fabric rate implied by a guess (dax, day) of it (the closure feeds it back into the
-    driver): returns (status, dax', day', spread)."""
+    driver): returns (status, dax', day', spread).
+
+    Tuples of floats: ``stress`` (p, d, sxy), ``fabric`` (Z, ax, ay), ``normal`` (dn, sxyn,
+    c0: the normal deviator and the closure's c0), ``stress_rate`` (dp, dd, dsxy), ``gains``
+    (the gained rate's moments G, Gx, Gy), ``guess`` (dax, day).
+    """
+    p, d, sxy = stress
+    Z, ax, ay = fabric
+    dn, sxyn, c0 = normal
+    dp, dd, dsxy = stress_rate
+    Gs, Gx, Gy = gains
+    dax, day = guess
     ddn, dsxyn = normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy, dax, day)
     spread = 0.0
     if params[I_SF] > 0.0:
-        st, _, _, _, m2 = _loss_pass(params, y, K, 0.0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn,
+        st, _, _, _, m2 = _loss_pass(params, y, K, 0.0, stress, (dn, sxyn), (dp, ddn, dsxyn),
                                      depsv, 0.0, out, False)
         if st != _OK:
             return st, 0.0, 0.0, 0.0
         spread = params[I_SF] * math.sqrt(m2 / K)
-    st, L, Lx, Ly, _ = _loss_pass(params, y, K, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv,
+    st, L, Lx, Ly, _ = _loss_pass(params, y, K, p0, stress, (dn, sxyn), (dp, ddn, dsxyn), depsv,
                                   spread, out, False)
     dZ = Gs - L
     return st, (2.0 * (Gx - Lx) - ax * dZ) / Z, (2.0 * (Gy - Ly) - ay * dZ) / Z, spread
@@ -214,14 +230,19 @@ def grid_rate(params, y, deps, dsig, stress_given, out):
         if converged and params[I_SF] > 0.0:
             ddn, dsxyn = normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy, 0.0,
                                               0.0)
-            st, _, _, _, m2 = _loss_pass(params, y, K, 0.0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn,
-                                         depsv, 0.0, out, False)
+            st, _, _, _, m2 = _loss_pass(params, y, K, 0.0, (p, d, sxy), (dn, sxyn),
+                                         (dp, ddn, dsxyn), depsv, 0.0, out, False)
             if st != _OK:
                 return st
             spread = params[I_SF] * math.sqrt(m2 / K)
+        stress = (p, d, sxy)
+        fabric = (Z, ax, ay)
+        normal = (dn, sxyn, c0)
+        stress_rate = (dp, dd, dsxy)
+        gains = (Gs, Gx, Gy)
         for _ in range(0 if converged else FIXED_POINT_ITERATIONS):
-            st, fx, fy, spread = _fabric_map(params, y, K, p0, p, d, sxy, ax, ay, c0, dn, sxyn,
-                                             dp, dd, dsxy, depsv, Z, Gs, Gx, Gy, dax, day, out)
+            st, fx, fy, spread = _fabric_map(params, y, K, p0, stress, fabric, normal,
+                                             stress_rate, depsv, gains, (dax, day), out)
             if st != _OK:
                 return st
             if abs(fx - dax) + abs(fy - day) <= FIXED_POINT_TOL * (scale + abs(fx) + abs(fy)):
@@ -230,18 +251,18 @@ def grid_rate(params, y, deps, dsig, stress_given, out):
                 converged = True
                 break
             hh = 1e-7 * (scale + abs(dax) + abs(day)) + 1e-300
-            st, gxx, gyx, _ = _fabric_map(params, y, K, p0, p, d, sxy, ax, ay, c0, dn, sxyn, dp,
-                                          dd, dsxy, depsv, Z, Gs, Gx, Gy, dax + hh, day, out)
-            st2, gxy, gyy, _ = _fabric_map(params, y, K, p0, p, d, sxy, ax, ay, c0, dn, sxyn,
-                                           dp, dd, dsxy, depsv, Z, Gs, Gx, Gy, dax, day + hh, out)
+            st, gxx, gyx, _ = _fabric_map(params, y, K, p0, stress, fabric, normal, stress_rate,
+                                          depsv, gains, (dax + hh, day), out)
+            st2, gxy, gyy, _ = _fabric_map(params, y, K, p0, stress, fabric, normal, stress_rate,
+                                           depsv, gains, (dax, day + hh), out)
             if st != _OK or st2 != _OK:
                 return st if st != _OK else st2
             dax, day = newton2(dax, day, fx, fy, gxx, gyx, gxy, gyy, hh)
         ddn, dsxyn = normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy, dax, day)
         if not converged:
             return core._NOT_CONVERGED
-        st, _, _, _, _ = _loss_pass(params, y, K, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, depsv,
-                                    spread, out, True)
+        st, _, _, _, _ = _loss_pass(params, y, K, p0, (p, d, sxy), (dn, sxyn), (dp, ddn, dsxyn),
+                                    depsv, spread, out, True)
         if st != _OK:
             return st
     if (flags & F_PROJECT) != 0:
@@ -298,20 +319,25 @@ def grid_max_step(params, y, deps, dsig, stress_given):
 
 
 @njit(cache=True, error_model="numpy")
-def _step_bins(params, y, K, dn1, sxyn1, p0, p1, de, y_out, ratio_area, reservoir, chi, resgap,
-               gains, fab0):
-    """Apply the finite-step loss to the bins given the end-of-step normal deviator.
+def _step_bins(params, y, K, end_normal, de, y_out, ratio_area, gains, fab0):
+    """Apply the finite-step loss to the bins given the end-of-step normal-force stress
+    ``end_normal`` (p1, dn1, sxyn1: p and the normal deviator s^n at the step's end).
 
     ``gains[6 + k]`` holds the static gains of bin k, ``y_out`` receives bins (and reservoir).
     Returns (status, max shift u over occupied bins).
     """
+    p1, dn1, sxyn1 = end_normal
+    flags = int(params[T_FLAGS])
+    reservoir = (flags & F_RESERVOIR) != 0
+    chi = params[I_CHIG]
+    resgap = params[I_RESGAP]
     c, s, cr, sr = bin_rotation(K)
     p = 0.5 * (y[3] + y[4])
     d = 0.5 * (y[3] - y[4])
     sxy = y[5]
     dn0, sxyn0, _ = normal_deviator(params, p, d, sxy, fab0[0], fab0[1])
     umax = 0.0
-    do_loss = (int(params[T_FLAGS]) & F_LOSSES) != 0
+    do_loss = (flags & F_LOSSES) != 0
     for k in range(K):
         z = y[6 + k]
         lost = 0.0
@@ -345,13 +371,14 @@ def _step_bins(params, y, K, dn1, sxyn1, p0, p1, de, y_out, ratio_area, reservoi
 
 
 @njit(cache=True, error_model="numpy")
-def _end_fabric_map(params, y, K, flags, p1, d1, sxy1, ax1, ay1, p0, de, y_out, ratio_area,
-                    reservoir, gains, fab0):
-    """Apply the step with an end-of-step fabric guess (ax1, ay1); return the fabric it gives:
-    (status, ax', ay', largest drop x)."""
+def _end_fabric_map(params, y, K, flags, end_stress, guess, de, y_out, ratio_area, gains, fab0):
+    """Apply the step with an end-of-step fabric guess ``guess`` (ax1, ay1) and the stress
+    ``end_stress`` (p1, d1, sxy1) at the step's end; return the fabric it gives: (status, ax',
+    ay', largest drop x)."""
+    p1, d1, sxy1 = end_stress
+    ax1, ay1 = guess
     dn1, sxyn1, _ = normal_deviator(params, p1, d1, sxy1, ax1, ay1)
-    st, umax = _step_bins(params, y, K, dn1, sxyn1, p0, p1, de, y_out, ratio_area, reservoir,
-                          params[I_CHIG], params[I_RESGAP], gains, fab0)
+    st, umax = _step_bins(params, y, K, (p1, dn1, sxyn1), de, y_out, ratio_area, gains, fab0)
     if st != _OK:
         return st, 0.0, 0.0, umax
     if (flags & F_PROJECT) != 0:
@@ -387,16 +414,15 @@ def grid_increment(params, y, deps, dsig, stress_given, ds, y_out):
     if (flags & F_GAINS) != 0:
         _static_gains(params, K, de, gains)
     ratio_area = math.exp(-(de[0] + de[1]))
-    p0 = rate_p0(params)
     fab0 = np.array([ax, ay])
-    reservoir = (flags & F_RESERVOIR) != 0
+    end_stress = (p1, d1, sxy1)
     ax1 = ax
     ay1 = ay
     converged = False
     umax = 0.0
     for _ in range(FIXED_POINT_ITERATIONS):
-        st, nax, nay, umax = _end_fabric_map(params, y, K, flags, p1, d1, sxy1, ax1, ay1, p0, de,
-                                             y_out, ratio_area, reservoir, gains, fab0)
+        st, nax, nay, umax = _end_fabric_map(params, y, K, flags, end_stress, (ax1, ay1), de,
+                                             y_out, ratio_area, gains, fab0)
         if st != _OK:
             return st
         if closure_kappa(params) < 0.0:
@@ -407,16 +433,16 @@ def grid_increment(params, y, deps, dsig, stress_given, ds, y_out):
             converged = True
             break
         hh = max(1e-6 * change, 1e-13)
-        st, gxx, gyx, _ = _end_fabric_map(params, y, K, flags, p1, d1, sxy1, ax1 + hh, ay1, p0,
-                                          de, y_out, ratio_area, reservoir, gains, fab0)
-        st2, gxy, gyy, _ = _end_fabric_map(params, y, K, flags, p1, d1, sxy1, ax1, ay1 + hh, p0,
-                                           de, y_out, ratio_area, reservoir, gains, fab0)
+        st, gxx, gyx, _ = _end_fabric_map(params, y, K, flags, end_stress, (ax1 + hh, ay1), de,
+                                          y_out, ratio_area, gains, fab0)
+        st2, gxy, gyy, _ = _end_fabric_map(params, y, K, flags, end_stress, (ax1, ay1 + hh), de,
+                                           y_out, ratio_area, gains, fab0)
         if st != _OK or st2 != _OK:
             return st if st != _OK else st2
         ax1, ay1 = newton2(ax1, ay1, nax, nay, gxx, gyx, gxy, gyy, hh)
     if converged and closure_kappa(params) >= 0.0:  # leave y_out at the converged fabric
-        st, _, _, umax = _end_fabric_map(params, y, K, flags, p1, d1, sxy1, ax1, ay1, p0, de,
-                                         y_out, ratio_area, reservoir, gains, fab0)
+        st, _, _, umax = _end_fabric_map(params, y, K, flags, end_stress, (ax1, ay1), de,
+                                         y_out, ratio_area, gains, fab0)
         if st != _OK:
             return st
     if not converged:

@@ -156,13 +156,21 @@ def _loss_moments_quadrature(params, p0, p, d, sxy, dn, sxyn, dp, ddn, dsxyn, de
 
 
 @njit(cache=True, error_model="numpy")
-def _cf_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd, dsxy, depsv, ded, dexy, p0, anx,
-            any_, rho, agx, agy, chi, lod, dax, day):
-    """Closed-form (dZ, dax', day') for a guess (dax, day) of the fabric rate."""
+def _cf_map(params, state, stress, stress_rate, strain_rate, normal, loss, gain, dax, day):
+    """Closed-form (dZ, dax', day') for a guess (dax, day) of the fabric rate.
+
+    Tuples of floats: ``state`` (Z, ax, ay), ``stress`` (p, d, sxy), ``stress_rate`` (dp, dd,
+    dsxy), ``strain_rate`` (d eps_v, d eps_d, d eps_xy), ``normal`` (dn, sxyn, c0: the normal
+    deviator and the closure's c0), and theory's ``loss`` (P0, anx, any) and ``gain`` (rho_g,
+    agx, agy, chi_g, lbar/dbar) of :func:`~granfab.theory.second_order.second_order_rates_xy`.
+    """
+    Z, ax, ay = state
+    p, d, sxy = stress
+    dp, dd, dsxy = stress_rate
+    dn, sxyn, c0 = normal
     ddn, dsxyn = normal_deviator_rate(params, p, d, sxy, ax, ay, c0, dp, dd, dsxy, dax, day)
     dZ, nax, nay, _, _, _, _ = second_order_rates_xy(
-        Z, ax, ay, p, dn, sxyn, dp, ddn, dsxyn, depsv, ded, dexy, p0, anx, any_, rho, agx, agy,
-        chi, lod)
+        state, (p, dn, sxyn), (dp, ddn, dsxyn), strain_rate, loss, gain)
     return dZ, nax, nay
 
 
@@ -179,9 +187,14 @@ def _quad_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd, dsxy, depsv, p
 
 
 @njit(cache=True, error_model="numpy")
-def _closed_form(params, flags, Z, ax, ay, p, d, sxy, dp, dd, dsxy, de0, de1, de2):
+def _closed_form(params, flags, state, stress, stress_rate, strain_rate):
     """(status, dZ, dax, day) from theory's closed-form second-order kernel (losses first order
-    in a_n)."""
+    in a_n), for the tuples ``state`` (Z, ax, ay), ``stress`` (p, d, sxy), ``stress_rate`` (dp,
+    dd, dsxy) and ``strain_rate`` (d eps_xx, d eps_yy, d eps_xy)."""
+    Z, ax, ay = state
+    p, d, sxy = stress
+    dp, dd, dsxy = stress_rate
+    de0, de1, de2 = strain_rate
     a_c = math.hypot(ax, ay)
     th_c = 0.5 * math.atan2(ay, ax)
     kap = closure_kappa(params)
@@ -208,26 +221,24 @@ def _closed_form(params, flags, Z, ax, ay, p, d, sxy, dp, dd, dsxy, de0, de1, de
     scale = (abs(dp) + abs(dd) + abs(dsxy)) / p + abs(de0) + abs(de1) + abs(de2)
     if scale == 0.0:
         return _OK, 0.0, 0.0, 0.0
-    dp /= scale
-    dd /= scale
-    dsxy /= scale
-    depsv = (de0 + de1) / scale
-    ded = 0.5 * (de0 - de1) / scale
-    dexy = de2 / scale
+    unit_rate = (dp / scale, dd / scale, dsxy / scale)
+    unit_strain_rate = ((de0 + de1) / scale, 0.5 * (de0 - de1) / scale, de2 / scale)
+    normal = (dn, sxyn, c0)
+    loss = (p0, anx, any_)
+    gain = (rho, agx, agy, params[I_CHIG], lod)
     dax = 0.0
     day = 0.0
-    chi = params[I_CHIG]
     for _ in range(FIXED_POINT_ITERATIONS):
-        dZ, nax, nay = _cf_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd, dsxy, depsv,
-                               ded, dexy, p0, anx, any_, rho, agx, agy, chi, lod, dax, day)
+        dZ, nax, nay = _cf_map(params, state, stress, unit_rate, unit_strain_rate, normal, loss,
+                               gain, dax, day)
         if kap < 0.0 or abs(nax - dax) + abs(nay - day) <= FIXED_POINT_TOL * (
                 1.0 + abs(nax) + abs(nay)):
             return _OK, dZ * scale, nax * scale, nay * scale
         hh = 1e-7 * (1.0 + abs(dax) + abs(day))
-        _, gxx, gyx = _cf_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd, dsxy, depsv,
-                              ded, dexy, p0, anx, any_, rho, agx, agy, chi, lod, dax + hh, day)
-        _, gxy, gyy = _cf_map(params, Z, ax, ay, p, d, sxy, c0, dn, sxyn, dp, dd, dsxy, depsv,
-                              ded, dexy, p0, anx, any_, rho, agx, agy, chi, lod, dax, day + hh)
+        _, gxx, gyx = _cf_map(params, state, stress, unit_rate, unit_strain_rate, normal, loss,
+                              gain, dax + hh, day)
+        _, gxy, gyy = _cf_map(params, state, stress, unit_rate, unit_strain_rate, normal, loss,
+                              gain, dax, day + hh)
         dax, day = newton2(dax, day, nax, nay, gxx, gyx, gxy, gyy, hh)
     return core._NOT_CONVERGED, 0.0, 0.0, 0.0
 
@@ -256,8 +267,8 @@ def _rate_values(params, exx, eyy, exy, sxx, syy, sxy, Z, ax, ay, de0, de1, de2,
     flags = int(params[T_FLAGS])
     depsv = de0 + de1
     if (flags & F_CLOSED_FORM) != 0:
-        st, dZ, dax, day = _closed_form(params, flags, Z, ax, ay, p, d, sxy, dp, dd, dsxy, de0,
-                                        de1, de2)
+        st, dZ, dax, day = _closed_form(params, flags, (Z, ax, ay), (p, d, sxy), (dp, dd, dsxy),
+                                        (de0, de1, de2))
         if st != _OK:
             return st, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         return _finite_rates(s0, s1, s2, dZ, dax, day)
