@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from _micro_synthetic import geometric_contact_set, make_contact_set, random_packing
 from granfab_dem import events, micro
-from granfab_dem.recorder import MicroRecorder
+from granfab_dem.recorder import MicroRecorder, RecorderOptions
 
 
 def _deform(x, H, eps):
@@ -123,8 +123,8 @@ def _pair_states(gaps, k_t=None):
     return r, out
 
 
-def _run(r, states, **kw):
-    rec = MicroRecorder(r.size, r, **kw)
+def _run(r, states, **options):
+    rec = MicroRecorder(r.size, r, options=RecorderOptions(**options))
     s = None
     for cs, x, H in states:
         s, _ = rec.record(cs, x, H)

@@ -9,7 +9,7 @@ the run file (docs/dem.md §4). Everything it computes comes from the pure funct
 
 Usage (the engine)::
 
-    rec = MicroRecorder(n_particles, radii, mu=0.5, k_t=kt)
+    rec = MicroRecorder(n_particles, radii, mu=0.5, k_t=kt)   # or options=RecorderOptions(...)
     writer.write_hist_edges(rec.edges())            # once
     series, hist = rec.record(cs, positions, H)     # at each output point
     writer.append(series | engine_series, hist)
@@ -30,6 +30,9 @@ refer to the interval ending at the current point and are zero at the first.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -58,6 +61,33 @@ HIST_NAMES = (
 )
 
 
+@dataclass(frozen=True)
+class RecorderOptions:
+    """How the recorder measures (the defaults are the engine's); the contact law's own
+    ``mu`` and ``k_t`` are arguments of :class:`MicroRecorder` itself.
+
+    Attributes:
+        c_r: rolling-bound factor ``c_r`` (2-10).
+        n_bins: direction bins on ``[0, pi)``.
+        g_max: near-neighbour gap cut-off [m]; None: half the mean diameter.
+        force_edges: edges of the ``f_n / <f_n>`` histograms; None: the standard edges.
+        gap_edges: edges of the ``g / d_mean`` histograms; None: 50 bins up to
+            ``g_max / d_mean``.
+        chatter_gap: ``h_tol`` of the chatter hysteresis in units of the mean overlap.
+        p0_range: upper end of the CDF fit for ``force_p0`` (in ``f_n / <f_n>``).
+        rho0_range: upper end of the CDF fit for ``gap_rho0`` (in ``g / d_mean``).
+    """
+
+    c_r: float = 5.0
+    n_bins: int = 18
+    g_max: float | None = None
+    force_edges: Any = None
+    gap_edges: Any = None
+    chatter_gap: float = 1e-3
+    p0_range: float = 0.1
+    rho0_range: float = 0.05
+
+
 class MicroRecorder:
     """Stateful microstatistics at output points (module docstring).
 
@@ -66,14 +96,7 @@ class MicroRecorder:
         radii: (N,) radii [m].
         mu: friction coefficient (bound of the rolling test, docs/theory.md "Mechanisms").
         k_t: tangential stiffness [N/m]; None disables the rolling test (sliding only).
-        c_r: rolling-bound factor ``c_r`` (2-10).
-        n_bins: direction bins on ``[0, pi)``.
-        g_max: near-neighbour gap cut-off [m]; default half the mean diameter.
-        force_edges: edges of the ``f_n / <f_n>`` histograms.
-        gap_edges: edges of the ``g / d_mean`` histograms (up to ``g_max / d_mean``).
-        chatter_gap: ``h_tol`` of the chatter hysteresis in units of the mean overlap.
-        p0_range: upper end of the CDF fit for ``force_p0`` (in ``f_n / <f_n>``).
-        rho0_range: upper end of the CDF fit for ``gap_rho0`` (in ``g / d_mean``).
+        options: how to measure (:class:`RecorderOptions`; default: its defaults).
     """
 
     def __init__(
@@ -83,15 +106,14 @@ class MicroRecorder:
         *,
         mu: float = 0.5,
         k_t: float | None = None,
-        c_r: float = 5.0,
-        n_bins: int = 18,
-        g_max: float | None = None,
-        force_edges=None,
-        gap_edges=None,
-        chatter_gap: float = 1e-3,
-        p0_range: float = 0.1,
-        rho0_range: float = 0.05,
+        options: RecorderOptions | None = None,
     ) -> None:
+        opt = RecorderOptions() if options is None else options
+        if not isinstance(opt, RecorderOptions):
+            raise InputError("recorder options must be a RecorderOptions", key="options",
+                             value=type(opt).__name__, allowed="RecorderOptions(...) or None")
+        c_r, n_bins, g_max = opt.c_r, opt.n_bins, opt.g_max
+        force_edges, gap_edges = opt.force_edges, opt.gap_edges
         self.n_particles = int(n_particles)
         self.radii = np.ascontiguousarray(radii, dtype=float)
         if self.radii.shape != (self.n_particles,):
@@ -109,8 +131,8 @@ class MicroRecorder:
         ge = (np.linspace(0.0, self.g_max / self.d_mean, 51) if gap_edges is None
               else np.asarray(gap_edges, dtype=float))
         self.gap_edges = ge
-        self.chatter_gap = float(chatter_gap)
-        self.p0_range, self.rho0_range = float(p0_range), float(rho0_range)
+        self.chatter_gap = float(opt.chatter_gap)
+        self.p0_range, self.rho0_range = float(opt.p0_range), float(opt.rho0_range)
         self.reset()
 
     def reset(self) -> None:
