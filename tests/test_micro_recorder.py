@@ -96,3 +96,24 @@ def test_show_labels_the_axial_direction_scales_the_forces_and_clips_bonds(run_f
     assert widths == sorted(widths) and widths[0] < widths[-1]
     assert ROSE_NOTE in [t.get_text() for t in fig.texts]
     assert fig._suptitle.get_text().startswith("syn.h5: contacts lost and gained")
+
+
+def test_recorder_options_set_the_measurement_and_a_wrong_record_is_named():
+    from _micro_synthetic import geometric_contact_set, random_packing
+    from granfab_dem.recorder import MicroRecorder, RecorderOptions
+
+    rng = np.random.Generator(np.random.PCG64(5))
+    x, r, H = random_packing(rng, 200)
+    cs = geometric_contact_set(x, r, H)
+    default = MicroRecorder(r.size, r)
+    custom = MicroRecorder(r.size, r, options=RecorderOptions(n_bins=12, g_max=0.3,
+                                                              gap_edges=np.linspace(0, 0.2, 11)))
+    _, hist = default.record(cs, x, H)
+    _, hist12 = custom.record(cs, x, H)
+    assert hist["contacts_dir"].shape == (18,) and hist12["contacts_dir"].shape == (12,)
+    assert hist12["contacts_dir"].sum() == hist["contacts_dir"].sum() == cs.i.size
+    assert custom.g_max == 0.3 and hist12["gap_pdf"].shape == (10,)
+    with pytest.raises(InputError, match="options"):
+        MicroRecorder(r.size, r, options={"n_bins": 12})
+    with pytest.raises(AttributeError):  # frozen: a recorder's settings cannot drift
+        RecorderOptions().n_bins = 4
