@@ -15,15 +15,6 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = (ROOT / "dem" / "granfab_dem", ROOT / "src" / "granfab",
             ROOT / "models" / "granfab_models")
 MAX_PARAMETERS = 12
-#: functions rewritten elsewhere at the time of this rule (module path, function name): each
-#: must still exist and still be over the limit, so the list shrinks as they are brought under
-ALLOWED = {
-    ("models/granfab_models/loss_gain_2nd.py", "_loss_value"),
-    ("models/granfab_models/loss_gain_2nd.py", "_loss_moments"),
-    ("models/granfab_models/loss_gain_2nd.py", "_loss_moments_quadrature"),
-    ("models/granfab_models/loss_gain_2nd.py", "_quad_map"),
-    ("models/granfab_models/loss_gain_2nd.py", "_rate_values"),
-}
 
 
 def _n_parameters(node: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
@@ -48,13 +39,9 @@ def long_signatures(folders=PACKAGES) -> dict[tuple[str, str], int]:
 
 
 def test_no_function_takes_more_than_twelve_parameters():
-    over = {k: n for k, n in long_signatures().items() if k not in ALLOWED}
+    over = long_signatures()
     assert not over, "group the arguments that travel together into tuples: " + ", ".join(
         f"{path}:{name} ({n})" for (path, name), n in sorted(over.items()))
-
-
-def test_the_allowed_list_names_only_functions_still_over_the_limit():
-    assert ALLOWED <= set(long_signatures()), ALLOWED - set(long_signatures())
 
 
 def test_the_scan_counts_every_kind_of_named_parameter(tmp_path):

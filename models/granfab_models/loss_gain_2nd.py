@@ -264,14 +264,20 @@ def _closed_form(params, flags, state, stress, stress_rate, strain_rate):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _rate_values(params, exx, eyy, exy, sxx, syy, sxy, Z, ax, ay, de0, de1, de2, ds0, ds1, ds2,
-                 stress_given):
+def _rate_values(params, strain, stress, fabric, deps, dsig, stress_given):
     """(status, stress rate xx, yy, xy, dZ, dax, day) of the second-order law, from scalars.
 
-    Scalars in and out, the parameters as a tuple (``param_tuple``): the core holds no array
-    across its branches and early returns, where numba would otherwise keep reference-count
-    operations; it is inlined into :func:`second_order_rate`, which unpacks and packs the arrays.
+    Tuples of scalars in (``strain``, ``stress``: xx, yy, xy; ``fabric``: Z, a_c_x, a_c_y;
+    ``deps``, ``dsig``: the rates), scalars out, the parameters as a tuple (``param_tuple``):
+    the core holds no array across its branches and early returns, where numba would otherwise
+    keep reference-count operations; it is inlined into :func:`second_order_rate`, which unpacks
+    and packs the arrays.
     """
+    exx, eyy, exy = strain
+    sxx, syy, sxy = stress
+    Z, ax, ay = fabric
+    de0, de1, de2 = deps
+    ds0, ds1, ds2 = dsig
     st = state_status(exx, eyy, exy, sxx, syy, sxy, Z, ax, ay)
     if st != _OK:
         return st, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
@@ -359,8 +365,8 @@ def second_order_rate(params, y, deps, dsig, stress_given, out):
     de1 = deps[1]
     de2 = deps[2]
     st, s0, s1, s2, dZ, dax, day = _rate_values(
-        param_tuple(params), y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], y[8], de0, de1,
-        de2, dsig[0], dsig[1], dsig[2], stress_given)
+        param_tuple(params), (y[0], y[1], y[2]), (y[3], y[4], y[5]), (y[6], y[7], y[8]),
+        (de0, de1, de2), (dsig[0], dsig[1], dsig[2]), stress_given)
     out[0] = de0
     out[1] = de1
     out[2] = de2

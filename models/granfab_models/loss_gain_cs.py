@@ -151,8 +151,8 @@ def _rates(params, y, de0, de1, de2, ds0, ds1, ds2, stress_given):
     eta = math.hypot(0.5 * (y[3] - y[4]), y[5]) / p
     cap = 0.49 / eta if eta > 0.0 else 1.0
     st, s0, s1, s2, dZ, dax, day = _rate_values(
-        _family_tuple(params, cap), y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], y[8],
-        de0, de1, de2, ds0, ds1, ds2, True)
+        _family_tuple(params, cap), (y[0], y[1], y[2]), (y[3], y[4], y[5]), (y[6], y[7], y[8]),
+        (de0, de1, de2), (ds0, ds1, ds2), True)
     if st != _OK:
         return st, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     if L > 0.0:
