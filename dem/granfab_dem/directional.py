@@ -49,52 +49,77 @@ def direction_mean_std(theta, values, n_bins: int):
 
 
 @njit(cache=True)
-def _near_pairs_kernel(frac, radii, H, g_min, g_max, nb0, nb1, out_i, out_j, out_g, out_n):
-    """Cell-list search; returns the number of pairs found (or -1 when the buffers overflow)."""
+def _cell_members(frac, nb0, nb1):
+    """Particles by cell of an ``nb0 x nb1`` grid in fractional coordinates: cell ``c`` holds
+    ``members[start[c]:start[c + 1]]``, in decreasing particle index."""
     n = frac.shape[0]
     ncell = nb0 * nb1
-    head = -np.ones(ncell, dtype=np.int64)
-    nxt = -np.ones(n, dtype=np.int64)
+    cell = np.empty(n, dtype=np.int64)
+    start = np.zeros(ncell + 1, dtype=np.int64)
     for p in range(n):
         c0 = int(np.floor(frac[p, 0] * nb0)) % nb0
         c1 = int(np.floor(frac[p, 1] * nb1)) % nb1
-        c = c0 * nb1 + c1
-        nxt[p] = head[c]
-        head[c] = p
+        cell[p] = c0 * nb1 + c1
+        start[cell[p] + 1] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    members = np.empty(n, dtype=np.int64)
+    for p in range(n - 1, -1, -1):
+        members[fill[cell[p]]] = p
+        fill[cell[p]] += 1
+    return start, members
+
+
+@njit(cache=True)
+def _near_pairs_kernel(frac, radii, H, g_min, g_max, nb0, nb1, out_i, out_j, out_g, out_n):
+    """Cell-list search; returns the number of pairs found (or -1 when the buffers overflow).
+
+    Pairs come cell by cell, each cell's particles in decreasing index, each against the
+    (up to) 3 x 3 neighbouring cells in a fixed order; a cell's members decrease, so the
+    partners ``q > p`` of ``p`` are a leading run of each neighbouring cell.
+    """
+    start, members = _cell_members(frac, nb0, nb1)
     cap = out_i.shape[0]
     m = 0
     r0 = 3 if nb0 >= 3 else nb0
     r1 = 3 if nb1 >= 3 else nb1
+    around = np.empty(9, dtype=np.int64)
     for c0 in range(nb0):
         for c1 in range(nb1):
-            p = head[c0 * nb1 + c1]
-            while p >= 0:
-                for a in range(r0):
-                    d0 = (c0 + a - 1) % nb0 if r0 == 3 else a
-                    for b in range(r1):
-                        d1 = (c1 + b - 1) % nb1 if r1 == 3 else b
-                        q = head[d0 * nb1 + d1]
-                        while q >= 0:
-                            if q > p:
-                                s0 = frac[q, 0] - frac[p, 0]
-                                s1 = frac[q, 1] - frac[p, 1]
-                                s0 -= np.floor(s0 + 0.5)
-                                s1 -= np.floor(s1 + 0.5)
-                                dx = H[0, 0] * s0 + H[0, 1] * s1
-                                dy = H[1, 0] * s0 + H[1, 1] * s1
-                                dist = np.sqrt(dx * dx + dy * dy)
-                                g = dist - radii[p] - radii[q]
-                                if g > g_min and g < g_max:
-                                    if m >= cap:
-                                        return -1
-                                    out_i[m] = p
-                                    out_j[m] = q
-                                    out_g[m] = g
-                                    out_n[m, 0] = dx / dist
-                                    out_n[m, 1] = dy / dist
-                                    m += 1
-                            q = nxt[q]
-                p = nxt[p]
+            na = 0
+            for a in range(r0):
+                d0 = (c0 + a - 1) % nb0 if r0 == 3 else a
+                for b in range(r1):
+                    d1 = (c1 + b - 1) % nb1 if r1 == 3 else b
+                    around[na] = d0 * nb1 + d1
+                    na += 1
+            c = c0 * nb1 + c1
+            for u in range(start[c], start[c + 1]):
+                p = members[u]
+                for e in range(na):
+                    d = around[e]
+                    for w in range(start[d], start[d + 1]):
+                        q = members[w]
+                        if q <= p:
+                            break
+                        s0 = frac[q, 0] - frac[p, 0]
+                        s1 = frac[q, 1] - frac[p, 1]
+                        s0 -= np.floor(s0 + 0.5)
+                        s1 -= np.floor(s1 + 0.5)
+                        dx = H[0, 0] * s0 + H[0, 1] * s1
+                        dy = H[1, 0] * s0 + H[1, 1] * s1
+                        dist = np.sqrt(dx * dx + dy * dy)
+                        g = dist - radii[p] - radii[q]
+                        if g > g_min and g < g_max:
+                            if m >= cap:
+                                return -1
+                            out_i[m] = p
+                            out_j[m] = q
+                            out_g[m] = g
+                            out_n[m, 0] = dx / dist
+                            out_n[m, 1] = dy / dist
+                            m += 1
     return m
 
 

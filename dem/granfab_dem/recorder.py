@@ -120,6 +120,7 @@ class MicroRecorder:
         self._prev_H = None
         self._prev_rattler = None
         self._prev_fn_bin = None
+        self._prev_theta = None
         self._chatter = ChatterFilter()
         self._cum = {k: np.zeros(3) for k in ("fabric_e_path", "fabric_p_path",
                                                "fabric_d_gain_path", "fabric_d_loss_path")}
@@ -128,6 +129,7 @@ class MicroRecorder:
         self._gross = [0, 0]
         self._net: NetTracker | None = None
         self._rattler0 = None
+        self._theta0 = None
 
     def state_dict(self) -> tuple[dict, dict]:
         """What survives between output points, for an exact restart: (arrays, JSON attrs).
@@ -163,6 +165,7 @@ class MicroRecorder:
             self._prev_H = np.array(arrays["prev_H"])
             self._prev_rattler = np.array(arrays["prev_rattler"])
             self._prev_fn_bin = np.array(arrays["prev_fn_bin"])
+            self._prev_theta = micro.fold_angle(self._prev.normal)
         self._chatter.load_state(unprefixed("chatter_", arrays))
         for name in self._cum:
             self._cum[name] = np.array(arrays["cum_" + name])
@@ -172,6 +175,7 @@ class MicroRecorder:
             net = {**prefixed("first_", unprefixed("net0_", arrays)), **unprefixed("net_", arrays)}
             self._net = NetTracker.from_state(net, self.n_particles)
             self._rattler0 = np.array(arrays["net_rattler0"])
+            self._theta0 = micro.fold_angle(self._net.first.normal)
 
     def edges(self) -> dict:
         """Fixed ``/hist/`` edges: ``theta_edges`` (B+1), ``force_edges``, ``gap_edges``."""
@@ -240,12 +244,12 @@ class MicroRecorder:
                         gap_at_gain=np.zeros(nG))
         plastic_fraction = 0.0
         if self._prev is not None:
-            interval, plastic_fraction = self._interval(cs, positions, H, rattler)
+            interval, plastic_fraction = self._interval(cs, positions, H, rattler, theta)
         hist.update(interval)
         series["plastic_fraction"] = plastic_fraction
         series.update({k: v.copy() for k, v in self._cum.items()})
         series.update(self._counts)
-        self._record_net(cs, rattler, series, hist)
+        self._record_net(cs, rattler, theta, series, hist)
         if n_made is not None or n_broken is not None:
             if self._prev is not None:
                 self._gross[0] += int(n_made or 0)
@@ -256,15 +260,18 @@ class MicroRecorder:
         self._prev_positions = positions
         self._prev_H = H
         self._prev_rattler = rattler
+        self._prev_theta = theta
         fe_mean, _ = dirn.direction_mean_std(theta, cs.fn_elastic, B)
         self._prev_fn_bin = fe_mean
         return series, hist
 
-    def _record_net(self, cs, rattler, series, hist) -> None:
-        """Net bookkeeping against output 0 (module docstring)."""
+    def _record_net(self, cs, rattler, theta, series, hist) -> None:
+        """Net bookkeeping against output 0 (module docstring); ``theta``: the folded angles
+        of ``cs.normal``."""
         if self._net is None:
             self._net = NetTracker(cs, self.n_particles)
             self._rattler0 = rattler
+            self._theta0 = theta
         ns = self._net.update(cs, mu=self.mu, k_t=self.k_t, c_r=self.c_r)
         first = self._net.first
         rat = self._rattler0 | rattler
@@ -274,13 +281,13 @@ class MicroRecorder:
             n_gained_rattler=int(np.count_nonzero(rat[cs.i[ns.gained]] | rat[cs.j[ns.gained]])),
             n_lost_rattler=int(np.count_nonzero(rat[first.i[ns.lost]] | rat[first.j[ns.lost]])),
         )
-        hist["gained_dir_net"] = dirn.direction_counts(micro.fold_angle(cs.normal[ns.gained]),
-                                                       self.n_bins)
-        hist["lost_dir_net"] = dirn.direction_counts(micro.fold_angle(first.normal[ns.lost]),
-                                                     self.n_bins)
+        hist["gained_dir_net"] = dirn.direction_counts(theta[ns.gained], self.n_bins)
+        hist["lost_dir_net"] = dirn.direction_counts(self._theta0[ns.lost], self.n_bins)
 
-    def _interval(self, cs, positions, H, rattler):
-        """Events and interval histograms between the stored output point and ``cs``."""
+    def _interval(self, cs, positions, H, rattler, theta):
+        """Events and interval histograms between the stored output point and ``cs``
+        (``theta``: the folded angles of ``cs.normal``; the stored point's are kept, as the
+        angle of a contact is the same whichever contacts it is folded with)."""
         prev = self._prev
         B = self.n_bins
         overlap = float(prev.overlap.mean()) if prev.n else 0.0  # scale of the lost ones
@@ -302,12 +309,12 @@ class MicroRecorder:
         self._counts["n_lost_path_rattler"] += int(np.count_nonzero(rat[prev.i[lost]]
                                                                     | rat[prev.j[lost]]))
 
-        th_lost = micro.fold_angle(prev.normal[lost])
-        th_gain = micro.fold_angle(cs.normal[gained])
+        th_lost = self._prev_theta[lost]
+        th_gain = theta[gained]
         out = {"gained_dir": dirn.direction_counts(th_gain, B),
                "lost_dir": dirn.direction_counts(th_lost, B)}
         d = ev.split.diff
-        th_pers = micro.fold_angle(prev.normal[d.persist_prev])
+        th_pers = self._prev_theta[d.persist_prev]
         dfn = cs.fn_elastic[d.persist_cur] - prev.fn_elastic[d.persist_prev]
         out["dfn_mean_dir"], out["dfn_std_dir"] = dirn.direction_mean_std(th_pers, dfn, B)
         # force just before loss, relative to its direction's mean at that output
