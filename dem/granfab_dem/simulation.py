@@ -53,7 +53,9 @@ from granfab_dem.step import (
 )
 from granfab_dem.steprecords import Cell, Counters, Particles, Servo, StepOptions
 from granfab_dem.table import (
+    DERIVED_FIELDS,
     ContactTable,
+    forces_by_j,
     history_arrays,
     new_table,
     restore_history,
@@ -439,7 +441,9 @@ class Simulation:
         """Everything an exact restart needs: arrays (:data:`STATE_ARRAYS`, the contact table
         under ``table_``) and JSON-able attributes; the rest is derived again on restart."""
         arrays = {k: np.array(getattr(self, k)) for k in STATE_ARRAYS}
-        arrays.update(prefixed(TABLE_PREFIX, record_arrays(self.table)))
+        table = record_arrays(self.table)
+        arrays.update(prefixed(TABLE_PREFIX, {k: v for k, v in table.items()
+                                              if k not in DERIVED_FIELDS}))
         attrs = {
             "step": int(self.istate[0]), "mu": self.mu, "drag": self.drag, "dt": self.dt,
             "damping_value": self.damping_value,
@@ -474,6 +478,8 @@ class Simulation:
         if "c_n" in table and "pair" not in table:  # written before the contact-law seam
             table["pair"] = np.asarray(table.pop("c_n"))[:, None]
             table["hist"] = np.asarray(table.pop("xi"))[:, None]
+        table["j_pos"], table["fj"] = forces_by_j(  # DERIVED_FIELDS, not in a checkpoint
+            *(np.asarray(table[k]) for k in ("j_row", "fx", "fy", "ft")))
         self.table = record_from(ContactTable, table)
 
     @classmethod

@@ -180,8 +180,9 @@ def _kick(k, frc, tq, v, om, inv_m, inv_I, gx, gy, t, h):
 
 
 @njit(cache=True, inline="always", error_model=ERROR_MODEL)
-def _gather(k, i_start, j_start, j_row, fx, fy, ft, r):
-    """Net force and torque on particle k: its rows as i (contiguous) and as j (CSR)."""
+def _gather(k, i_start, j_start, fx, fy, ft, fj, r):
+    """Net force and torque on particle k: its rows as i (contiguous) and as j (the CSR, whose
+    forces ``fj`` the pair loop stores in CSR order: contiguous too)."""
     gx = 0.0
     gy = 0.0
     t = 0.0
@@ -190,10 +191,9 @@ def _gather(k, i_start, j_start, j_row, fx, fy, ft, r):
         gy -= fy[p]
         t += ft[p]
     for a in range(j_start[k], j_start[k + 1]):
-        p = j_row[a]
-        gx += fx[p]
-        gy += fy[p]
-        t += ft[p]
+        gx += fj[a, 0]
+        gy += fj[a, 1]
+        t += fj[a, 2]
     return gx, gy, -r[k] * t
 
 
@@ -317,8 +317,8 @@ def _kick_drift_all(pt, part, dt, keep, use_drag, move):
 def _gather_kick_drift_all(pt, table, part, dt, keep, use_drag, move):
     """Stage 4b: gather + second half kick of this step fused with stage 1 of the next."""
     s, v, om, frc, tq, r, inv_m, inv_I, s_ref, pp = pt
-    i_start, j_start, j_row, fx, fy, ft = (table.i_start, table.j_start, table.j_row, table.fx,
-                                           table.fy, table.ft)
+    i_start, j_start, fx, fy, ft, fj = (table.i_start, table.j_start, table.fx, table.fy,
+                                        table.ft, table.fj)
     n = s.shape[0]
     C = part.shape[0]
     for c in prange(C):
@@ -327,7 +327,7 @@ def _gather_kick_drift_all(pt, table, part, dt, keep, use_drag, move):
         dmax = 0.0
         edrag = 0.0
         for k in range(lo, hi):
-            gx, gy, t = _gather(k, i_start, j_start, j_row, fx, fy, ft, r)
+            gx, gy, t = _gather(k, i_start, j_start, fx, fy, ft, fj, r)
             _kick(k, frc, tq, v, om, inv_m, inv_I, gx, gy, t, dt)
             vx, vy, w, ed = _half_kick(k, v, om, frc, tq, inv_m, inv_I, dt, keep, use_drag)
             d2 = _drift(k, s, s_ref, pp, vx, vy, w, dt, move)
@@ -342,14 +342,14 @@ def _gather_kick_drift_all(pt, table, part, dt, keep, use_drag, move):
 def _gather_kick_all(pt, table, C, h):
     """Stage 4a: gather + second half kick of a step ``h`` (the call returns after it)."""
     s, v, om, frc, tq, r, inv_m, inv_I, s_ref, pp = pt
-    i_start, j_start, j_row, fx, fy, ft = (table.i_start, table.j_start, table.j_row, table.fx,
-                                           table.fy, table.ft)
+    i_start, j_start, fx, fy, ft, fj = (table.i_start, table.j_start, table.fx, table.fy,
+                                        table.ft, table.fj)
     n = s.shape[0]
     for c in prange(C):
         lo = c * n // C
         hi = (c + 1) * n // C
         for k in range(lo, hi):
-            gx, gy, t = _gather(k, i_start, j_start, j_row, fx, fy, ft, r)
+            gx, gy, t = _gather(k, i_start, j_start, fx, fy, ft, fj, r)
             _kick(k, frc, tq, v, om, inv_m, inv_I, gx, gy, t, h)
 
 
@@ -383,7 +383,7 @@ def _pair_forces(pp, table, params, part, h, a, dtf):
     """
     pi, pj, kx, ky, pair, hist = table.pi, table.pj, table.kx, table.ky, table.pair, table.hist
     fn, fn_el, ft, fx, fy = table.fn, table.fn_el, table.ft, table.fx, table.fy
-    slip, sliding = table.slip, table.sliding
+    slip, sliding, j_pos, fj = table.slip, table.sliding, table.j_pos, table.fj
     m = pi.shape[0]
     C = part.shape[0]
     h00, h01, h10, h11 = h
@@ -420,6 +420,10 @@ def _pair_forces(pp, table, params, part, h, a, dtf):
                     ft[p] = 0.0
                     fx[p] = 0.0
                     fy[p] = 0.0
+                    q = j_pos[p]
+                    fj[q, 0] = 0.0
+                    fj[q, 1] = 0.0
+                    fj[q, 2] = 0.0
                     for h in range(hist.shape[1]):
                         hist[p, h] = 0.0
                     sliding[p] = 0
@@ -454,6 +458,10 @@ def _pair_forces(pp, table, params, part, h, a, dtf):
             gy = f_n * ny + f_t * nx
             fx[p] = gx
             fy[p] = gy
+            q = j_pos[p]
+            fj[q, 0] = gx
+            fj[q, 1] = gy
+            fj[q, 2] = f_t
             sxx += lx * gx
             sxy += lx * gy
             syx += ly * gx

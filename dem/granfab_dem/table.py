@@ -15,7 +15,9 @@ per pair when the row is made.
 Two particle -> row maps let the force gather run in parallel without races, each particle
 summing its own rows: rows are sorted by ``i``, so the rows where particle k is ``i`` are the
 contiguous range ``[i_start[k], i_start[k+1])``; the rows where it is ``j`` are listed in the
-CSR ``j_start``, ``j_row``.
+CSR ``j_start``, ``j_row``. The pair loop writes each row's forces a second time, at the row's
+place in that CSR (``j_pos``, ``fj``), so the gather reads both kinds of rows in order, none at
+random (a checkpoint leaves these two out: they follow from the rest).
 """
 
 from __future__ import annotations
@@ -48,6 +50,8 @@ class ContactTable(NamedTuple):
     i_start: np.ndarray  # (N+1,) int64: rows of particle k as i are i_start[k]:i_start[k+1]
     j_start: np.ndarray  # (N+1,) int64: CSR offsets of the rows where particle k is j
     j_row: np.ndarray  # (M,) int32
+    j_pos: np.ndarray  # (M,) int64: where row p sits in the CSR, j_row[j_pos[p]] == p
+    fj: np.ndarray  # (M, 4): fx, fy, ft of row j_row[a] at a, 0 (written with fx, fy, ft)
 
     @property
     def n_rows(self) -> int:
@@ -66,8 +70,27 @@ def new_table(pi, pj, kx, ky, key, pair, n_hist: int, n_particles: int) -> Conta
     return ContactTable(
         key.copy(), pi.copy(), pj.copy(), kx.copy(), ky.copy(), pair, z((m, n_hist)), z(m), z(m),
         z(m), z(m), z(m), z(m), np.zeros(m, dtype=np.uint8), i_start,
-        j_start, j_row,
+        j_start, j_row, *forces_by_j(j_row, z(m), z(m), z(m)),
     )
+
+
+#: fields derived from the others (:func:`forces_by_j`): a checkpoint leaves them out
+DERIVED_FIELDS = ("j_pos", "fj")
+
+
+def forces_by_j(j_row, fx, fy, ft) -> tuple[np.ndarray, np.ndarray]:
+    """``(j_pos, fj)`` of a table: each row's place in the CSR by j, and the rows' forces in
+    that order. The step writes a row's forces to both places, so the gather reads the rows
+    where a particle is j one after the other instead of at random; the sums are the same,
+    term for term and in the same order."""
+    m = j_row.shape[0]
+    j_pos = np.empty(m, dtype=np.int64)
+    j_pos[j_row] = np.arange(m)
+    fj = np.zeros((m, 4))
+    fj[:, 0] = fx[j_row]
+    fj[:, 1] = fy[j_row]
+    fj[:, 2] = ft[j_row]
+    return j_pos, fj
 
 
 @njit(cache=True)
@@ -117,6 +140,7 @@ def transfer_history(old: ContactTable, new: ContactTable) -> int:
     s = src[hit]
     for name in ("hist", "slip", "sliding", "fn", "fn_el", "ft", "fx", "fy"):
         getattr(new, name)[hit] = getattr(old, name)[s]
+    new.fj[:] = forces_by_j(new.j_row, new.fx, new.fy, new.ft)[1]
     kept = np.zeros(old.n_rows, dtype=bool)
     kept[s] = True
     return int(np.count_nonzero((old.fn_el > 0) & ~kept))
