@@ -448,12 +448,10 @@ def _pair_forces(pp, table, params, part, h, a, dtf):
             fn[p] = f_n
             ft[p] = f_t
             edamp -= (f_n - f_el) * vn
+            sliding[p] = sl
             if sl:
-                sliding[p] = 1
                 slip[p] += dslip
                 efric += dfric
-            elif sliding[p] != 0:
-                sliding[p] = 0
             gx = f_n * nx - f_t * ny
             gy = f_n * ny + f_t * nx
             fx[p] = gx
