@@ -71,55 +71,68 @@ def _cell_members(frac, nb0, nb1):
     return start, members
 
 
+@njit(cache=True, inline="always")
+def _near_pair(lo, hi, frac, radii, H, g_min, g_max, m, out_i, out_j, out_g, out_n):
+    """Test the pair ``lo < hi`` and append it when its gap is in the window; the new count."""
+    s0 = frac[hi, 0] - frac[lo, 0]
+    s1 = frac[hi, 1] - frac[lo, 1]
+    s0 -= np.floor(s0 + 0.5)
+    s1 -= np.floor(s1 + 0.5)
+    dx = H[0, 0] * s0 + H[0, 1] * s1
+    dy = H[1, 0] * s0 + H[1, 1] * s1
+    dist = np.sqrt(dx * dx + dy * dy)
+    g = dist - radii[lo] - radii[hi]
+    if g > g_min and g < g_max:
+        out_i[m] = lo
+        out_j[m] = hi
+        out_g[m] = g
+        out_n[m, 0] = dx / dist
+        out_n[m, 1] = dy / dist
+        return m + 1
+    return m
+
+
 @njit(cache=True)
 def _near_pairs_kernel(frac, radii, H, g_min, g_max, nb0, nb1, out_i, out_j, out_g, out_n):
     """Cell-list search; returns the number of pairs found (or -1 when the buffers overflow).
 
-    Pairs come cell by cell, each cell's particles in decreasing index, each against the
-    (up to) 3 x 3 neighbouring cells in a fixed order; a cell's members decrease, so the
-    partners ``q > p`` of ``p`` are a leading run of each neighbouring cell.
+    Each pair of neighbouring cells is visited once (from the lower cell number; a cell with
+    itself too), each pair of disks in it once, measured from the lower index to the higher.
     """
     start, members = _cell_members(frac, nb0, nb1)
     cap = out_i.shape[0]
     m = 0
     r0 = 3 if nb0 >= 3 else nb0
     r1 = 3 if nb1 >= 3 else nb1
-    around = np.empty(9, dtype=np.int64)
+    later = np.empty(9, dtype=np.int64)
     for c0 in range(nb0):
         for c1 in range(nb1):
+            c = c0 * nb1 + c1
             na = 0
             for a in range(r0):
                 d0 = (c0 + a - 1) % nb0 if r0 == 3 else a
                 for b in range(r1):
                     d1 = (c1 + b - 1) % nb1 if r1 == 3 else b
-                    around[na] = d0 * nb1 + d1
-                    na += 1
-            c = c0 * nb1 + c1
+                    d = d0 * nb1 + d1
+                    if d > c:
+                        later[na] = d
+                        na += 1
             for u in range(start[c], start[c + 1]):
                 p = members[u]
+                if m + (start[c + 1] - u) > cap:
+                    return -1
+                for w in range(u + 1, start[c + 1]):
+                    q = members[w]
+                    m = _near_pair(min(p, q), max(p, q), frac, radii, H, g_min, g_max, m,
+                                   out_i, out_j, out_g, out_n)
                 for e in range(na):
-                    d = around[e]
+                    d = later[e]
+                    if m + (start[d + 1] - start[d]) > cap:
+                        return -1
                     for w in range(start[d], start[d + 1]):
                         q = members[w]
-                        if q <= p:
-                            break
-                        s0 = frac[q, 0] - frac[p, 0]
-                        s1 = frac[q, 1] - frac[p, 1]
-                        s0 -= np.floor(s0 + 0.5)
-                        s1 -= np.floor(s1 + 0.5)
-                        dx = H[0, 0] * s0 + H[0, 1] * s1
-                        dy = H[1, 0] * s0 + H[1, 1] * s1
-                        dist = np.sqrt(dx * dx + dy * dy)
-                        g = dist - radii[p] - radii[q]
-                        if g > g_min and g < g_max:
-                            if m >= cap:
-                                return -1
-                            out_i[m] = p
-                            out_j[m] = q
-                            out_g[m] = g
-                            out_n[m, 0] = dx / dist
-                            out_n[m, 1] = dy / dist
-                            m += 1
+                        m = _near_pair(min(p, q), max(p, q), frac, radii, H, g_min, g_max, m,
+                                       out_i, out_j, out_g, out_n)
     return m
 
 
