@@ -401,11 +401,11 @@ class Simulation:
         branch = ds @ self.H.T
         d = np.hypot(branch[:, 0], branch[:, 1])
         normal = branch / d[:, None]
-        image = unwrapped_image(t)[on]
-        return ContactSet(
-            key=t.key[on].copy(), i=i, j=j, image=image, branch=branch, normal=normal,
-            overlap=self.r[i] + self.r[j] - d, fn=t.fn[on].copy(), fn_elastic=t.fn_el[on].copy(),
-            ft=t.ft[on].copy(), sliding=t.sliding[on].astype(bool), slip=t.slip[on].copy(),
+        image = unwrapped_image(t, on)
+        return ContactSet(  # indexing by ``on`` copies: nothing is shared with the table
+            key=t.key[on], i=i, j=j, image=image, branch=branch, normal=normal,
+            overlap=self.r[i] + self.r[j] - d, fn=t.fn[on], fn_elastic=t.fn_el[on],
+            ft=t.ft[on], sliding=t.sliding[on].astype(bool), slip=t.slip[on],
         )
 
     def mark_output(self) -> None:

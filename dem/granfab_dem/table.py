@@ -146,11 +146,13 @@ def transfer_history(old: ContactTable, new: ContactTable) -> int:
     return int(np.count_nonzero((old.fn_el > 0) & ~kept))
 
 
-def unwrapped_image(table: ContactTable) -> np.ndarray:
-    """(M, 2) int64 image of j relative to the unwrapped positions, decoded from the key."""
+def unwrapped_image(table: ContactTable, rows=None) -> np.ndarray:
+    """(M, 2) int64 image of j relative to the unwrapped positions, decoded from the key (of
+    the given ``rows`` only, when given)."""
+    key = table.key if rows is None else table.key[rows]
     half = IMAGE_RANGE // 2
-    iy = table.key % IMAGE_RANGE - half
-    ix = (table.key // IMAGE_RANGE) % IMAGE_RANGE - half
+    iy = key % IMAGE_RANGE - half
+    ix = (key // IMAGE_RANGE) % IMAGE_RANGE - half
     return np.stack([ix, iy], axis=1).astype(np.int64)
 
 
