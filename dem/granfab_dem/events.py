@@ -120,9 +120,11 @@ def mechanism_split(
     d = diff_keys(prev.key, cur.key)
     inv = 1.0 / float(n_particles)
     po, pc = d.persist_prev, d.persist_cur
-    n_old, n_new = prev.normal[po], cur.normal[pc]
+    # np.take / np.compress pick the same rows as fancy indexing, several times faster on (M, 2)
+    # and (M, 3) arrays
+    n_old, n_new = np.take(prev.normal, po, axis=0), np.take(cur.normal, pc, axis=0)
     sliding = cur.slip[pc] > 0.0
-    blen = np.hypot(cur.branch[pc, 0], cur.branch[pc, 1])
+    blen = np.hypot(cur.branch[:, 0][pc], cur.branch[:, 1][pc])
     rolling = (
         rolling_mask(
             n_old, n_new, prev.fn_elastic[po], cur.fn_elastic[pc], blen, mu=mu, k_t=k_t, c_r=c_r
@@ -131,8 +133,8 @@ def mechanism_split(
     )
     plastic = sliding | rolling
     change = nn_voigt(n_new) - nn_voigt(n_old)
-    dphi_p = change[plastic].sum(axis=0) * inv
-    dphi_e = change[~plastic].sum(axis=0) * inv
+    dphi_p = np.compress(plastic, change, axis=0).sum(axis=0) * inv
+    dphi_e = np.compress(~plastic, change, axis=0).sum(axis=0) * inv
     dphi_gain = nn_voigt(cur.normal[d.gained]).sum(axis=0) * inv
     dphi_loss = -nn_voigt(prev.normal[d.lost]).sum(axis=0) * inv
     return MechanismSplit(
@@ -157,7 +159,7 @@ def min_image_gaps(i, j, positions, radii, H) -> tuple[np.ndarray, np.ndarray]:
     """
     H = np.asarray(H, dtype=float)
     Hinv = np.linalg.inv(H)
-    dx = positions[j] - positions[i]
+    dx = np.take(positions, j, axis=0) - np.take(positions, i, axis=0)  # rows, as [j] - [i]
     s = dx @ Hinv.T
     s -= np.round(s)
     dx = s @ H.T
@@ -350,13 +352,15 @@ class NetTracker:
         if cur is not self.first:
             self.slid[po] |= cur.slip[pc] > 0.0
         f = self.first
-        blen = np.hypot(cur.branch[pc, 0], cur.branch[pc, 1])
-        rolled = rolling_mask(f.normal[po], cur.normal[pc], f.fn_elastic[po],
+        blen = np.hypot(cur.branch[:, 0][pc], cur.branch[:, 1][pc])
+        n_new = np.take(cur.normal, pc, axis=0)  # the rows, faster than fancy indexing
+        rolled = rolling_mask(np.take(f.normal, po, axis=0), n_new, f.fn_elastic[po],
                               cur.fn_elastic[pc], blen, mu=mu, k_t=k_t, c_r=c_r)
         plastic = self.slid[po] | rolled
-        change = nn_voigt(cur.normal[pc]) - self.nn0[po]
+        change = nn_voigt(n_new) - np.take(self.nn0, po, axis=0)
         return NetSplit(
-            change[~plastic].sum(axis=0) * self.inv, change[plastic].sum(axis=0) * self.inv,
+            np.compress(~plastic, change, axis=0).sum(axis=0) * self.inv,
+            np.compress(plastic, change, axis=0).sum(axis=0) * self.inv,
             nn_voigt(cur.normal[d.gained]).sum(axis=0) * self.inv,
             -self.nn0[d.lost].sum(axis=0) * self.inv, d.lost, d.gained,
         )

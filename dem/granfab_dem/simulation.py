@@ -397,7 +397,9 @@ class Simulation:
         on = np.flatnonzero(t.fn_el > 0)
         i = t.pi[on].astype(np.int64)
         j = t.pj[on].astype(np.int64)
-        ds = self.s[j] - self.s[i] + np.stack([t.kx[on], t.ky[on]], axis=1)
+        # np.take: the rows of s, several times faster than fancy indexing of an (N, 2) array
+        ds = np.take(self.s, j, axis=0) - np.take(self.s, i, axis=0) + np.stack(
+            [t.kx[on], t.ky[on]], axis=1)
         branch = ds @ self.H.T
         d = np.hypot(branch[:, 0], branch[:, 1])
         normal = branch / d[:, None]
