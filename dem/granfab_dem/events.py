@@ -361,6 +361,6 @@ class NetTracker:
         return NetSplit(
             np.compress(~plastic, change, axis=0).sum(axis=0) * self.inv,
             np.compress(plastic, change, axis=0).sum(axis=0) * self.inv,
-            nn_voigt(cur.normal[d.gained]).sum(axis=0) * self.inv,
-            -self.nn0[d.lost].sum(axis=0) * self.inv, d.lost, d.gained,
+            nn_voigt(np.take(cur.normal, d.gained, axis=0)).sum(axis=0) * self.inv,
+            -np.take(self.nn0, d.lost, axis=0).sum(axis=0) * self.inv, d.lost, d.gained,
         )
