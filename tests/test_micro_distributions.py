@@ -7,6 +7,7 @@ import pytest
 from granfab_dem import directional as dirn
 from granfab_dem import distributions as dist
 from granfab_dem import micro
+from granfab_dem.errors import InputError
 
 
 def _radjai_alpha0(rng, n):
@@ -92,6 +93,15 @@ def test_near_pairs_match_brute_force_in_a_sheared_cell():
     assert set(zip(iu[0][keep], iu[1][keep])) == set(zip(i.tolist(), j.tolist()))
     assert np.allclose(np.sort(g), np.sort(G[iu][keep]))
     assert np.allclose(np.hypot(nv[:, 0], nv[:, 1]), 1.0)
+
+
+def test_near_pairs_refuses_two_disks_at_one_centre():
+    x = np.array([[1.0, 1.0], [1.0, 1.0], [3.0, 3.0]])
+    r = np.full(3, 0.5)
+    with pytest.raises(InputError, match="same centre"):
+        dirn.near_pairs(x, r, np.eye(2) * 10.0, 0.0, g_min=-np.inf)
+    i, j, g, nv = dirn.near_pairs(x, r, np.eye(2) * 10.0, 2.0)  # the pair at one centre: g < 0
+    assert sorted(zip(i.tolist(), j.tolist())) == [(0, 2), (1, 2)] and np.all(np.isfinite(nv))
 
 
 def test_p0_by_direction_sees_a_direction_dependent_weak_share():

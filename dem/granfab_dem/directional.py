@@ -71,9 +71,13 @@ def _cell_members(frac, nb0, nb1):
     return start, members
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _near_pair(lo, hi, frac, radii, H, g_min, g_max, m, out_i, out_j, out_g, out_n):
-    """Test the pair ``lo < hi`` and append it when its gap is in the window; the new count."""
+    """Test the pair ``lo < hi`` and append it when its gap is in the window; the new count.
+
+    The pair is written at ``m`` whether it is kept or not (the next one overwrites it): no
+    branch to mispredict. The caller leaves room for it.
+    """
     s0 = frac[hi, 0] - frac[lo, 0]
     s1 = frac[hi, 1] - frac[lo, 1]
     s0 -= np.floor(s0 + 0.5)
@@ -82,17 +86,15 @@ def _near_pair(lo, hi, frac, radii, H, g_min, g_max, m, out_i, out_j, out_g, out
     dy = H[1, 0] * s0 + H[1, 1] * s1
     dist = np.sqrt(dx * dx + dy * dy)
     g = dist - radii[lo] - radii[hi]
-    if g > g_min and g < g_max:
-        out_i[m] = lo
-        out_j[m] = hi
-        out_g[m] = g
-        out_n[m, 0] = dx / dist
-        out_n[m, 1] = dy / dist
-        return m + 1
-    return m
+    out_i[m] = lo
+    out_j[m] = hi
+    out_g[m] = g
+    out_n[m, 0] = dx / dist
+    out_n[m, 1] = dy / dist
+    return m + ((g > g_min) & (g < g_max))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _near_pairs_kernel(frac, radii, H, g_min, g_max, nb0, nb1, out_i, out_j, out_g, out_n):
     """Cell-list search; returns the number of pairs found (or -1 when the buffers overflow).
 
@@ -173,5 +175,9 @@ def near_pairs(positions, radii, H, g_max: float, g_min: float = 0.0):
         m = _near_pairs_kernel(frac, radii, H, float(g_min), float(g_max), nb0, nb1, out_i, out_j,
                                out_g, out_n)
         if m >= 0:
-            return out_i[:m], out_j[:m], out_g[:m], out_n[:m]
+            normal = out_n[:m]
+            if not np.isfinite(normal).all():  # 0 / 0: two centres in the same place
+                raise InputError("near pairs: two disks have the same centre, so their pair "
+                                 "has no normal", allowed="distinct centres")
+            return out_i[:m], out_j[:m], out_g[:m], normal
         cap *= 2
