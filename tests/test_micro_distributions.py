@@ -95,6 +95,28 @@ def test_near_pairs_match_brute_force_in_a_sheared_cell():
     assert np.allclose(np.hypot(nv[:, 0], nv[:, 1]), 1.0)
 
 
+@pytest.mark.parametrize("cell, n", [([[5.0, 0.0], [0.0, 30.0]], 60),  # 2 x 15 bins
+                                     ([[3.5, 0.5], [0.0, 3.5]], 6),  # a single bin
+                                     ([[7.0, 0.0], [0.0, 7.0]], 20)])  # 3 x 3 bins
+def test_near_pairs_match_brute_force_in_small_cells(cell, n):
+    # few bins across the cell: the periodic neighbours of a bin repeat, each pair counts once
+    rng = np.random.Generator(np.random.PCG64(21))
+    H = np.array(cell)
+    x = rng.uniform(0, 1, (n, 2)) @ H.T
+    r = rng.uniform(0.3, 0.6, n)
+    i, j, g, nv = dirn.near_pairs(x, r, H, 0.8)
+    s = (x[None, :, :] - x[:, None, :]) @ np.linalg.inv(H).T
+    s -= np.round(s)
+    d = s @ H.T
+    G = np.hypot(d[..., 0], d[..., 1]) - r[:, None] - r[None, :]
+    iu = np.triu_indices(n, 1)
+    keep = (G[iu] > 0) & (G[iu] < 0.8)
+    found = list(zip(i.tolist(), j.tolist()))
+    assert len(found) == len(set(found))
+    assert set(zip(iu[0][keep], iu[1][keep])) == set(found)
+    assert np.allclose(np.sort(g), np.sort(G[iu][keep]))
+
+
 def test_near_pairs_refuses_two_disks_at_one_centre():
     x = np.array([[1.0, 1.0], [1.0, 1.0], [3.0, 3.0]])
     r = np.full(3, 0.5)
