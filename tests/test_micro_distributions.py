@@ -7,6 +7,7 @@ import pytest
 from granfab_dem import directional as dirn
 from granfab_dem import distributions as dist
 from granfab_dem import micro
+from granfab_dem.errors import InputError
 
 
 def _radjai_alpha0(rng, n):
@@ -92,6 +93,37 @@ def test_near_pairs_match_brute_force_in_a_sheared_cell():
     assert set(zip(iu[0][keep], iu[1][keep])) == set(zip(i.tolist(), j.tolist()))
     assert np.allclose(np.sort(g), np.sort(G[iu][keep]))
     assert np.allclose(np.hypot(nv[:, 0], nv[:, 1]), 1.0)
+
+
+@pytest.mark.parametrize("cell, n", [([[5.0, 0.0], [0.0, 30.0]], 60),  # 2 x 15 bins
+                                     ([[3.5, 0.5], [0.0, 3.5]], 6),  # a single bin
+                                     ([[7.0, 0.0], [0.0, 7.0]], 20)])  # 3 x 3 bins
+def test_near_pairs_match_brute_force_in_small_cells(cell, n):
+    # few bins across the cell: the periodic neighbours of a bin repeat, each pair counts once
+    rng = np.random.Generator(np.random.PCG64(21))
+    H = np.array(cell)
+    x = rng.uniform(0, 1, (n, 2)) @ H.T
+    r = rng.uniform(0.3, 0.6, n)
+    i, j, g, nv = dirn.near_pairs(x, r, H, 0.8)
+    s = (x[None, :, :] - x[:, None, :]) @ np.linalg.inv(H).T
+    s -= np.round(s)
+    d = s @ H.T
+    G = np.hypot(d[..., 0], d[..., 1]) - r[:, None] - r[None, :]
+    iu = np.triu_indices(n, 1)
+    keep = (G[iu] > 0) & (G[iu] < 0.8)
+    found = list(zip(i.tolist(), j.tolist()))
+    assert len(found) == len(set(found))
+    assert set(zip(iu[0][keep], iu[1][keep])) == set(found)
+    assert np.allclose(np.sort(g), np.sort(G[iu][keep]))
+
+
+def test_near_pairs_refuses_two_disks_at_one_centre():
+    x = np.array([[1.0, 1.0], [1.0, 1.0], [3.0, 3.0]])
+    r = np.full(3, 0.5)
+    with pytest.raises(InputError, match="same centre"):
+        dirn.near_pairs(x, r, np.eye(2) * 10.0, 0.0, g_min=-np.inf)
+    i, j, g, nv = dirn.near_pairs(x, r, np.eye(2) * 10.0, 2.0)  # the pair at one centre: g < 0
+    assert sorted(zip(i.tolist(), j.tolist())) == [(0, 2), (1, 2)] and np.all(np.isfinite(nv))
 
 
 def test_p0_by_direction_sees_a_direction_dependent_weak_share():

@@ -49,52 +49,92 @@ def direction_mean_std(theta, values, n_bins: int):
 
 
 @njit(cache=True)
-def _near_pairs_kernel(frac, radii, H, g_min, g_max, nb0, nb1, out_i, out_j, out_g, out_n):
-    """Cell-list search; returns the number of pairs found (or -1 when the buffers overflow)."""
+def _cell_members(frac, nb0, nb1):
+    """Particles by cell of an ``nb0 x nb1`` grid in fractional coordinates: cell ``c`` holds
+    ``members[start[c]:start[c + 1]]``, in decreasing particle index."""
     n = frac.shape[0]
     ncell = nb0 * nb1
-    head = -np.ones(ncell, dtype=np.int64)
-    nxt = -np.ones(n, dtype=np.int64)
+    cell = np.empty(n, dtype=np.int64)
+    start = np.zeros(ncell + 1, dtype=np.int64)
     for p in range(n):
         c0 = int(np.floor(frac[p, 0] * nb0)) % nb0
         c1 = int(np.floor(frac[p, 1] * nb1)) % nb1
-        c = c0 * nb1 + c1
-        nxt[p] = head[c]
-        head[c] = p
+        cell[p] = c0 * nb1 + c1
+        start[cell[p] + 1] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    members = np.empty(n, dtype=np.int64)
+    for p in range(n - 1, -1, -1):
+        members[fill[cell[p]]] = p
+        fill[cell[p]] += 1
+    return start, members
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _near_pair(lo, hi, frac, radii, H, g_min, g_max, m, out_i, out_j, out_g, out_n):
+    """Test the pair ``lo < hi`` and append it when its gap is in the window; the new count.
+
+    The pair is written at ``m`` whether it is kept or not (the next one overwrites it): no
+    branch to mispredict. The caller leaves room for it.
+    """
+    s0 = frac[hi, 0] - frac[lo, 0]
+    s1 = frac[hi, 1] - frac[lo, 1]
+    s0 -= np.floor(s0 + 0.5)
+    s1 -= np.floor(s1 + 0.5)
+    dx = H[0, 0] * s0 + H[0, 1] * s1
+    dy = H[1, 0] * s0 + H[1, 1] * s1
+    dist = np.sqrt(dx * dx + dy * dy)
+    g = dist - radii[lo] - radii[hi]
+    out_i[m] = lo
+    out_j[m] = hi
+    out_g[m] = g
+    out_n[m, 0] = dx / dist
+    out_n[m, 1] = dy / dist
+    return m + ((g > g_min) & (g < g_max))
+
+
+@njit(cache=True, error_model="numpy")
+def _near_pairs_kernel(frac, radii, H, g_min, g_max, nb0, nb1, out_i, out_j, out_g, out_n):
+    """Cell-list search; returns the number of pairs found (or -1 when the buffers overflow).
+
+    Each pair of neighbouring cells is visited once (from the lower cell number; a cell with
+    itself too), each pair of disks in it once, measured from the lower index to the higher.
+    """
+    start, members = _cell_members(frac, nb0, nb1)
     cap = out_i.shape[0]
     m = 0
     r0 = 3 if nb0 >= 3 else nb0
     r1 = 3 if nb1 >= 3 else nb1
+    later = np.empty(9, dtype=np.int64)
     for c0 in range(nb0):
         for c1 in range(nb1):
-            p = head[c0 * nb1 + c1]
-            while p >= 0:
-                for a in range(r0):
-                    d0 = (c0 + a - 1) % nb0 if r0 == 3 else a
-                    for b in range(r1):
-                        d1 = (c1 + b - 1) % nb1 if r1 == 3 else b
-                        q = head[d0 * nb1 + d1]
-                        while q >= 0:
-                            if q > p:
-                                s0 = frac[q, 0] - frac[p, 0]
-                                s1 = frac[q, 1] - frac[p, 1]
-                                s0 -= np.floor(s0 + 0.5)
-                                s1 -= np.floor(s1 + 0.5)
-                                dx = H[0, 0] * s0 + H[0, 1] * s1
-                                dy = H[1, 0] * s0 + H[1, 1] * s1
-                                dist = np.sqrt(dx * dx + dy * dy)
-                                g = dist - radii[p] - radii[q]
-                                if g > g_min and g < g_max:
-                                    if m >= cap:
-                                        return -1
-                                    out_i[m] = p
-                                    out_j[m] = q
-                                    out_g[m] = g
-                                    out_n[m, 0] = dx / dist
-                                    out_n[m, 1] = dy / dist
-                                    m += 1
-                            q = nxt[q]
-                p = nxt[p]
+            c = c0 * nb1 + c1
+            na = 0
+            for a in range(r0):
+                d0 = (c0 + a - 1) % nb0 if r0 == 3 else a
+                for b in range(r1):
+                    d1 = (c1 + b - 1) % nb1 if r1 == 3 else b
+                    d = d0 * nb1 + d1
+                    if d > c:
+                        later[na] = d
+                        na += 1
+            for u in range(start[c], start[c + 1]):
+                p = members[u]
+                if m + (start[c + 1] - u) > cap:
+                    return -1
+                for w in range(u + 1, start[c + 1]):
+                    q = members[w]
+                    m = _near_pair(min(p, q), max(p, q), frac, radii, H, g_min, g_max, m,
+                                   out_i, out_j, out_g, out_n)
+                for e in range(na):
+                    d = later[e]
+                    if m + (start[d + 1] - start[d]) > cap:
+                        return -1
+                    for w in range(start[d], start[d + 1]):
+                        q = members[w]
+                        m = _near_pair(min(p, q), max(p, q), frac, radii, H, g_min, g_max, m,
+                                       out_i, out_j, out_g, out_n)
     return m
 
 
@@ -135,5 +175,9 @@ def near_pairs(positions, radii, H, g_max: float, g_min: float = 0.0):
         m = _near_pairs_kernel(frac, radii, H, float(g_min), float(g_max), nb0, nb1, out_i, out_j,
                                out_g, out_n)
         if m >= 0:
-            return out_i[:m], out_j[:m], out_g[:m], out_n[:m]
+            normal = out_n[:m]
+            if not np.isfinite(normal).all():  # 0 / 0: two centres in the same place
+                raise InputError("near pairs: two disks have the same centre, so their pair "
+                                 "has no normal", allowed="distinct centres")
+            return out_i[:m], out_j[:m], out_g[:m], normal
         cap *= 2

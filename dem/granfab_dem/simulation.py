@@ -53,7 +53,9 @@ from granfab_dem.step import (
 )
 from granfab_dem.steprecords import Cell, Counters, Particles, Servo, StepOptions
 from granfab_dem.table import (
+    DERIVED_FIELDS,
     ContactTable,
+    forces_by_j,
     history_arrays,
     new_table,
     restore_history,
@@ -395,15 +397,17 @@ class Simulation:
         on = np.flatnonzero(t.fn_el > 0)
         i = t.pi[on].astype(np.int64)
         j = t.pj[on].astype(np.int64)
-        ds = self.s[j] - self.s[i] + np.stack([t.kx[on], t.ky[on]], axis=1)
+        # np.take: the rows of s, several times faster than fancy indexing of an (N, 2) array
+        ds = np.take(self.s, j, axis=0) - np.take(self.s, i, axis=0) + np.stack(
+            [t.kx[on], t.ky[on]], axis=1)
         branch = ds @ self.H.T
         d = np.hypot(branch[:, 0], branch[:, 1])
         normal = branch / d[:, None]
-        image = unwrapped_image(t)[on]
-        return ContactSet(
-            key=t.key[on].copy(), i=i, j=j, image=image, branch=branch, normal=normal,
-            overlap=self.r[i] + self.r[j] - d, fn=t.fn[on].copy(), fn_elastic=t.fn_el[on].copy(),
-            ft=t.ft[on].copy(), sliding=t.sliding[on].astype(bool), slip=t.slip[on].copy(),
+        image = unwrapped_image(t, on)
+        return ContactSet(  # indexing by ``on`` copies: nothing is shared with the table
+            key=t.key[on], i=i, j=j, image=image, branch=branch, normal=normal,
+            overlap=self.r[i] + self.r[j] - d, fn=t.fn[on], fn_elastic=t.fn_el[on],
+            ft=t.ft[on], sliding=t.sliding[on].astype(bool), slip=t.slip[on],
         )
 
     def mark_output(self) -> None:
@@ -439,7 +443,9 @@ class Simulation:
         """Everything an exact restart needs: arrays (:data:`STATE_ARRAYS`, the contact table
         under ``table_``) and JSON-able attributes; the rest is derived again on restart."""
         arrays = {k: np.array(getattr(self, k)) for k in STATE_ARRAYS}
-        arrays.update(prefixed(TABLE_PREFIX, record_arrays(self.table)))
+        table = record_arrays(self.table)
+        arrays.update(prefixed(TABLE_PREFIX, {k: v for k, v in table.items()
+                                              if k not in DERIVED_FIELDS}))
         attrs = {
             "step": int(self.istate[0]), "mu": self.mu, "drag": self.drag, "dt": self.dt,
             "damping_value": self.damping_value,
@@ -474,6 +480,8 @@ class Simulation:
         if "c_n" in table and "pair" not in table:  # written before the contact-law seam
             table["pair"] = np.asarray(table.pop("c_n"))[:, None]
             table["hist"] = np.asarray(table.pop("xi"))[:, None]
+        table["j_pos"], table["fj"] = forces_by_j(  # DERIVED_FIELDS, not in a checkpoint
+            *(np.asarray(table[k]) for k in ("j_row", "fx", "fy", "ft")))
         self.table = record_from(ContactTable, table)
 
     @classmethod
