@@ -25,24 +25,14 @@ from pathlib import Path
 from types import ModuleType
 
 from granfab_dem import step
+from granfab_dem.cachedirs import cache_folder
 from granfab_dem.sourcedigest import engine_digest
 
 BINDING = "from granfab_dem.contact import linear_force as contact_force  # CONTACT-LAW"
 
 
 def _kernel_dir() -> Path:
-    env = os.environ.get("GRANFAB_KERNEL_DIR")
-    cache = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    base = Path(env) / "dem" if env else Path(cache) / "granfab" / "dem"
-    try:
-        base.mkdir(parents=True, exist_ok=True)
-        probe = base / f".write-test-{os.getpid()}"
-        probe.touch()
-        probe.unlink()
-    except OSError:
-        base = Path(tempfile.gettempdir()) / f"granfab-dem-{os.getuid()}"
-        base.mkdir(parents=True, exist_ok=True)
-    return base
+    return cache_folder("dem")
 
 
 def step_text(module: str, function: str) -> str:

@@ -23,19 +23,16 @@ from pathlib import Path
 
 import numpy as np
 
+from granfab_dem.cachedirs import cache_folder
 from granfab_dem.sourcedigest import engine_digest
 
 
 def default_folder() -> Path | None:
-    """``$GRANFAB_KERNEL_DIR/prepared`` or ``$XDG_CACHE_HOME/granfab/prepared`` (``~/.cache``);
-    None (keep nothing) when ``GRANFAB_PREPARED_CACHE=0``."""
+    """``$GRANFAB_KERNEL_DIR/prepared`` or ``$XDG_CACHE_HOME/granfab/prepared`` (``~/.cache``;
+    :mod:`granfab_dem.cachedirs`); None (keep nothing) when ``GRANFAB_PREPARED_CACHE=0``."""
     if os.environ.get("GRANFAB_PREPARED_CACHE") == "0":
         return None
-    env = os.environ.get("GRANFAB_KERNEL_DIR")
-    if env:
-        return Path(env) / "prepared"
-    cache = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(cache) / "granfab" / "prepared"
+    return cache_folder("prepared")
 
 
 def entry_key(scene) -> str:

@@ -28,6 +28,8 @@ from functools import lru_cache
 from pathlib import Path
 from types import ModuleType
 
+from granfab_dem.cachedirs import cache_folder
+
 from granfab.driver import _kernels, _stub, butcher, methods, numerics
 
 BINDING_MARK = "# LAW-BINDING"
@@ -38,22 +40,8 @@ FAMILIES = {"all": (True, True), "explicit": (True, False), "other": (False, Tru
 
 
 def kernel_dir() -> Path:
-    """Where generated driver modules go (created on demand)."""
-    env = os.environ.get("GRANFAB_KERNEL_DIR")
-    if env:
-        base = Path(env)
-    else:
-        cache = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-        base = Path(cache) / "granfab" / "driver"
-    try:
-        base.mkdir(parents=True, exist_ok=True)
-        probe = base / ".write-test"
-        probe.touch()
-        probe.unlink()
-    except OSError:
-        base = Path(tempfile.gettempdir()) / f"granfab-driver-{os.getuid()}"
-        base.mkdir(parents=True, exist_ok=True)
-    return base
+    """Where generated driver modules go (created on demand; :mod:`granfab_dem.cachedirs`)."""
+    return cache_folder("driver", env_is_folder=True)
 
 
 def _address(fn) -> tuple[str, str] | None:
