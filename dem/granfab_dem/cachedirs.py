@@ -14,6 +14,17 @@ import tempfile
 from pathlib import Path
 
 
+def writable(folder: Path) -> bool:
+    """Make ``folder`` if missing; True when a file can be written in it (a private temporary
+    probe, so two processes probing at once cannot fail each other)."""
+    try:
+        Path(folder).mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=folder).close()
+    except OSError:
+        return False
+    return True
+
+
 def cache_folder(name: str, *, env_is_folder: bool = False) -> Path:
     """The folder of kind ``name``; ``env_is_folder``: ``$GRANFAB_KERNEL_DIR`` is the folder
     itself (the driver modules' layout) rather than its parent."""
@@ -23,10 +34,7 @@ def cache_folder(name: str, *, env_is_folder: bool = False) -> Path:
     else:
         cache = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
         base = Path(cache) / "granfab" / name
-    try:
-        base.mkdir(parents=True, exist_ok=True)
-        tempfile.TemporaryFile(dir=base).close()  # writable? (a private probe: no race)
-    except OSError:
+    if not writable(base):
         base = Path(tempfile.gettempdir()) / f"granfab-{name}-{os.getuid()}"
         base.mkdir(parents=True, exist_ok=True)
     return base

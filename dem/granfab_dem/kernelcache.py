@@ -16,7 +16,10 @@ import hashlib
 import os
 import tempfile
 from collections.abc import Iterable
+from functools import cache
 from pathlib import Path
+
+from granfab_dem.cachedirs import writable
 
 STAMP = "granfab-sources.sha256"
 
@@ -25,26 +28,36 @@ def _probe():
     """A stand-in function for numba's cache locators, which read a function's first line."""
 
 
+@cache
+def _package_digest(root: Path) -> tuple[str, tuple[Path, ...]]:
+    """(SHA-256 of the kernel sources below ``root``, the folders holding its modules), read
+    once a process: every package's guard that depends on ``root`` uses it again."""
+    h = hashlib.sha256()
+    dirs = set()
+    for path in sorted(root.rglob("*.py")):
+        if "__pycache__" in path.parts:
+            continue
+        dirs.add(path.parent)
+        text = path.read_bytes()
+        if b"numba" not in text:
+            continue
+        h.update(str(path.relative_to(root.parent)).encode())
+        h.update(b"\0")
+        h.update(text)
+    return h.hexdigest(), tuple(sorted(dirs))
+
+
 def sources_digest(packages: Iterable[Path]) -> str:
     """SHA-256 of the kernel sources below the ``packages`` folders: every ``*.py`` file that
     mentions numba (relative name and bytes). An edit of a module without kernels (the command
     line, say) compiles nothing again."""
     h = hashlib.sha256()
     for root in packages:
-        root = Path(root)
-        for path in sorted(root.rglob("*.py")):
-            if "__pycache__" in path.parts:
-                continue
-            text = path.read_bytes()
-            if b"numba" not in text:
-                continue
-            h.update(str(path.relative_to(root.parent)).encode())
-            h.update(b"\0")
-            h.update(text)
+        h.update(_package_digest(Path(root).resolve())[0].encode())
     return h.hexdigest()
 
 
-def cache_folder(source_dir: Path) -> Path | None:
+def numba_cache_folder(source_dir: Path) -> Path | None:
     """The folder numba caches the kernels of ``source_dir``'s modules in: the first of its
     locators (``NUMBA_CACHE_DIR``, beside the sources, the user-wide folder) that applies and
     can be written, as numba chooses it; None when none can. The common case, a writable
@@ -52,12 +65,8 @@ def cache_folder(source_dir: Path) -> Path | None:
     numba (about 0.4 s that a command which compiles nothing need not pay)."""
     if not os.environ.get("NUMBA_CACHE_DIR"):
         beside = Path(source_dir) / "__pycache__"
-        try:
-            beside.mkdir(exist_ok=True)
-            tempfile.TemporaryFile(dir=beside).close()
+        if writable(beside):
             return beside
-        except OSError:
-            pass
     from numba.core.caching import CacheImpl
 
     probe = str(Path(source_dir) / "__init__.py")
@@ -84,13 +93,12 @@ def guard(package: Path, depends_on: Iterable[Path] = ()) -> list[Path]:
     """Clear the cache folders of ``package`` whose stamp is not the digest of ``package`` and
     ``depends_on`` (the packages its kernels call into); returns the folders cleared. A folder
     that cannot be read or written is left alone (numba then does not use it either)."""
-    package = Path(package)
+    package = Path(package).resolve()
     digest = sources_digest([package, *depends_on])
     cleared = []
-    dirs = {p.parent for p in package.rglob("*.py") if "__pycache__" not in p.parts}
-    for source_dir in sorted(dirs):
+    for source_dir in _package_digest(package)[1]:
         try:
-            folder = cache_folder(source_dir)
+            folder = numba_cache_folder(source_dir)
             if folder is None:
                 continue
             stamp = folder / STAMP

@@ -47,9 +47,14 @@ def entry_key(scene) -> str:
     return h.hexdigest()[:24]
 
 
+def entry_path(folder: Path, scene) -> Path:
+    """Where ``folder`` keeps the prepared state of ``scene``."""
+    return Path(folder) / f"{entry_key(scene)}.npz"
+
+
 def has_entry(folder: Path | None, scene) -> bool:
     """True when ``folder`` keeps a prepared state of ``scene`` (it may still prove unreadable)."""
-    return folder is not None and (Path(folder) / f"{entry_key(scene)}.npz").is_file()
+    return folder is not None and entry_path(folder, scene).is_file()
 
 
 def _plain(value):
@@ -63,7 +68,7 @@ def store(folder: Path, scene, sim, info: dict) -> Path:
     arrays, attrs = sim.state_dict()
     meta = {"attrs": {k: _plain(v) for k, v in attrs.items()},
             "info": {k: _plain(v) for k, v in info.items()}}
-    path = Path(folder) / f"{entry_key(scene)}.npz"
+    path = entry_path(folder, scene)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz.part")
@@ -80,7 +85,7 @@ def load(folder: Path, scene):
     (or it cannot be read: it is then prepared again and the entry rewritten)."""
     from granfab_dem.simulation import Simulation
 
-    path = Path(folder) / f"{entry_key(scene)}.npz"
+    path = entry_path(folder, scene)
     if not path.is_file():
         return None
     try:
