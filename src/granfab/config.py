@@ -13,11 +13,11 @@ A card::
     [initial]                         # initial state: strain, stress (Voigt [xx, yy, xy],
     stress = [1.0e5, 1.0e5, 0.0]      # compression positive), Z, a_c, theta_c ...
     Z = 4.0
-    [tables]                          # optional: parameters that are functions of another
-    over = "mu"                       # parameter, tabulated (linear interpolation between
-    mu = [0.1, 0.3, 0.5, 0.8]         # the rows; a value outside the table's range is an
-    M = [0.24, 0.36, 0.40, 0.42]      # error unless the card is built with extrapolate)
-    M_sd = [0.01, 0.01, 0.01, 0.01]   # "<name>_sd": the column's uncertainty (kept, not used)
+    [tables]                          # optional: parameters that are functions of others,
+    over = "mu"                       # tabulated (linear interpolation between the rows; a
+    mu = [0.1, 0.3, 0.5, 0.8]         # value outside the table's range is an error unless
+    M = [0.24, 0.36, 0.40, 0.42]      # the card is built with extrapolate; several abscissae
+    M_sd = [0.01, 0.01, 0.01, 0.01]   # on a grid: granfab.paramtables)
     [ranges]                          # optional: the range each named parameter was measured
     kappa = [1.0e3, 1.0e5]            # over; a value outside is an error unless extrapolated
 
@@ -31,7 +31,6 @@ state vector the driver integrates. :func:`card_text` writes a card (calibration
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,6 +42,7 @@ from granfab_dem.textfiles import dumps_toml, parse_toml, read_text_file
 
 from granfab.errors import InputError
 from granfab.laws import EvolutionLaw, get_law
+from granfab.paramtables import abscissae, check_tables, finite_number, interpolate_tables
 
 TOP_KEYS = ("law", "description", "options", "parameters", "initial", "tables",
             "ranges")
@@ -69,16 +69,14 @@ class ModelCard:
                             "options")
 
     def resolved_parameters(self, extrapolate: bool = False) -> dict[str, float]:
-        """The ``[parameters]`` with the ``[tables]`` columns interpolated at the value of the
-        table's ``over`` parameter (from ``[parameters]``, else the law's default)."""
+        """The ``[parameters]`` with the ``[tables]`` columns interpolated at the values of the
+        table's ``over`` parameters (from ``[parameters]``, else the law's defaults)."""
         values = dict(self.parameters)
         if not self.tables:
             return values
-        over = self.tables["over"]
-        x = values.get(over)
-        if x is None:
-            x = {p.name: p.default for p in self.make_law().parameters}[over]
-        values.update(interpolate_tables(self.tables, x, extrapolate, source=self.source))
+        defaults = {p.name: p.default for p in self.make_law().parameters}
+        at = {name: values.get(name, defaults.get(name)) for name in abscissae(self.tables)}
+        values.update(interpolate_tables(self.tables, at, extrapolate, source=self.source))
         return values
 
     def check_ranges(self, values: Mapping[str, float]) -> None:
@@ -184,16 +182,16 @@ def parse_card(raw: Mapping[str, Any], source: str = "<dict>", text: str = "") -
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise InputError("must be a number", key=f"parameters.{key}", value=value,
                              allowed="a finite real number", source=source)
-        if not _finite(value):
+        if not finite_number(value):
             raise InputError("must be finite", key=f"parameters.{key}", value=value,
                              allowed="a finite real number", source=source)
     for key, value in tables["initial"].items():
         _check_initial_value(f"initial.{key}", value, source)
-    param_tables = _check_tables(tables["tables"], tables["parameters"], source)
+    param_tables = check_tables(tables["tables"], tables["parameters"], source)
     ranges = {}
     for key, value in tables["ranges"].items():
         if (not isinstance(value, list) or len(value) != 2
-                or any(isinstance(v, bool) or not isinstance(v, int | float) or not _finite(v)
+                or any(isinstance(v, bool) or not isinstance(v, int | float) or not finite_number(v)
                        for v in value) or not value[0] <= value[1]):
             raise InputError("a range is [low, high], two finite numbers", key=f"ranges.{key}",
                              value=value, allowed="[low, high] with low <= high", source=source)
@@ -229,86 +227,13 @@ def card_text(law: str, options: Mapping[str, Any] | None = None,
     return dumps_toml(data, "a card")
 
 
-def interpolate_tables(tables: Mapping[str, Any], x: float, extrapolate: bool = False,
-                       source: str | None = None) -> dict[str, float]:
-    """The columns of a ``[tables]`` mapping at ``x`` of its ``over`` column: linear between
-    rows, the end segments continued with ``extrapolate``, else an InputError outside."""
-    over = tables["over"]
-    xs = np.asarray(tables[over], float)
-    if not extrapolate and not (xs[0] - 1e-12 <= x <= xs[-1] + 1e-12):
-        raise InputError(f"{over} lies outside the range the card's tables were measured over",
-                         key=f"parameters.{over}", value=x,
-                         allowed=f"[{xs[0]:g}, {xs[-1]:g}] (or extrapolate)", source=source)
-    out = {}
-    for name, col in tables.items():
-        if name in ("over", over) or name.endswith("_sd"):
-            continue
-        ys = np.asarray(col, float)
-        if len(xs) == 1:
-            out[name] = float(ys[0])
-            continue
-        i = int(np.clip(np.searchsorted(xs, x) - 1, 0, len(xs) - 2))
-        out[name] = float(ys[i] + (ys[i + 1] - ys[i]) * (x - xs[i]) / (xs[i + 1] - xs[i]))
-    return out
-
-
 # -- helpers ------------------------------------------------------------------------------------
-def _check_tables(raw: Mapping[str, Any], parameters: Mapping[str, Any],
-                  source: str) -> dict[str, Any]:
-    """Validate a ``[tables]`` table (module docstring); columns become tuples of floats. That
-    the column names are parameters of the law is checked when the card is built."""
-    if not raw:
-        return {}
-    over = raw.get("over")
-    if not isinstance(over, str) or over not in raw:
-        raise InputError("[tables] needs 'over', the name of the column the others are "
-                         "functions of", key="tables.over", value=over,
-                         allowed="a parameter name that is also a column", source=source)
-    out: dict[str, Any] = {"over": over}
-    n = None
-    for key, col in raw.items():
-        if key == "over":
-            continue
-        if (not isinstance(col, list) or not col
-                or any(isinstance(v, bool) or not isinstance(v, int | float) or not _finite(v)
-                       for v in col)):
-            raise InputError("a table column is a list of finite numbers", key=f"tables.{key}",
-                             value=col, allowed="[x1, x2, ...]", source=source)
-        if n is not None and len(col) != n:
-            raise InputError("every table column has as many rows as the others",
-                             key=f"tables.{key}", value=len(col), allowed=f"{n} rows",
-                             source=source)
-        n = len(col)
-        if key in parameters and key != over:
-            raise InputError("given both in [parameters] and in [tables]",
-                             key=f"tables.{key}", value=col, allowed="one of the two",
-                             source=source)
-        out[key] = tuple(float(v) for v in col)
-    for key in out:
-        if key.endswith("_sd") and key[:-3] not in out:
-            raise InputError("an uncertainty column without its column", key=f"tables.{key}",
-                             value=out[key], allowed=f"a column {key[:-3]!r} beside it",
-                             source=source)
-    xs = np.asarray(out[over])
-    if np.any(np.diff(xs) <= 0.0):
-        raise InputError("the table's abscissa must increase strictly", key=f"tables.{over}",
-                         value=list(xs), allowed="increasing numbers", source=source)
-    return out
-
-
 def _check_initial_value(key: str, value: Any, source: str) -> None:
     values = value if isinstance(value, list) else [value]
     for v in values:
-        if isinstance(v, bool) or not isinstance(v, int | float) or not _finite(v):
+        if isinstance(v, bool) or not isinstance(v, int | float) or not finite_number(v):
             raise InputError("must be a finite number or a list of finite numbers", key=key,
                              value=value, allowed="finite real numbers", source=source)
-
-
-def _finite(v: int | float) -> bool:
-    try:
-        return math.isfinite(float(v))
-    except OverflowError:  # a TOML integer with hundreds of digits
-        return False
 
 
 def _freeze(v: Any) -> Any:
