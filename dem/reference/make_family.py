@@ -10,8 +10,9 @@ spans
 * two densities: ``dense`` (isotropic compression without friction) and ``loose`` (compression
   at the loading friction, so the looseness grows with mu);
 * two seeds of each (independent packings), drained biaxial to an axial strain of 1e-2;
-* and one ``critical`` run per friction (dense, kappa = 1e4, seed 1) to 5e-2, for the critical
-  state, at an inertial number of 1e-3 (ten times faster; still quasi-static).
+* and one ``critical`` run per friction and stiffness (dense, seed 1) to 5e-2, for the critical
+  state, at the same inertial number (1e-4: at 1e-3 the critical coordination number is up to
+  0.2 lower, so a faster critical run would misplace Z_cs).
 
 A dense packing does not depend on the loading friction, so it is prepared once per (kappa, seed)
 with ``granfab dem prepare`` and loaded at each mu (``[packing] prepared = true``); a loose scene
@@ -54,7 +55,7 @@ KAPPAS = (1.0e4, 1.0e3, 1.0e5)  # the order runs are made in: the cheap, central
 SEEDS = (1, 2)
 N = 2000
 CRITICAL_STRAIN = 5.0e-2
-CRITICAL_INERTIAL_NUMBER = 1.0e-3
+INERTIAL_NUMBER = 1.0e-4  # drained and critical runs alike
 STIFFENED_KAPPA, STIFFENED_FROM = 1.0e5, 1.0e4  # dense packing made by stiffening a softer one
 
 
@@ -139,9 +140,8 @@ def jobs() -> list[Job]:
                 for mu in MUS:
                     out.append(Job(f"{density}_mu{mu}_{kappa_tag(kappa)}_s{seed}", density, mu,
                                    kappa, seed, 1.0e-2))
-        if kappa == 1.0e4:
-            out += [Job(f"critical_mu{mu}_{kappa_tag(kappa)}_s1", "critical", mu, kappa, 1,
-                        CRITICAL_STRAIN) for mu in MUS]
+        out += [Job(f"critical_mu{mu}_{kappa_tag(kappa)}_s1", "critical", mu, kappa, 1,
+                    CRITICAL_STRAIN) for mu in MUS]
     return out
 
 
@@ -182,7 +182,7 @@ def make(job: Job, work: Path, locks: dict[str, threading.Lock]) -> str:
         packing = prepare_packing(job, work, locks).name
     prep_mu = job.mu if job.density == "loose" else 0.0
     scene = work / f"{job.name}.toml"
-    inertial = CRITICAL_INERTIAL_NUMBER if job.density == "critical" else 1.0e-4
+    inertial = INERTIAL_NUMBER
     scene.write_text(scene_text(job.name, job.seed, job.mu, job.kappa, prep_mu,
                                 job.axial_strain, packing, inertial))
     raw = work / f"{job.name}.raw.h5"
