@@ -154,11 +154,13 @@ def run_calibrated_card(law: str, train_file: str, run, cache: dict, tables: dic
 def _calibration(law: str, train_file: str, run, cache: dict, tables: dict | None):
     """``granfab.compare.calibrate`` of ``law`` on ``train_file``, cached."""
     from granfab.compare.calibrate import calibrate
+    from granfab.paramtables import interpolate_tables
 
     if (law, train_file) not in cache:
         z_cs = None
         if "plastic" in law:  # its Z_cs: the family's critical-state runs at this friction
-            z_cs = float(np.interp(run.mu, tables["mu"], tables["Z_cs"]))
+            z_cs = interpolate_tables(tables, {"mu": run.mu, "kappa": run.kappa},
+                                      extrapolate=True)["Z_cs"]
         cache[(law, train_file)] = calibrate(train_file, law=law, z_cs=z_cs)
     return cache[(law, train_file)]
 

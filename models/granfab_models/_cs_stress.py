@@ -19,10 +19,11 @@ proportional to the contact stiffness and to the coordination above a floor,
     psi = phi_cs (1 + c_phi p / k_n) - phi
 
 ``psi`` is the state parameter in solid fraction (positive loose), ``r_in`` the stress ratio the
-loading started from, and ``h = h0 (kappa / 1e4)^a_h``. The exponents shape the hardening: ``k_h``
-above 1 keeps the response nearly elastic longer, ``m_h`` above 1 slows the approach to ``M_b``
-(the plastic modulus of Dafalias & Manzari 2004 has ``k_h = m_h = 1``). Consistency
-``K_p L = (ds - r dp).n`` with the elastic relations gives
+loading started from, ``h = h0 (kappa / 1e4)^a_h``, and the peak exponent ``n_p`` is scaled by
+``(kappa / 1e4)^a_p`` (a dense packing of stiffer disks peaks lower at the same psi). The
+exponents shape the hardening: ``k_h`` above 1 keeps the response nearly elastic longer,
+``m_h`` above 1 slows the approach to ``M_b`` (the plastic modulus of Dafalias & Manzari 2004
+has ``k_h = m_h = 1``). Consistency ``K_p L = (ds - r dp).n`` with the elastic relations gives
 
     L = <2 G |e| - (r.n) K eps_v> / (K_p + 2 G - (r.n) K D)
 
@@ -50,8 +51,8 @@ Z_FLOOR = 1.0e-2  # moduli never fall below k_n * g * Z_FLOOR
 
 # slots of the stress model's parameter tuple (the law builds it from its vector)
 (S_GG, S_ZG, S_GK, S_ZK, S_M, S_PHICS, S_CPHI, S_H0, S_AH, S_MH, S_KH, S_NB, S_NP, S_ND, S_NDL,
- S_AD, S_KAPPA) = range(17)
-N_STRESS = 17
+ S_AD, S_AP, S_KAPPA) = range(18)
+N_STRESS = 18
 
 
 
@@ -81,6 +82,14 @@ def state_parameter(q, p, phi, kn):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def bounding_ratio(q, psi):
+    """M_b, the strength of a state with state parameter ``psi`` (the module docstring)."""
+    if psi > 0.0:
+        return q[S_M] * math.exp(-q[S_NB] * psi)
+    return q[S_M] * math.exp(-q[S_NP] * (q[S_KAPPA] / KAPPA_REF) ** q[S_AP] * psi)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def flow(q, y, de0, de1, de2):
     """Everything the plastic increment needs at state ``y`` for the strain rate ``de``.
 
@@ -106,7 +115,7 @@ def flow(q, y, de0, de1, de2):
     b = max(rn - (y[11] * nd + y[12] * nx), B_MIN)
     psi = state_parameter(q, p, phi, kn)
     M = q[S_M]
-    Mb = M * math.exp(-q[S_NB] * psi if psi > 0.0 else -q[S_NP] * psi)
+    Mb = bounding_ratio(q, psi)
     Md = M * math.exp(q[S_NDL] * psi if psi > 0.0 else q[S_ND] * psi)
     h = q[S_H0] * (q[S_KAPPA] / KAPPA_REF) ** q[S_AH]
     x = Mb - rn

@@ -7,16 +7,18 @@ What is measured, not fitted (:mod:`granfab_models.cs_runs` reads each run):
   ``G/k_n = gG (Z - zG)``, ``K/k_n = gK (Z - zK)``;
 * ``omega_n`` per friction (the mean of the runs at that friction), the median relative spread
   of normal-force increments ``s_f`` and the median gap density at contact ``rho_g``;
-* the critical state per friction from the ``critical`` runs: ``M``, ``Z_cs``, ``a_cs`` and
-  ``phi_cs`` (brought to p/k_n -> 0 with ``c_phi = k_n / K_cs``).
+* the critical state per friction (and stiffness, where critical runs at several stiffness
+  numbers are given) from the ``critical`` runs: ``M``, ``Z_cs``, ``a_cs`` and ``phi_cs``
+  (brought to p/k_n -> 0 with ``c_phi = k_n / K_cs``, K_cs the bulk modulus at the mean Z_cs).
 
-What is fitted (least squares over every training run at once, errors in units of the
-tolerances the validation asks for, :data:`FITTED`): the plastic modulus and its shape
-(``h0``, ``a_h``, ``m_h``, ``k_h``), the bounding and dilatancy exponents (``n_b``, ``n_p``,
-``n_d``, ``n_dl``), the dilatancy ``A_d``, and the structure's ``P0``, ``chi_g``, ``beta``,
-``a_beta``, ``beta_a``. :func:`simulate` follows a run's own control (axial strain imposed,
-lateral stress as measured, no shear) with the law's kernels in a small compiled RK4 loop, so a
-fit needs no driver compilation.
+What is fitted (robust least squares over every training run at once, errors in units of the
+tolerances the validation asks for, Cauchy loss :data:`LOSS`, :data:`FITTED`): the plastic
+modulus and its shape (``h0``, ``a_h``, ``m_h``, ``k_h``), the bounding and dilatancy exponents
+(``n_b``, ``n_p`` and its stiffness exponent ``a_p``, ``n_d``, ``n_dl``), the dilatancy
+``A_d``, and the structure's ``P0``, ``chi_g``, ``beta``, ``a_beta``, ``beta_a``.
+:func:`simulate` follows a run's own control (axial strain imposed, lateral stress as measured,
+no shear) with the law's kernels in a small compiled RK4 loop, so a fit needs no driver
+compilation.
 """
 
 from __future__ import annotations
@@ -27,8 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from granfab.config import interpolate_tables
 from granfab.errors import InputError
+from granfab.paramtables import interpolate_tables
 from granfab_models import _cs_stress as cs
 from granfab_models import loss_gain_cs as law_module
 from granfab_models.cs_runs import (
@@ -45,10 +47,11 @@ from granfab_models.cs_runs import (
 from granfab_models.loss_gain_cs import LossGainCSLaw
 
 TABLE_COLUMNS = ("M", "phi_cs", "Z_cs", "a_cs", "omega_n")
-FITTED = ("h0", "a_h", "m_h", "k_h", "n_b", "n_p", "n_d", "n_dl", "A_d", "P0", "chi_g",
+FITTED = ("h0", "a_h", "m_h", "k_h", "n_b", "n_p", "a_p", "n_d", "n_dl", "A_d", "P0", "chi_g",
           "beta", "a_beta", "beta_a")
 FIT_BOUNDS = {"h0": (1e-3, 1e3), "a_h": (-1.0, 1.0), "m_h": (0.3, 4.0), "k_h": (0.05, 4.0),
-              "n_b": (0.0, 200.0), "n_p": (0.0, 200.0), "n_d": (0.0, 1000.0), "n_dl": (0.0, 100.0),
+              "n_b": (0.0, 200.0), "n_p": (0.0, 200.0), "a_p": (-1.5, 1.5),
+              "n_d": (0.0, 1000.0), "n_dl": (0.0, 100.0),
               "A_d": (0.01, 20.0), "P0": (0.0, 3.0), "chi_g": (0.0, 30.0),
               "beta": (0.0, 1e4), "a_beta": (-1.0, 1.5), "beta_a": (0.0, 1e4)}
 
@@ -129,6 +132,10 @@ def predict(law: LossGainCSLaw, params: np.ndarray, run: FamilyRun, until: float
 
 # -- the family fit -----------------------------------------------------------------------------
 FIT_STRAINS = (2e-5, 5e-5, 1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2)
+# the fit's loss on residuals in units of the bounds: Cauchy, log(1 + r^2), grows slowly past a
+# bound, so a run the law cannot follow does not drag the others out of theirs (in sample on the
+# 60 family runs: 470 of 768 checks within the bound, against 436 for plain least squares)
+LOSS = "cauchy"
 FAILED_PENALTY = 20.0  # residual of every point a failed prediction did not reach (tolerances)
 
 
@@ -153,48 +160,66 @@ def _line(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
 
 
 def measured_material(runs: list[FamilyRun]) -> tuple[dict, dict, list]:
-    """(tables over mu, scalar parameters, warnings) from measurement alone (no fit)."""
+    """(tables, scalar parameters, warnings) from measurement alone (no fit).
+
+    The tables are over ``mu`` when the critical runs share one stiffness number, else over
+    ``mu`` and ``kappa`` (interpolated in log kappa) on the grid of frictions with a critical
+    run at every stiffness (:mod:`granfab.paramtables`). ``M`` is the mean over the stiffness
+    numbers at each friction: on the reference family it moves by less than its own spread
+    from kappa = 1e3 to 1e5, while Z_cs falls by 0.3-0.7."""
     drained = [r for r in runs if r.kind != "critical"]
     if len({round(r.initial["Z"], 6) for r in drained}) < 2:
         raise InputError("the moduli need drained runs of at least two coordinations",
                          key="runs", value=[r.name for r in runs],
                          allowed="dense and loose drained biaxial runs")
-    crit = {r.mu: critical_values(r) for r in runs if r.kind == "critical"}
+    crit = {(r.mu, r.kappa): critical_values(r) for r in runs if r.kind == "critical"}
     warnings = []
     Z0 = np.array([r.initial["Z"] for r in drained])
     gG, zG = _line(Z0, np.array([r.measured["G0"] for r in drained]))
     gK, zK = _line(Z0, np.array([r.measured["K0"] for r in drained]))
-    mus = sorted({r.mu for r in drained} | set(crit))
-    tables: dict[str, list] = {"mu": []}
+    kappas = sorted({k for _, k in crit})
+    for mu in sorted({r.mu for r in drained} | {m for m, _ in crit}):
+        missing = [k for k in kappas if (mu, k) not in crit]
+        if missing:
+            warnings.append(f"no critical-state run at mu = {mu:g}, kappa = "
+                            + ", ".join(f"{k:g}" for k in missing) + ": left out of the tables")
+    mus = [m for m in sorted({m for m, _ in crit}) if all((m, k) in crit for k in kappas)]
+    points = [(m, k) for m in mus for k in kappas]
+    z_cs = [crit[pt]["Z_cs"] for pt in points]
+    K_mean = gK * max(float(np.mean(z_cs)) - zK, cs.Z_FLOOR) if z_cs else 1.0
+    c_phi = 1.0 / K_mean
+    tables: dict[str, list] = {"mu": [m for m, _ in points]}
+    if len(kappas) > 1:
+        tables["kappa"] = [k for _, k in points]
     for c in TABLE_COLUMNS + tuple(f"{c}_sd" for c in ("M", "Z_cs")):
         tables[c] = []
-    for mu in mus:
-        if mu not in crit:
-            warnings.append(f"no critical-state run at mu = {mu:g}: left out of the tables")
-            continue
-        c = crit[mu]
-        K_cs = gK * max(c["Z_cs"] - zK, cs.Z_FLOOR)
-        tables["mu"].append(mu)
-        tables["M"].append(c["M"])
+    for mu, kappa in points:
+        c = crit[(mu, kappa)]
+        # the stress ratio does not follow the stiffness (within its spread): pooled over kappa
+        tables["M"].append(float(np.mean([crit[(mu, k)]["M"] for k in kappas])))
         tables["Z_cs"].append(c["Z_cs"])
         tables["a_cs"].append(c["a_cs"])
-        kappa = [r.kappa for r in runs if r.kind == "critical" and r.mu == mu][0]
-        tables["phi_cs"].append(c["phi"] / (1.0 + 1.0 / (K_cs * kappa)))
-        om = [r.measured["omega_n"] for r in drained if r.mu == mu]
+        # the law's phi_cs is the line's value as p/k_n -> 0: phi_cs (1 + c_phi p/k_n)
+        tables["phi_cs"].append(c["phi"] / (1.0 + c_phi * c["p_over_kn"]))
+        om = [r.measured["omega_n"] for r in drained if r.mu == mu and r.kappa == kappa]
+        om = om or [r.measured["omega_n"] for r in drained if r.mu == mu]
         tables["omega_n"].append(float(np.mean(om)) if om else 0.85)
         tables["M_sd"].append(c["M_sd"])
         tables["Z_cs_sd"].append(c["Z_cs_sd"])
-    K_mean = gK * max(float(np.mean(tables["Z_cs"])) - zK, cs.Z_FLOOR) if tables["Z_cs"] else 1
-    scalars = {"gG": gG, "zG": zG, "gK": gK, "zK": zK, "c_phi": 1.0 / K_mean,
+    tables["over"] = ["mu", "kappa"] if len(kappas) > 1 else "mu"
+    if len(kappas) > 1:
+        tables["log"] = ["kappa"]
+    scalars = {"gG": gG, "zG": zG, "gK": gK, "zK": zK, "c_phi": c_phi,
                "s_f": float(np.median([r.measured["s_f"] for r in drained])),
                "rho_g": float(np.median([r.measured["rho_g"] for r in drained]))}
     return tables, scalars, warnings
 
 
 def _params_for(law, run: FamilyRun, tables: dict, scalars: dict, extrapolate=False):
-    """The packed parameters for ``run``: its scene, the tables at its friction, the scalars."""
+    """The packed parameters for ``run``: its scene, the tables at its friction (and
+    stiffness), the scalars."""
     v = dict(scalars)
-    v.update(interpolate_tables({**tables, "over": "mu"}, run.mu, extrapolate))
+    v.update(interpolate_tables(tables, {"mu": run.mu, "kappa": run.kappa}, extrapolate))
     v.update(scene_parameters(run))
     return law.pack_parameters(v)
 
@@ -220,8 +245,9 @@ def run_errors(law, params, run: FamilyRun, strains=FIT_STRAINS) -> np.ndarray:
 
 
 def fit_family(runs: list[FamilyRun], fitted=FITTED, start: dict | None = None,
-               max_nfev: int = 200, verbose: int = 0) -> FamilyCard:
-    """Calibrate one card on ``runs`` (module docstring): measure, then least squares."""
+               max_nfev: int = 200, verbose: int = 0, loss: str = LOSS) -> FamilyCard:
+    """Calibrate one card on ``runs`` (module docstring): measure, then robust least squares
+    (``loss``, any of scipy's ``least_squares`` losses; :data:`LOSS` by default)."""
     from scipy.optimize import least_squares
 
     law = LossGainCSLaw()
@@ -230,14 +256,14 @@ def fit_family(runs: list[FamilyRun], fitted=FITTED, start: dict | None = None,
         raise InputError("the runs hold no critical-state run", key="runs",
                          value=[r.name for r in runs],
                          allowed="at least one run to >= 1.5e-2 of axial strain")
-    guess = {"h0": 5.0, "a_h": 0.0, "m_h": 1.0, "k_h": 0.2, "n_b": 46.0, "n_p": 5.0,
+    guess = {"h0": 5.0, "a_h": 0.0, "m_h": 1.0, "k_h": 0.2, "n_b": 46.0, "n_p": 5.0, "a_p": 0.0,
              "n_d": 300.0, "n_dl": 15.0, "A_d": 2.2, "P0": 0.5, "chi_g": 0.01, "beta": 1100.0,
              "a_beta": 1.0, "beta_a": 73.0}
     guess.update({k: v for k, v in (start or {}).items() if k in guess})
     drained = [r for r in runs if r.kind != "critical"]
     names = list(fitted)
     if len({r.kappa for r in drained}) < 2:
-        fixed = [n for n in ("a_h", "a_beta") if n in names]
+        fixed = [n for n in ("a_h", "a_p", "a_beta") if n in names]
         names = [n for n in names if n not in fixed]
         if fixed:
             warnings.append(f"one stiffness number only: {', '.join(fixed)} kept at "
@@ -262,8 +288,13 @@ def fit_family(runs: list[FamilyRun], fitted=FITTED, start: dict | None = None,
     lo_x = np.where(logs, np.log10(np.maximum(lo, 1e-12)), lo)
     hi_x = np.where(logs, np.log10(hi), hi)
     x0 = np.clip(x0, lo_x, hi_x)
+    if start is None and loss != "linear":
+        # from the generic guess many runs fail (a flat penalty) and a robust loss sees no
+        # slope there: plain least squares first brings the runs into the basin
+        x0 = least_squares(residuals, x0, bounds=(lo_x, hi_x), max_nfev=max_nfev,
+                           x_scale="jac", diff_step=1e-3, verbose=verbose).x
     sol = least_squares(residuals, x0, bounds=(lo_x, hi_x), max_nfev=max_nfev,
-                        x_scale="jac", diff_step=1e-3, verbose=verbose)
+                        x_scale="jac", diff_step=1e-3, verbose=verbose, loss=loss)
     v = unpack(sol.x)
     try:
         J = sol.jac
@@ -300,7 +331,7 @@ def card_toml(card: FamilyCard, description: str = "") -> str:
     params = {"mu": 0.5, "kappa": 1.0e4, **card.parameters}
     text = card_text("loss_gain_cs", parameters=params, initial=DEFAULT_INITIAL,
                      description=description or "loss_gain_cs calibrated on a family of runs",
-                     tables={k: v for k, v in card.tables.items()} | {"over": "mu"},
+                     tables=dict(card.tables),
                      ranges=card.ranges)
     lines = ["# Calibrated with granfab_models.cs_calibration.fit_family on "
              f"{len(card.runs)} runs: " + ", ".join(card.runs),

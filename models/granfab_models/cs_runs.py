@@ -110,11 +110,15 @@ def _measure(s: dict, hist: dict, radii: np.ndarray, kappa: float) -> dict:
 
 
 def critical_values(run: FamilyRun, start: float = 0.6) -> dict:
-    """Mean eta, Z, a_c and phi over the last ``1 - start`` of a critical run's strain."""
+    """Mean eta, Z, a_c, phi and p / k_n over the last ``1 - start`` of a critical run's
+    strain (k_n = kappa p0, p0 the mean stress at output 0)."""
     s = run.series
     ea = s["strain"][:, 0] - s["strain"][0, 0]
     m = ea >= start * ea.max()
+    p_over_kn = float(np.mean(s["p"][m])) / (run.kappa * 0.5 * (s["stress"][0, 0]
+                                                                + s["stress"][0, 1]))
     return {"M": float(np.mean(s["q"][m] / s["p"][m])), "Z_cs": float(np.mean(s["Z"][m])),
+            "p_over_kn": p_over_kn,
             "a_cs": float(np.mean(s["a_c"][m])), "phi": float(np.mean(s["solid_fraction"][m])),
             "Z_cs_sd": float(np.std(s["Z"][m])), "M_sd": float(np.std(s["q"][m] / s["p"][m]))}
 

@@ -91,6 +91,7 @@ PARAMETERS = (
               "M exp(n_d psi)"),
     Parameter("n_dl", 0.0, "-", 0.0, 1.0e3, "looser than critical: M_d = M exp(n_dl psi)"),
     Parameter("A_d", 1.0, "-", 0.0, 100.0, "dilatancy D = A_d (M_d - r.n)"),
+    Parameter("a_p", 0.0, "-", -2.0, 2.0, "the peak exponent is n_p (kappa / 1e4)^a_p"),
     # the loss/gain engine of the structure
     Parameter("P0", 0.6, "-", 0.0, 20.0, "P(0) of the normal-force PDF (C_P = P0 x)"),
     Parameter("omega_n", 0.85, "-", 0.0, 1.0, "normal share of the deviator"),
@@ -111,7 +112,7 @@ J_ZCS, J_ACS, J_BETA, J_ABETA, J_BETAA = (_J[k] for k in ("Z_cs", "a_cs", "beta"
                                                           "beta_a"))
 S0 = J_GG  # the stress model's parameters start here, in _cs_stress's slot order
 _STRESS_ORDER = ("gG", "zG", "gK", "zK", "M", "phi_cs", "c_phi", "h0", "a_h", "m_h", "k_h", "n_b",
-                 "n_p", "n_d", "n_dl", "A_d")
+                 "n_p", "n_d", "n_dl", "A_d", "a_p")
 assert [_J[k] - S0 for k in _STRESS_ORDER] == list(range(cs.N_STRESS - 1))
 _OK = core._OK
 
@@ -122,7 +123,7 @@ def _stress_params(params):
     return (params[S0], params[S0 + 1], params[S0 + 2], params[S0 + 3], params[S0 + 4],
             params[S0 + 5], params[S0 + 6], params[S0 + 7], params[S0 + 8], params[S0 + 9],
             params[S0 + 10], params[S0 + 11], params[S0 + 12], params[S0 + 13],
-            params[S0 + 14], params[S0 + 15], params[J_KAPPA])
+            params[S0 + 14], params[S0 + 15], params[S0 + 16], params[J_KAPPA])
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -364,9 +365,8 @@ class LossGainCSLaw(EvolutionLaw):
         since the law has no memory of the contacts just lost)."""
         y = np.asarray(y, dtype=float)
         d = self.derived(np.asarray(params, dtype=float), y)
-        v = self.unpack_parameters(np.asarray(params, dtype=float))
         eta, psi, a_c = float(d["eta"]), float(d["psi"]), float(d["a_c"])
-        Mb = v["M"] * math.exp(-(v["n_b"] if psi > 0 else v["n_p"]) * psi)
+        Mb = cs.bounding_ratio(_stress_params(np.asarray(params, dtype=float)), psi)
         if eta > (1.0 - near) * Mb:
             return (f"the path reached the law's limit eta < M_b = {Mb:.4g} (the strength of "
                     f"this state, psi = {psi:.3g}): eta = {eta:.4g} where the drive stopped; a "
