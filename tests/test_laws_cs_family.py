@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -21,24 +20,51 @@ from granfab_models.cs_runs import read_run
 ROOT = Path(__file__).resolve().parents[1]
 FAMILY = ROOT / "dem" / "reference" / "family"
 CARD = ROOT / "models" / "cards" / "disks_family.toml"
+STIFF_CARD = ROOT / "tests" / "data" / "stiff_cs_card.toml"
 CRITICAL = sorted(FAMILY.glob("critical_mu*_k1e4_s1.h5"))
 pytestmark = pytest.mark.skipif(len(CRITICAL) < 4, reason="the reference family is not made")
 
 
 def test_critical_state_follows_friction():
     """Rothenburg & Kruyt (2004): the critical coordination falls with friction, the critical
-    stress ratio and fabric anisotropy grow; and the moduli grow with Z."""
+    stress ratio and fabric anisotropy grow (up to a plateau past mu = 0.5, Estrada et al.
+    2008); and the moduli grow with Z."""
     runs = [read_run(f) for f in CRITICAL] + [read_run(FAMILY / f"{d}_mu0.5_k1e4_s1.h5")
                                               for d in ("dense", "loose")]
     tables, scalars, _ = measured_material(runs)
     assert tables["mu"] == sorted(tables["mu"]) and len(tables["mu"]) == 4
     assert np.all(np.diff(tables["Z_cs"]) < 0)
-    assert np.all(np.diff(tables["M"]) > 0)
-    assert np.all(np.diff(tables["a_cs"]) > 0)
+    assert np.all(np.diff(tables["M"][:3]) > 0)
+    assert abs(tables["M"][3] - tables["M"][2]) < 0.03
+    assert np.all(np.diff(tables["a_cs"][:3]) > 0)
+    assert abs(tables["a_cs"][3] - tables["a_cs"][2]) < 0.03
     assert 0.2 < tables["M"][0] < tables["M"][-1] < 0.6
     assert scalars["gG"] > 0 and scalars["gK"] > 0
     # the critical solid fraction falls with friction, and lies below a dense packing's
     assert np.all(np.diff(tables["phi_cs"]) < 0) and max(tables["phi_cs"]) < 0.845
+
+
+def test_critical_state_over_friction_and_stiffness():
+    """With critical runs at three stiffness numbers the tables span (mu, kappa): softer disks
+    keep more contacts at the critical state (Z_cs falls with kappa at every friction), the
+    stress ratio is pooled over kappa, and the critical solid fraction brought to p/k_n -> 0
+    by the elastic compression (c_phi) is a function of friction first: it moves over kappa
+    by less than half its range over friction. (The runs still dilate slowly at 5e-2, so the
+    late solid fraction of one run carries a few 1e-3 of how far it got.)"""
+    crit = sorted(FAMILY.glob("critical_mu*_k1e*_s1.h5"))
+    if len(crit) < 12:
+        pytest.skip("the critical runs at kappa = 1e3 and 1e5 are not made")
+    runs = [read_run(f) for f in crit] + [read_run(FAMILY / f"{d}_mu0.5_k1e4_s1.h5")
+                                          for d in ("dense", "loose")]
+    tables, scalars, warnings = measured_material(runs)
+    assert tables["over"] == ["mu", "kappa"] and tables["log"] == ["kappa"] and not warnings
+    rows = {(m, k): i for i, (m, k) in enumerate(zip(tables["mu"], tables["kappa"]))}
+    for mu in (0.1, 0.3, 0.5, 0.8):
+        z = [tables["Z_cs"][rows[(mu, k)]] for k in (1e3, 1e4, 1e5)]
+        assert z[0] > z[1] > z[2], (mu, z)
+        assert len({tables["M"][rows[(mu, k)]] for k in (1e3, 1e4, 1e5)}) == 1
+        phi = [tables["phi_cs"][rows[(mu, k)]] for k in (1e3, 1e4, 1e5)]
+        assert max(phi) - min(phi) < 0.5 * (max(tables["phi_cs"]) - min(tables["phi_cs"]))
 
 
 def test_run_file_measurements():
@@ -95,18 +121,21 @@ def test_family_card_drives_a_run_along_its_own_control(tmp_path):
     # the run's own control: axial strain to 1e-2 with the lateral stress held
     assert s["strain"][-1, 0] == pytest.approx(1e-2, rel=1e-3)
     assert np.max(np.abs(s["stress"][:, 1] / s["stress"][0, 1] - 1.0)) < 0.05
-    # and it is a prediction, strain-driven: the stress ratio rises to the critical state
+    # and it is a prediction, strain-driven: the stress ratio rises to the DEM's (0.38 here;
+    # the law's own error at 1e-2 on this dense, soft scene is about 0.07, docs/validation.md)
     eta = 0.5 * (s["stress"][:, 0] - s["stress"][:, 1]) / (0.5 * (s["stress"][:, 0]
                                                                   + s["stress"][:, 1]))
-    assert 0.25 < eta[-1] < 0.45
+    dem_eta = float(r.series["q"][-1] / r.series["p"][-1])
+    assert eta[0] < 0.05 and abs(eta[-1] - dem_eta) < 0.1
 
 
 @pytest.mark.slow
 @pytest.mark.skipif(not CARD.exists(), reason="models/cards/disks_family.toml not made")
 def test_the_default_integrator_follows_a_stiff_run_that_one_rk4_step_a_row_cannot():
-    """At kappa = 1e5 the Z relaxation runs (1e5 / 1e4) ** a_beta ~ 15 times faster than at
-    1e4: one RK4 step a row of the run is beyond its stability limit near the peak and ends in
-    an invalid state, while the law's default (error-controlled) integrator reaches 1e-2 with Z
+    """With a card whose Z relaxation runs (1e5 / 1e4) ** a_beta ~ 15 times faster at
+    kappa = 1e5 than at 1e4 (tests/data/stiff_cs_card.toml, an earlier family calibration),
+    one RK4 step a row of the run is beyond its stability limit near the peak and ends in an
+    invalid state, while the law's default (error-controlled) integrator reaches 1e-2 with Z
     staying near Z_cs instead of plunging below it."""
     from granfab.driver import drive
     from granfab.driver.card import for_run, load_card
@@ -115,7 +144,7 @@ def test_the_default_integrator_follows_a_stiff_run_that_one_rk4_step_a_row_cann
 
     assert get_law("loss_gain_cs").default_integrator == "adaptive"
     run = FAMILY / "dense_mu0.5_k1e5_s1.h5"
-    card = for_run(load_card(CARD), run, extrapolate=True)
+    card = for_run(load_card(STIFF_CARD), run, extrapolate=True)
     path = resolve_path(str(run), control="run")
     coarse = drive(card, path, "rk4", check=False)
     assert not coarse.success
@@ -125,7 +154,6 @@ def test_the_default_integrator_follows_a_stiff_run_that_one_rk4_step_a_row_cann
     ea = res.y[:, 0] - res.y[0, 0]
     assert ea[-1] == pytest.approx(1e-2, rel=1e-3)
     Z = res.law.derived(res.params, res.y)["Z"]
-    tables = tomllib.loads(CARD.read_text())["tables"]
-    z_cs = float(np.interp(0.5, tables["mu"], tables["Z_cs"]))
+    z_cs = card.law.unpack_parameters(card.params)["Z_cs"]  # the card's, at the run's scene
     assert abs(Z[-1] - z_cs) < 0.1
     assert Z.min() > z_cs - 0.1

@@ -22,8 +22,8 @@ OUTSIDE = {
     "dem_like_2nd.toml": SHEAR,
     "peer_plastic_2nd.toml": SHEAR | {"cyclic_axial_1e-4.toml", "cyclic_axial_growing.toml"},
     "section55_kappa04.toml": {"cyclic_axial_1e-3.toml"},
-    # loss_gain_cs: a stress path past its strength; a_c -> 1 on reversals of large cycles
-    "disks_family.toml": {"benchmark_drained_eta045.toml", "cyclic_axial_1e-3.toml"},
+    # loss_gain_cs: a stress path past its strength
+    "disks_family.toml": {"benchmark_drained_eta045.toml"},
 }
 
 
