@@ -8,6 +8,7 @@ is not a complete biaxial test must be refused.
 """
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,6 +27,9 @@ from granfab.laws.registry import registered_names
 TRUE = {"P0": 0.6, "omega_n": 0.88, "rho_g": 3.0, "a_g": 0.0, "theta_g": 0.0, "chi_g": 1.7,
         "phi": 0.84, "lbar": 1.5, "R_mean": 0.75, "R2_mean": 0.5833, "K": 4.0e7, "G": 3.0e7}
 INITIAL = {"stress": [1.0e5, 1.0e5, 0.0], "Z": 4.0, "a_c": 0.0, "theta_c": 0.0}
+CARDS = Path(__file__).resolve().parents[1] / "models" / "cards"
+FAMILY_CARD = CARDS / "disks_family.toml"
+OTHER_LAW_CARD = CARDS / "dem_like_2nd.toml"
 RADII = np.where(np.arange(10) % 2 == 0, np.sqrt(2 * 0.5833 - 0.75**2), 0.75)
 
 
@@ -177,6 +181,11 @@ def test_the_command_refuses_what_it_cannot_calibrate(runs, tmp_path, capsys):
         (runs["interrupted"], "loss_gain_2nd", [], "status = 'interrupted'"),
         (runs["dense"], "frozen", [], "--law = 'frozen'"),
         (runs["dense"], "loss_gain_2nd", ["--z-cs", "2.7"], "z_cs = 2.7"),
+        (runs["dense"], "loss_gain_2nd", ["--start", str(FAMILY_CARD)], "--start = "),
+        (runs["dense"], "loss_gain_cs", ["--start", str(OTHER_LAW_CARD)],
+         "the starting card is of another law"),
+        (runs["dense"], "loss_gain_cs", ["--start", str(tmp_path / "missing.toml")],
+         "missing.toml"),
     ):
         assert main(["calibrate", str(run), "--law", law, *extra, "-o", str(card)]) == 2
         err = capsys.readouterr().err

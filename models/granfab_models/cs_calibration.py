@@ -341,12 +341,14 @@ def card_toml(card: FamilyCard, description: str = "") -> str:
     return "\n".join(lines) + "\n" + text
 
 
-def calibrate_runs(run_files: list[str], max_nfev: int = 60) -> tuple[str, dict]:
+def calibrate_runs(run_files: list[str], max_nfev: int = 60,
+                   start: dict | None = None) -> tuple[str, dict]:
     """The law's calibration from run files (``EvolutionLaw.calibration``): (card TOML, report
     with the parameters, their standard errors, the tables, per-run fit quality in units of the
-    tolerances at 2e-4, 1e-3, 2e-3, 1e-2, and warnings)."""
+    tolerances at 2e-4, 1e-3, 2e-3, 1e-2, and warnings). ``start``: parameters the fit starts
+    from (a card's ``[parameters]``), else the generic guess."""
     runs = [read_run(f) for f in run_files]
-    fc = fit_family(runs, max_nfev=max_nfev)
+    fc = fit_family(runs, max_nfev=max_nfev, start=start)
     report = {"parameters": fc.parameters, "uncertainty": fc.uncertainty, "tables": fc.tables,
               "quality": fc.quality, "warnings": fc.warnings, "runs": fc.runs}
     return card_toml(fc), report

@@ -1,7 +1,8 @@
 """``granfab calibrate`` and ``granfab compare``.
 
-* ``calibrate RUN.h5 [RUN2.h5 ...] [--law NAME] [--window W] [--z-cs Z] -o CARD.toml``: a model
-  card from a DEM run (or fitted jointly to several), its fit quality and warnings.
+* ``calibrate RUN.h5 [RUN2.h5 ...] [--law NAME] [--window W] [--z-cs Z] [--start CARD]
+  -o CARD.toml``: a model card from a DEM run (or fitted jointly to several), its fit quality
+  and warnings.
 * ``compare RUN.h5 DRIVE.h5 [DRIVE2.h5 ...] -o FIG.png [--json]``: model against DEM, with the
   errors of the changes of Z, a_c and eta at a few strains.
 The ``chart`` family is :mod:`granfab.cli.charts`; the steps are :mod:`granfab.workflow`'s.
@@ -69,6 +70,9 @@ def register(sub) -> None:
                    help="angular bins of loss_gain and loss_gain_plastic (72)")
     p.add_argument("--z-cs", type=float, default=None, metavar="VALUE",
                    help="critical-state Z of a plastic law (default: from the scene's friction)")
+    p.add_argument("--start", default=None, metavar="CARD",
+                   help="a card of the same law whose fitted parameters start the fit (laws "
+                        "with their own calibration, e.g. loss_gain_cs)")
     p.add_argument("-o", "--out", required=True, help="model card to write (TOML)")
     p.add_argument("--json", action="store_true", help="one-line JSON summary last on stdout")
     p.set_defaults(func=run_calibrate)
@@ -96,6 +100,9 @@ def run_calibrate(args) -> int:
     own = law_calibration(args.law)
     if own is not None:
         return _run_own_calibration(args, own)
+    if args.start is not None:
+        raise InputError(f"law {args.law!r} is calibrated by the core, which takes no --start",
+                         key="--start", value=args.start, allowed="leave it out")
     runs = args.runs[0] if len(args.runs) == 1 else args.runs
     cal = calibrate_to_file(runs, args.out, law=args.law, window=args.window, bins=args.bins,
                             z_cs=args.z_cs)
@@ -117,13 +124,20 @@ def _run_own_calibration(args, calibrate_runs) -> int:
     """``calibrate`` for a law with its own calibration (a material card from several runs)."""
     from granfab_dem.atomic import atomic_write_text
 
-    from granfab.config import loads_card
+    from granfab.config import load_card, loads_card
 
     for flag, value in (("--window", args.window), ("--z-cs", args.z_cs)):
         if value is not None:
             raise InputError(f"law {args.law!r} calibrates itself and takes no {flag}",
                              key=flag, value=value, allowed="leave it out")
-    text, report = calibrate_runs(list(args.runs))
+    options = {}
+    if args.start is not None:
+        start = load_card(args.start)
+        if start.law != args.law:
+            raise InputError("the starting card is of another law", key="--start",
+                             value=f"{args.start} ({start.law})", allowed=f"a {args.law} card")
+        options["start"] = dict(start.parameters)
+    text, report = calibrate_runs(list(args.runs), **options)
     loads_card(text, source=args.out)
     atomic_write_text(args.out, text)
     for line in report.get("warnings", ()):
