@@ -11,10 +11,8 @@ from granfab.laws import get_law
 
 K = 36  # bins: rotations by multiples of pi/K are exact symmetries of the grid
 # derandomize: the same 40 examples on every run, so a CI verdict does not hang on a random
-# draw. A local run with derandomize=False searches new ones; one found that rotation
-# covariance of loss_gain_2nd misses 1e-9 (by 5e-9 relative) at a stress deviator of 7.5e-159 p
-# (eta = 7.499405342113328e-159, theta 1.0, Z = 3, a_c = 0, m = 1), where rotating the stress
-# tensor rounds the deviator away: an open question, in the law or in the test's rotation
+# draw. A local run with derandomize=False searches new ones (one found the subnormal stress
+# deviator kept as an @example of test_rotation_covariance).
 PROPS = settings(max_examples=40, deadline=None, derandomize=True)
 
 unit = st.floats(-1.0, 1.0)
@@ -141,6 +139,10 @@ def test_isotropic_gains_dilute_the_anisotropy(which, fab, e):
 # form's gain sector; hypothesis found it)
 @example(which=4, fab=(3.0, 0.0, 0.0), sts=(0.0, 0.0), v=(0.0, 0.0, 6.329840630636211e-239),
          m=0)
+# a stress deviator of 7.5e-159 p, whose square is subnormal: the loss moments' frame lost
+# eight digits of its direction (the rate of a_c e^{2i theta_c} missed covariance by 5e-9)
+@example(which=3, fab=(3.0, 0.0, 0.0), sts=(7.499405342113328e-159, 1.0), v=(0.0, -1.0, 0.0),
+         m=1)
 def test_rotation_covariance(which, fab, sts, v, m):
     """Rotating loading and fabric by alpha rotates theta_c by alpha; Z's rate is unchanged."""
     law, params = make(which)

@@ -143,7 +143,9 @@ def loss_arc_moments(p, g1, g2, h0, h1, h2, depsv, ax, ay):
     if (tiny and H0 >= 0.0) or (not tiny and H0 >= R):
         return 0.0, 0.0, 0.0  # no direction loses contacts
     full = tiny or -H0 >= R
-    r = math.sqrt(g1 * g1 + g2 * g2)
+    r2 = g1 * g1 + g2 * g2
+    # near isotropy the squares go subnormal and lose digits: hypot keeps the direction
+    r = math.sqrt(r2) if r2 > 1e-290 else math.hypot(g1, g2)
     ir = 1.0 / r if r > 0.0 else 0.0
     cg, sg = (g1 * ir, g2 * ir) if r > 0.0 else (1.0, 0.0)
     if full:
