@@ -15,12 +15,16 @@ proportional to the contact stiffness and to the coordination above a floor,
 
     K_p = G h (M_b - r.n) |1 - r.n/M_b|^(m_h - 1) / max((r - r_in).n, b_min)^k_h
     D   = A_d (M_d - r.n)                                  stress-dilatancy (Rowe-type)
-    M_b = M exp(-n_b <psi>+ + n_p <-psi>+),  M_d = M exp(n_d' <psi>+ - n_d <-psi>+),
+    M_b = M exp(-n_b psi)                                  psi > 0
+    M_b = M exp(k (n_p (-psi) + n_z <Z - Z_cs>+)),  k = (kappa / 1e4)^a_p,   psi <= 0
+    M_d = M exp(n_d' <psi>+ - n_d <-psi>+),
     psi = phi_cs (1 + c_phi p / k_n) - phi
 
 ``psi`` is the state parameter in solid fraction (positive loose), ``r_in`` the stress ratio the
 loading started from, ``h = h0 (kappa / 1e4)^a_h``, and the peak exponent ``n_p`` is scaled by
-``(kappa / 1e4)^a_p`` (a dense packing of stiffer disks peaks lower at the same psi). The
+``(kappa / 1e4)^a_p`` (a dense packing of stiffer disks peaks lower at the same psi); ``n_z``
+makes a dense packing resist plastic flow while it has contacts beyond the critical ones to
+lose (``M_b`` is then large: a stiff plastic modulus more than a strength). The
 exponents shape the hardening: ``k_h`` above 1 keeps the response nearly elastic longer,
 ``m_h`` above 1 slows the approach to ``M_b`` (the plastic modulus of Dafalias & Manzari 2004
 has ``k_h = m_h = 1``). Consistency ``K_p L = (ds - r dp).n`` with the elastic relations gives
@@ -51,8 +55,8 @@ Z_FLOOR = 1.0e-2  # moduli never fall below k_n * g * Z_FLOOR
 
 # slots of the stress model's parameter tuple (the law builds it from its vector)
 (S_GG, S_ZG, S_GK, S_ZK, S_M, S_PHICS, S_CPHI, S_H0, S_AH, S_MH, S_KH, S_NB, S_NP, S_ND, S_NDL,
- S_AD, S_AP, S_KAPPA) = range(18)
-N_STRESS = 18
+ S_AD, S_AP, S_NZ, S_KAPPA, S_ZCS) = range(20)
+N_STRESS = 20
 
 
 
@@ -82,11 +86,13 @@ def state_parameter(q, p, phi, kn):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def bounding_ratio(q, psi):
-    """M_b, the strength of a state with state parameter ``psi`` (the module docstring)."""
+def bounding_ratio(q, psi, Z):
+    """M_b, the strength of a state with state parameter ``psi`` and coordination ``Z`` (the
+    module docstring)."""
     if psi > 0.0:
         return q[S_M] * math.exp(-q[S_NB] * psi)
-    return q[S_M] * math.exp(-q[S_NP] * (q[S_KAPPA] / KAPPA_REF) ** q[S_AP] * psi)
+    k = (q[S_KAPPA] / KAPPA_REF) ** q[S_AP]
+    return q[S_M] * math.exp(-q[S_NP] * k * psi + q[S_NZ] * k * max(Z - q[S_ZCS], 0.0))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -115,7 +121,7 @@ def flow(q, y, de0, de1, de2):
     b = max(rn - (y[11] * nd + y[12] * nx), B_MIN)
     psi = state_parameter(q, p, phi, kn)
     M = q[S_M]
-    Mb = bounding_ratio(q, psi)
+    Mb = bounding_ratio(q, psi, Z)
     Md = M * math.exp(q[S_NDL] * psi if psi > 0.0 else q[S_ND] * psi)
     h = q[S_H0] * (q[S_KAPPA] / KAPPA_REF) ** q[S_AH]
     x = Mb - rn

@@ -47,10 +47,10 @@ from granfab_models.cs_runs import (
 from granfab_models.loss_gain_cs import LossGainCSLaw
 
 TABLE_COLUMNS = ("M", "phi_cs", "Z_cs", "a_cs", "omega_n")
-FITTED = ("h0", "a_h", "m_h", "k_h", "n_b", "n_p", "a_p", "n_d", "n_dl", "A_d", "P0", "chi_g",
-          "beta", "a_beta", "beta_a")
+FITTED = ("h0", "a_h", "m_h", "k_h", "n_b", "n_p", "a_p", "n_z", "n_d", "n_dl", "A_d", "P0",
+          "chi_g", "beta", "a_beta", "beta_a")
 FIT_BOUNDS = {"h0": (1e-3, 1e3), "a_h": (-1.0, 1.0), "m_h": (0.3, 4.0), "k_h": (0.05, 4.0),
-              "n_b": (0.0, 200.0), "n_p": (0.0, 200.0), "a_p": (-1.5, 1.5),
+              "n_b": (0.0, 200.0), "n_p": (0.0, 200.0), "a_p": (-1.5, 1.5), "n_z": (0.0, 5.0),
               "n_d": (0.0, 1000.0), "n_dl": (0.0, 100.0),
               "A_d": (0.01, 20.0), "P0": (0.0, 3.0), "chi_g": (0.0, 30.0),
               "beta": (0.0, 1e4), "a_beta": (-1.0, 1.5), "beta_a": (0.0, 1e4)}
@@ -134,7 +134,7 @@ def predict(law: LossGainCSLaw, params: np.ndarray, run: FamilyRun, until: float
 FIT_STRAINS = (2e-5, 5e-5, 1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2)
 # the fit's loss on residuals in units of the bounds: Cauchy, log(1 + r^2), grows slowly past a
 # bound, so a run the law cannot follow does not drag the others out of theirs (in sample on the
-# 60 family runs: 470 of 768 checks within the bound, against 436 for plain least squares)
+# 60 family runs, before n_z: 470 of 768 checks within the bound, 436 with plain least squares)
 LOSS = "cauchy"
 FAILED_PENALTY = 20.0  # residual of every point a failed prediction did not reach (tolerances)
 
@@ -257,6 +257,7 @@ def fit_family(runs: list[FamilyRun], fitted=FITTED, start: dict | None = None,
                          value=[r.name for r in runs],
                          allowed="at least one run to >= 1.5e-2 of axial strain")
     guess = {"h0": 5.0, "a_h": 0.0, "m_h": 1.0, "k_h": 0.2, "n_b": 46.0, "n_p": 5.0, "a_p": 0.0,
+             "n_z": 0.2,
              "n_d": 300.0, "n_dl": 15.0, "A_d": 2.2, "P0": 0.5, "chi_g": 0.01, "beta": 1100.0,
              "a_beta": 1.0, "beta_a": 73.0}
     guess.update({k: v for k, v in (start or {}).items() if k in guess})

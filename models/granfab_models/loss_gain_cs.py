@@ -92,6 +92,8 @@ PARAMETERS = (
     Parameter("n_dl", 0.0, "-", 0.0, 1.0e3, "looser than critical: M_d = M exp(n_dl psi)"),
     Parameter("A_d", 1.0, "-", 0.0, 100.0, "dilatancy D = A_d (M_d - r.n)"),
     Parameter("a_p", 0.0, "-", -2.0, 2.0, "the peak exponent is n_p (kappa / 1e4)^a_p"),
+    Parameter("n_z", 0.0, "-", 0.0, 100.0, "the peak grows as exp(n_z (kappa / 1e4)^a_p "
+              "<Z - Z_cs>): the contacts beyond critical"),
     # the loss/gain engine of the structure
     Parameter("P0", 0.6, "-", 0.0, 20.0, "P(0) of the normal-force PDF (C_P = P0 x)"),
     Parameter("omega_n", 0.85, "-", 0.0, 1.0, "normal share of the deviator"),
@@ -112,18 +114,19 @@ J_ZCS, J_ACS, J_BETA, J_ABETA, J_BETAA = (_J[k] for k in ("Z_cs", "a_cs", "beta"
                                                           "beta_a"))
 S0 = J_GG  # the stress model's parameters start here, in _cs_stress's slot order
 _STRESS_ORDER = ("gG", "zG", "gK", "zK", "M", "phi_cs", "c_phi", "h0", "a_h", "m_h", "k_h", "n_b",
-                 "n_p", "n_d", "n_dl", "A_d", "a_p")
-assert [_J[k] - S0 for k in _STRESS_ORDER] == list(range(cs.N_STRESS - 1))
+                 "n_p", "n_d", "n_dl", "A_d", "a_p", "n_z")
+assert [_J[k] - S0 for k in _STRESS_ORDER] == list(range(cs.N_STRESS - 2))
 _OK = core._OK
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _stress_params(params):
-    """The stress model's parameter tuple in _cs_stress's slot order (kappa last)."""
+    """The stress model's parameter tuple in _cs_stress's slot order (kappa and Z_cs last)."""
     return (params[S0], params[S0 + 1], params[S0 + 2], params[S0 + 3], params[S0 + 4],
             params[S0 + 5], params[S0 + 6], params[S0 + 7], params[S0 + 8], params[S0 + 9],
             params[S0 + 10], params[S0 + 11], params[S0 + 12], params[S0 + 13],
-            params[S0 + 14], params[S0 + 15], params[S0 + 16], params[J_KAPPA])
+            params[S0 + 14], params[S0 + 15], params[S0 + 16], params[S0 + 17],
+            params[J_KAPPA], params[J_ZCS])
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -366,7 +369,8 @@ class LossGainCSLaw(EvolutionLaw):
         y = np.asarray(y, dtype=float)
         d = self.derived(np.asarray(params, dtype=float), y)
         eta, psi, a_c = float(d["eta"]), float(d["psi"]), float(d["a_c"])
-        Mb = cs.bounding_ratio(_stress_params(np.asarray(params, dtype=float)), psi)
+        Mb = cs.bounding_ratio(_stress_params(np.asarray(params, dtype=float)), psi,
+                               float(d["Z"]))
         if eta > (1.0 - near) * Mb:
             return (f"the path reached the law's limit eta < M_b = {Mb:.4g} (the strength of "
                     f"this state, psi = {psi:.3g}): eta = {eta:.4g} where the drive stopped; a "
