@@ -84,13 +84,18 @@ def read_run(path: str | Path) -> FamilyRun:
     return run
 
 
+def normal_stiffness(s: dict, kappa: float) -> float:
+    """k_n [stress units] of a run: kappa times the mean stress at output 0."""
+    return kappa * 0.5 * (s["stress"][0, 0] + s["stress"][0, 1])
+
+
 def _measure(s: dict, hist: dict, radii: np.ndarray, kappa: float) -> dict:
     """Moduli, omega_n, s_f, rho_g and lbar_d of one run (module docstring)."""
     e = s["strain"] - s["strain"][0]
     sg = s["stress"] - s["stress"][0]
     ea = e[:, 0]
     k = int(np.argmax(ea >= 2.5e-6))
-    kn = kappa * 0.5 * (s["stress"][0, 0] + s["stress"][0, 1])
+    kn = normal_stiffness(s, kappa)
     deq = 0.5 * (e[k, 0] - e[k, 1])
     dev = e[k, 0] + e[k, 1]
     G0 = 0.5 * (sg[k, 0] - sg[k, 1]) / (2.0 * deq) / kn
@@ -115,8 +120,7 @@ def critical_values(run: FamilyRun, start: float = 0.6) -> dict:
     s = run.series
     ea = s["strain"][:, 0] - s["strain"][0, 0]
     m = ea >= start * ea.max()
-    p_over_kn = float(np.mean(s["p"][m])) / (run.kappa * 0.5 * (s["stress"][0, 0]
-                                                                + s["stress"][0, 1]))
+    p_over_kn = float(np.mean(s["p"][m])) / normal_stiffness(s, run.kappa)
     return {"M": float(np.mean(s["q"][m] / s["p"][m])), "Z_cs": float(np.mean(s["Z"][m])),
             "p_over_kn": p_over_kn,
             "a_cs": float(np.mean(s["a_c"][m])), "phi": float(np.mean(s["solid_fraction"][m])),
