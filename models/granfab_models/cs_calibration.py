@@ -14,7 +14,8 @@ What is measured, not fitted (:mod:`granfab_models.cs_runs` reads each run):
 What is fitted (robust least squares over every training run at once, errors in units of the
 tolerances the validation asks for, Cauchy loss :data:`LOSS`, :data:`FITTED`): the plastic
 modulus and its shape (``h0``, ``a_h``, ``m_h``, ``k_h``), the bounding and dilatancy exponents
-(``n_b``, ``n_p`` and its stiffness exponent ``a_p``, ``n_d``, ``n_dl``), the dilatancy
+(``n_b``, ``n_p``, its stiffness exponent ``a_p``, the coordination term ``n_z``, ``n_d``,
+``n_dl``), the dilatancy
 ``A_d``, and the structure's ``P0``, ``chi_g``, ``beta``, ``a_beta``, ``beta_a``.
 :func:`simulate` follows a run's own control (axial strain imposed, lateral stress as measured,
 no shear) with the law's kernels in a small compiled RK4 loop, so a fit needs no driver
