@@ -84,7 +84,7 @@ class Job:
 
 def scene_text(name: str, seed: int, mu: float, kappa: float, prep_mu: float,
                axial_strain: float, packing: str | None = None,
-               inertial_number: float = 1.0e-4, prepared: bool = True) -> str:
+               inertial_number: float = INERTIAL_NUMBER, prepared: bool = True) -> str:
     """The scene TOML of one family member (``packing``: a packing file to load; ``prepared``:
     it is loaded as it is, else it is prepared again at this scene's stiffness)."""
     step = 2.5e-4 if axial_strain <= 1.0e-2 else 1.0e-3  # a critical run needs fewer rows
@@ -182,9 +182,8 @@ def make(job: Job, work: Path, locks: dict[str, threading.Lock]) -> str:
         packing = prepare_packing(job, work, locks).name
     prep_mu = job.mu if job.density == "loose" else 0.0
     scene = work / f"{job.name}.toml"
-    inertial = INERTIAL_NUMBER
     scene.write_text(scene_text(job.name, job.seed, job.mu, job.kappa, prep_mu,
-                                job.axial_strain, packing, inertial))
+                                job.axial_strain, packing))
     raw = work / f"{job.name}.raw.h5"
     _granfab("dem", "run", str(scene), "-o", str(raw), "--no-progress",
              log=work / f"{job.name}.log")

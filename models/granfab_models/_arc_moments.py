@@ -32,6 +32,14 @@ _THIRD = 1.0 / 3.0  # divisions on the hot path are taken as products with recip
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def deviator_size(g1, g2):
+    """sqrt(g1^2 + g2^2); near isotropy (squares below 1e-290, subnormal and short of digits)
+    by hypot, so the direction g / |g| keeps its digits. The same square root elsewhere."""
+    r2 = g1 * g1 + g2 * g2
+    return math.sqrt(r2) if r2 > 1e-290 else math.hypot(g1, g2)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _half_angle(c, s):
     """(cos x/2, sin x/2) of one branch for (cos x, sin x) = (c, s), stable for every x."""
     if c >= 0.0:
@@ -143,9 +151,7 @@ def loss_arc_moments(p, g1, g2, h0, h1, h2, depsv, ax, ay):
     if (tiny and H0 >= 0.0) or (not tiny and H0 >= R):
         return 0.0, 0.0, 0.0  # no direction loses contacts
     full = tiny or -H0 >= R
-    r2 = g1 * g1 + g2 * g2
-    # near isotropy the squares go subnormal and lose digits: hypot keeps the direction
-    r = math.sqrt(r2) if r2 > 1e-290 else math.hypot(g1, g2)
+    r = deviator_size(g1, g2)
     ir = 1.0 / r if r > 0.0 else 0.0
     cg, sg = (g1 * ir, g2 * ir) if r > 0.0 else (1.0, 0.0)
     if full:

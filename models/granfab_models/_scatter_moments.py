@@ -34,6 +34,8 @@ import numpy as np
 from numba import njit
 from numpy.polynomial import chebyshev
 
+from granfab_models._arc_moments import deviator_size
+
 FIRST_NODES = 12  # the coarsest rule; each refinement doubles it
 REFINEMENTS = 3  # doublings at most: 96 nodes
 MAX_NODES = FIRST_NODES * 2**REFINEMENTS
@@ -99,9 +101,7 @@ def mean_square_ratio(p, g1, g2, H0, H1, H2):
     p/rho^3, cos/g^2 = -r/rho^3, cos^2/g^2 = (p^2 + p rho - rho^2)/((p + rho) rho^3), sin^2/g^2
     = 1/((p + rho) rho), the odd ones vanish; written without the cancellations of small r.
     """
-    r2 = g1 * g1 + g2 * g2
-    # near isotropy the squares go subnormal and lose digits: hypot keeps the direction
-    r = math.sqrt(r2) if r2 > 1e-290 else math.hypot(g1, g2)
+    r = deviator_size(g1, g2)
     if r > 0.0:
         ir = 1.0 / r
         A = (H1 * g1 + H2 * g2) * ir
