@@ -5,7 +5,10 @@ Physics checked: elasticity with moduli from Z at the start of loading; the crit
 equals the rate for strain rates of its direction; rate independence (homogeneous of degree one,
 not odd); frame indifference in the plane; the structure rates are the second-order loss/gain
 law's for the same stress rate when the plastic relaxation is off; kappa scaling of the stress
-response; zero increment, zero rate; and the inputs a run file gives.
+response; zero increment, zero rate; the normal share of the deviator relaxing from its elastic
+to its plastic value, and the minor direction losing fewer contacts at the elastic share; the
+relaxation's contacts leaving the minor direction (a_c grows by exactly a_r |dZ_r| / Z); and the
+inputs a run file gives.
 """
 
 from __future__ import annotations
@@ -89,7 +92,7 @@ def test_tangent_reproduces_the_rate_for_its_direction():
 
 
 def test_rate_independent_and_not_odd():
-    params = _params()
+    params = _params(a_r=0.5, b_omega=300.0, omega_e=0.67)
     y = _state(params, stress=(1.6e5, 1.0e5, 0.0), Z=3.3, phi=0.842, r_in=(0.0, 0.0))
     deps = np.array([1e-5, -0.4e-5, 0.0])
     _, a = _rate(params, y, deps)
@@ -112,7 +115,7 @@ def _rotated(v, alpha):
 
 
 def test_frame_indifference_in_the_plane():
-    params = _params(s_f=0.0)
+    params = _params(s_f=0.0, a_r=0.5, b_omega=300.0, omega_e=0.67)
     sig = np.array([1.6e5, 1.0e5, 0.0])
     deps = np.array([1e-5, -0.4e-5, 0.0])
     y = _state(params, stress=sig, Z=3.3, a_c=0.1, phi=0.842, r_in=(0.0, 0.0))
@@ -144,6 +147,57 @@ def test_structure_is_the_loss_gain_law_when_relaxation_is_off():
     ref = np.empty(9)
     assert second_order_rate(fp, y[:9].copy(), deps, out[3:6].copy(), True, ref) == 0
     np.testing.assert_allclose(out[6:9], ref[6:9], rtol=1e-12, atol=1e-300)
+
+
+Y_OMEGA = 13  # the state slot of the normal share
+
+
+def test_normal_share_starts_elastic_and_relaxes_to_its_plastic_value():
+    off = _params()
+    assert _state(off)[Y_OMEGA] == CARD["omega_n"]  # b_omega = 0: omega_n throughout
+    params = _params(b_omega=300.0, omega_e=0.67)
+    y = _state(params, stress=(1.6e5, 1.0e5, 0.0), Z=3.3, phi=0.842, r_in=(0.0, 0.0))
+    assert y[Y_OMEGA] == 0.67
+    deps = np.array([1e-5, -0.4e-5, 0.0])
+    st, out = _rate(params, y, deps)
+    assert st == 0 and out[Y_OMEGA] > 0.0  # plastic loading moves it towards omega_n
+    y2 = y.copy()
+    y2[Y_OMEGA] = 0.76  # half-way: half the rate (linear relaxation)
+    _, out2 = _rate(params, y2, deps)
+    assert out2[Y_OMEGA] == pytest.approx(0.5 * out[Y_OMEGA], rel=1e-12)
+    y2[Y_OMEGA] = CARD["omega_n"]  # at the plastic value it stays
+    _, out3 = _rate(params, y2, deps)
+    assert out3[Y_OMEGA] == 0.0
+
+
+def test_elastic_normal_share_loses_fewer_contacts():
+    """At the share 2/3 the minor direction's normal force, ~ p (1 - 2 omega eta), falls more
+    slowly under the same stress increment than at 0.85: fewer contacts are lost."""
+    params = _params(beta=0.0, beta_a=0.0, s_f=0.0, chi_g=0.0)
+    y = _state(params, stress=(1.4e5, 1.0e5, 0.0), Z=3.8, phi=0.843, r_in=(0.0, 0.0))
+    deps = np.array([1e-5, -0.3e-5, 0.0])
+    _, plastic = _rate(params, y, deps)
+    y[Y_OMEGA] = 2.0 / 3.0
+    _, elastic = _rate(params, y, deps)
+    assert plastic[6] < elastic[6] < 0.0
+    assert np.all(elastic[3:6] == plastic[3:6])  # the share acts on the structure only
+
+
+@pytest.mark.parametrize("Z", [3.3, 2.4])  # above Z_cs (losses) and below (gains)
+def test_relaxation_contacts_leave_the_minor_direction(Z):
+    params = _params(s_f=0.0)
+    y = _state(params, stress=(1.5e5, 1.0e5, 0.0), Z=Z, a_c=0.05, phi=0.843, r_in=(0.0, 0.0))
+    deps = np.array([1e-5, -0.2e-5, 0.6e-5])
+    _, base = _rate(params, y, deps)
+    _, still = _rate(_params(s_f=0.0, beta=0.0), y, deps)
+    _, aniso = _rate(_params(s_f=0.0, a_r=0.5), y, deps)
+    dZr = base[6] - still[6]
+    assert abs(dZr) > 0.0 and np.all(aniso[:7] == base[:7])
+    n = np.array([0.5 * (deps[0] - deps[1]), deps[2]])
+    n /= np.hypot(*n)
+    # losses (Z > Z_cs) from the minor direction and gains (Z < Z_cs) along the major one
+    # both turn the fabric towards the major direction of the strain rate
+    np.testing.assert_allclose(aniso[7:9] - base[7:9], 0.5 * abs(dZr) * n / Z, rtol=1e-9)
 
 
 def test_stress_response_scales_with_kappa():

@@ -74,6 +74,10 @@ def test_run_file_measurements():
     # K_HS / k_n = Z phi (lbar / R)^2 <R>^2 / (8 pi <R^2>) ~ 0.5 for this packing
     assert 0.35 < m["K0"] < 0.6 and 0.2 < m["G0"] < m["K0"]
     assert 0.7 < m["omega_n"] < 1.0
+    # in the elastic range the normal forces carry the homogeneous-strain share of the
+    # deviator, G_n / (G_n + G_t) = k_n / (k_n + k_t) = 2/3 for k_t = k_n / 2
+    assert m["omega_e"] == pytest.approx(2.0 / 3.0, abs=0.05)
+    assert 0.1 < m["P0"] < 1.0  # P(0) of the normal-force PDF at output 0
     assert m["s_f"] > 0.1 and m["rho_g"] > 1.0
     assert run.kind == "dense" and run.mu == 0.5 and run.kappa == pytest.approx(1.0e4)
 

@@ -5,8 +5,11 @@ What is measured, not fitted (:mod:`granfab_models.cs_runs` reads each run):
 * the scene inputs ``mu``, ``kappa`` and the initial state (stress, Z, a_c, theta_c, phi);
 * the elastic moduli, fitted linearly in Z over the runs' initial secants:
   ``G/k_n = gG (Z - zG)``, ``K/k_n = gK (Z - zK)``;
-* ``omega_n`` per friction (the mean of the runs at that friction), the median relative spread
-  of normal-force increments ``s_f`` and the median gap density at contact ``rho_g``;
+* ``omega_n`` per friction (the mean of the runs at that friction), its elastic value
+  ``omega_e`` (the median over the dense runs: a loose packing starts with too small a deviator
+  to measure it), the median P(0) of the normal-force PDF at output 0 ``P0``, the median
+  relative spread of normal-force increments ``s_f`` and the median gap density at contact
+  ``rho_g``;
 * the critical state per friction (and stiffness, where critical runs at several stiffness
   numbers are given) from the ``critical`` runs: ``M``, ``Z_cs``, ``a_cs`` and ``phi_cs``
   (brought to p/k_n -> 0 with ``c_phi = k_n / K_cs``, K_cs the bulk modulus at the mean Z_cs).
@@ -16,7 +19,8 @@ tolerances the validation asks for, Cauchy loss :data:`LOSS`, :data:`FITTED`): t
 modulus and its shape (``h0``, ``a_h``, ``m_h``, ``k_h``), the bounding and dilatancy exponents
 (``n_b``, ``n_p``, its stiffness exponent ``a_p``, the coordination term ``n_z``, ``n_d``,
 ``n_dl``), the dilatancy
-``A_d``, and the structure's ``P0``, ``chi_g``, ``beta``, ``a_beta``, ``beta_a``.
+``A_d``, and the structure's ``chi_g``, ``beta``, ``a_beta``, ``beta_a``, ``b_omega`` and
+``a_r``.
 :func:`simulate` follows a run's own control (axial strain imposed, lateral stress as measured,
 no shear) with the law's kernels in a small compiled RK4 loop, so a fit needs no driver
 compilation.
@@ -48,13 +52,14 @@ from granfab_models.cs_runs import (
 from granfab_models.loss_gain_cs import LossGainCSLaw
 
 TABLE_COLUMNS = ("M", "phi_cs", "Z_cs", "a_cs", "omega_n")
-FITTED = ("h0", "a_h", "m_h", "k_h", "n_b", "n_p", "a_p", "n_z", "n_d", "n_dl", "A_d", "P0",
-          "chi_g", "beta", "a_beta", "beta_a")
+FITTED = ("h0", "a_h", "m_h", "k_h", "n_b", "n_p", "a_p", "n_z", "n_d", "n_dl", "A_d",
+          "chi_g", "beta", "a_beta", "beta_a", "b_omega", "a_r")
 FIT_BOUNDS = {"h0": (1e-3, 1e3), "a_h": (-1.0, 1.0), "m_h": (0.3, 4.0), "k_h": (0.05, 4.0),
               "n_b": (0.0, 200.0), "n_p": (0.0, 200.0), "a_p": (-1.5, 1.5), "n_z": (0.0, 5.0),
               "n_d": (0.0, 1000.0), "n_dl": (0.0, 100.0),
               "A_d": (0.01, 20.0), "P0": (0.0, 3.0), "chi_g": (0.0, 30.0),
-              "beta": (0.0, 1e4), "a_beta": (-1.0, 1.5), "beta_a": (0.0, 1e4)}
+              "beta": (0.0, 1e4), "a_beta": (-1.0, 1.5), "beta_a": (0.0, 1e4),
+              "b_omega": (1.0, 1e5), "a_r": (0.0, 2.0)}
 
 
 # -- the run's own control, followed with the law's kernels (no driver) ------------------------
@@ -173,6 +178,7 @@ def measured_material(runs: list[FamilyRun]) -> tuple[dict, dict, list]:
         raise InputError("the moduli need drained runs of at least two coordinations",
                          key="runs", value=[r.name for r in runs],
                          allowed="dense and loose drained biaxial runs")
+    dense = [r for r in drained if r.kind == "dense"] or drained
     crit = {(r.mu, r.kappa): critical_values(r) for r in runs if r.kind == "critical"}
     warnings = []
     Z0 = np.array([r.initial["Z"] for r in drained])
@@ -212,6 +218,8 @@ def measured_material(runs: list[FamilyRun]) -> tuple[dict, dict, list]:
         tables["log"] = ["kappa"]
     scalars = {"gG": gG, "zG": zG, "gK": gK, "zK": zK, "c_phi": c_phi,
                "s_f": float(np.median([r.measured["s_f"] for r in drained])),
+               "P0": float(np.median([r.measured["P0"] for r in drained])),
+               "omega_e": float(np.nanmedian([r.measured["omega_e"] for r in dense])),
                "rho_g": float(np.median([r.measured["rho_g"] for r in drained]))}
     return tables, scalars, warnings
 
@@ -245,10 +253,36 @@ def run_errors(law, params, run: FamilyRun, strains=FIT_STRAINS) -> np.ndarray:
     return np.nan_to_num(out, nan=FAILED_PENALTY)
 
 
+GUESS = {"h0": 5.0, "a_h": 0.0, "m_h": 1.0, "k_h": 0.2, "n_b": 46.0, "n_p": 5.0, "a_p": 0.0,
+         "n_z": 0.2, "n_d": 300.0, "n_dl": 15.0, "A_d": 2.2, "chi_g": 0.01, "beta": 1100.0,
+         "a_beta": 1.0, "beta_a": 73.0, "b_omega": 300.0, "a_r": 0.3}
+# A fit without a start tries each of these (changes to GUESS) and keeps the lowest robust cost
+# on its own runs: the family's cost has (at least) two basins, one where the dense packings'
+# resistance comes from the state parameter alone (n_z ~ 0, m_h ~ 1) and one where it comes
+# from the contacts beyond critical (n_z ~ 3, m_h ~ 3), and a fit stays in the basin it starts
+# in (on half the family: 376 of 768 checks from the first, 519 from the second).
+GENERIC_STARTS = ({}, {"n_z": 3.0, "m_h": 3.0})
+
+
 def fit_family(runs: list[FamilyRun], fitted=FITTED, start: dict | None = None,
                max_nfev: int = 200, verbose: int = 0, loss: str = LOSS) -> FamilyCard:
     """Calibrate one card on ``runs`` (module docstring): measure, then robust least squares
-    (``loss``, any of scipy's ``least_squares`` losses; :data:`LOSS` by default)."""
+    (``loss``, any of scipy's ``least_squares`` losses; :data:`LOSS` by default) from ``start``
+    (a card's parameters), or, without one, from each of :data:`GENERIC_STARTS` (plain least
+    squares first), keeping the fit of lowest cost."""
+    if start is None:
+        fits = [_fit_from(runs, fitted, {**GUESS, **s}, True, max_nfev, verbose, loss)
+                for s in GENERIC_STARTS]
+        return min(fits, key=lambda f: f[0])[1]
+    guess = dict(GUESS)
+    guess.update({k: v for k, v in start.items() if k in guess})
+    return _fit_from(runs, fitted, guess, False, max_nfev, verbose, loss)[1]
+
+
+def _fit_from(runs, fitted, guess, plain_first, max_nfev, verbose, loss):
+    """(robust cost, :class:`FamilyCard`) of one fit from the parameters ``guess``;
+    ``plain_first``: a plain least-squares pass before the robust one (from a generic guess
+    many runs fail, a flat penalty, and a robust loss sees no slope there)."""
     from scipy.optimize import least_squares
 
     law = LossGainCSLaw()
@@ -257,11 +291,6 @@ def fit_family(runs: list[FamilyRun], fitted=FITTED, start: dict | None = None,
         raise InputError("the runs hold no critical-state run", key="runs",
                          value=[r.name for r in runs],
                          allowed="at least one run to >= 1.5e-2 of axial strain")
-    guess = {"h0": 5.0, "a_h": 0.0, "m_h": 1.0, "k_h": 0.2, "n_b": 46.0, "n_p": 5.0, "a_p": 0.0,
-             "n_z": 0.2,
-             "n_d": 300.0, "n_dl": 15.0, "A_d": 2.2, "P0": 0.5, "chi_g": 0.01, "beta": 1100.0,
-             "a_beta": 1.0, "beta_a": 73.0}
-    guess.update({k: v for k, v in (start or {}).items() if k in guess})
     drained = [r for r in runs if r.kind != "critical"]
     names = list(fitted)
     if len({r.kappa for r in drained}) < 2:
@@ -272,7 +301,7 @@ def fit_family(runs: list[FamilyRun], fitted=FITTED, start: dict | None = None,
                             + ", ".join(f"{guess[n]:g}" for n in fixed))
     lo = np.array([FIT_BOUNDS[n][0] for n in names])
     hi = np.array([FIT_BOUNDS[n][1] for n in names])
-    logs = np.array([n in ("h0", "beta", "beta_a") for n in names])
+    logs = np.array([n in ("h0", "beta", "beta_a", "b_omega") for n in names])
 
     def unpack(x):
         v = dict(scalars)
@@ -290,9 +319,7 @@ def fit_family(runs: list[FamilyRun], fitted=FITTED, start: dict | None = None,
     lo_x = np.where(logs, np.log10(np.maximum(lo, 1e-12)), lo)
     hi_x = np.where(logs, np.log10(hi), hi)
     x0 = np.clip(x0, lo_x, hi_x)
-    if start is None and loss != "linear":
-        # from the generic guess many runs fail (a flat penalty) and a robust loss sees no
-        # slope there: plain least squares first brings the runs into the basin
+    if plain_first and loss != "linear":
         x0 = least_squares(residuals, x0, bounds=(lo_x, hi_x), max_nfev=max_nfev,
                            x_scale="jac", diff_step=1e-3, verbose=verbose).x
     sol = least_squares(residuals, x0, bounds=(lo_x, hi_x), max_nfev=max_nfev,
@@ -316,8 +343,8 @@ def fit_family(runs: list[FamilyRun], fitted=FITTED, start: dict | None = None,
     scalars_out = {k: float(v[k]) for k in v if k not in tables}
     kappas = [r.kappa for r in drained]
     ranges = {"kappa": [float(min(kappas)), float(max(kappas))]}
-    return FamilyCard(tables, scalars_out, ranges, unc, quality, warnings,
-                      [r.name for r in runs])
+    return float(sol.cost), FamilyCard(tables, scalars_out, ranges, unc, quality, warnings,
+                                       [r.name for r in runs])
 
 
 DEFAULT_INITIAL = {"stress": [1.0e5, 1.0e5, 0.0], "Z": 3.86, "a_c": 0.0, "theta_c": 0.0,

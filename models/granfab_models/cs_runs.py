@@ -3,7 +3,9 @@
 A drained biaxial run file gives, without any fit: the scene's friction ``mu`` and stiffness
 number ``kappa``; the state at output 0 (stress, Z, a_c, theta_c, solid fraction); the elastic
 moduli ``G0``, ``K0`` (secants over the first ~3e-6 of axial strain, per unit k_n); the normal
-share of the deviator ``omega_n`` (mean past 1e-4); the relative spread of normal-force
+share of the deviator ``omega_n`` (mean past 1e-4) and ``omega_e`` in the elastic range
+(median over 2e-6 to 2e-5); the measured P(0) of the normal-force PDF at output 0 ``P0``
+(``force_p0``); the relative spread of normal-force
 increments ``s_f`` (rms over directions of the spread of the increments of persisting contacts,
 over the rms of their mean, in the outputs up to 1e-4); the gap density at contact ``rho_g``; the
 branch length over the mean diameter ``lbar_d``; and, for a critical-state run, the mean stress
@@ -60,7 +62,7 @@ def read_run(path: str | Path) -> FamilyRun:
     with open_run(path, require_complete=False) as r:
         scene = tomllib.loads(r.scene_text)
         names = ("strain", "stress", "p", "q", "Z", "a_c", "theta_c", "solid_fraction",
-                 "omega_n", "mean_branch", "gap_rho0", "a_n", "a_t")
+                 "omega_n", "mean_branch", "gap_rho0", "a_n", "a_t", "force_p0")
         s = {k: np.asarray(r.series(k), float) for k in names}
         hist = {k: np.asarray(r.hist(k), float) for k in ("dfn_mean_dir", "dfn_std_dir")}
         radii = np.asarray(r.snapshot(r.snapshot_indices[0])["radii"], float)
@@ -90,7 +92,7 @@ def normal_stiffness(s: dict, kappa: float) -> float:
 
 
 def _measure(s: dict, hist: dict, radii: np.ndarray, kappa: float) -> dict:
-    """Moduli, omega_n, s_f, rho_g and lbar_d of one run (module docstring)."""
+    """Moduli, omega_n, omega_e, P0, s_f, rho_g and lbar_d of one run (module docstring)."""
     e = s["strain"] - s["strain"][0]
     sg = s["stress"] - s["stress"][0]
     ea = e[:, 0]
@@ -102,6 +104,8 @@ def _measure(s: dict, hist: dict, radii: np.ndarray, kappa: float) -> dict:
     K0 = 0.5 * (sg[k, 0] + sg[k, 1]) / dev / kn
     late = ea >= 1e-4
     om = float(np.nanmean(s["omega_n"][late])) if np.any(late) else math.nan
+    elastic = (ea >= 2e-6) & (ea <= 2e-5)
+    om_e = float(np.nanmedian(s["omega_n"][elastic])) if np.any(elastic) else math.nan
     early = (ea > 0) & (ea <= 1e-4)
     m = hist["dfn_mean_dir"][early]
     sd = hist["dfn_std_dir"][early]
@@ -109,7 +113,8 @@ def _measure(s: dict, hist: dict, radii: np.ndarray, kappa: float) -> dict:
     rs = np.sqrt(np.nanmean(sd * sd, axis=1))
     ok = rm > 0
     s_f = float(np.nanmedian(rs[ok] / rm[ok])) if np.any(ok) else 0.0
-    return {"G0": float(G0), "K0": float(K0), "omega_n": om, "s_f": s_f,
+    return {"G0": float(G0), "K0": float(K0), "omega_n": om, "omega_e": om_e,
+            "P0": float(s["force_p0"][0]), "s_f": s_f,
             "rho_g": float(s["gap_rho0"][0]),
             "lbar_d": float(s["mean_branch"][0] / (2.0 * radii.mean()))}
 

@@ -3,8 +3,9 @@ network evolves by contact loss, gain and plastic relaxation towards the critica
 
 State (after the six kinematic slots): ``Z``, the fabric pair ``a_c_x = a_c cos 2 theta_c``,
 ``a_c_y = a_c sin 2 theta_c``, the solid fraction ``phi``, the contact stiffness ``k_n`` (fixed:
-``kappa`` times the initial mean stress, so a card is the same in any unit system) and the stress
-ratio ``r_in`` (x, y) the loading started from (fixed).
+``kappa`` times the initial mean stress, so a card is the same in any unit system), the stress
+ratio ``r_in`` (x, y) the loading started from (fixed) and the normal share ``omega`` of the
+deviator.
 
 * **Stress** (:mod:`granfab_models._cs_stress`): elasticity with ``G, K ~ k_n (Z - z)``,
   bounding-surface plasticity with a peak and a dilatancy set by the state parameter
@@ -17,9 +18,19 @@ ratio ``r_in`` (x, y) the loading started from (fixed).
   its critical state, paced by ``d gamma = (kappa / 1e4)^a_beta L`` (elastic strain ranges scale
   with ``p / k_n``, so a plastic strain normalised by it transfers across stiffness levels)::
 
-      dZ   += -beta (Z - Z_cs) |Z - Z_cs| d gamma
+      dZ   += -beta (Z - Z_cs) |Z - Z_cs| d gamma = dZ_r
       da_c += beta_a (a_cs n - a_c) d gamma          (a_c as the Cartesian pair, n the unit
                                                       deviatoric strain rate in that pair)
+      da_c += a_r |dZ_r| n / Z                       (the relaxation's contacts go from the
+                                                      minor direction, come along the major)
+
+  The share of the deviator the normal forces carry (it sets how fast the minor direction's
+  normal force falls, so how fast contacts are lost there) moves with the same plastic strain
+  from its elastic value ``omega_e`` (about 2/3 for ``k_t = k_n / 2``, measured) to ``omega_n``
+  (0.8-0.94, measured on the family past 1e-4): sliding contacts hand their share of the deviator
+  to the normal forces::
+
+      d omega = b_omega (omega_n - omega) d gamma        (omega = omega_n throughout if b_omega = 0)
 
 * **Solid fraction** ``d phi = phi d eps_v``.
 
@@ -96,7 +107,8 @@ PARAMETERS = (
               "<Z - Z_cs>): the contacts beyond critical"),
     # the loss/gain engine of the structure
     Parameter("P0", 0.6, "-", 0.0, 20.0, "P(0) of the normal-force PDF (C_P = P0 x)"),
-    Parameter("omega_n", 0.85, "-", 0.0, 1.0, "normal share of the deviator"),
+    Parameter("omega_n", 0.85, "-", 0.0, 1.0, "normal share of the deviator (in plastic flow, "
+              "when b_omega > 0)"),
     Parameter("s_f", 0.0, "-", 0.0, 100.0, "spread of normal-force increments / their mean"),
     Parameter("rho_g", 1.0, "-", 0.0, 1.0e4, "near-neighbour gap density at contact x dbar"),
     Parameter("chi_g", 1.0, "-", 0.0, 100.0, "approach efficiency of near pairs"),
@@ -107,11 +119,20 @@ PARAMETERS = (
     Parameter("beta", 10.0, "-", 0.0, 1.0e8, "rate of the Z relaxation per unit d gamma"),
     Parameter("a_beta", 0.0, "-", -2.0, 2.0, "d gamma = (kappa / 1e4)^a_beta |de^p|"),
     Parameter("beta_a", 10.0, "-", 0.0, 1.0e8, "rate of the fabric relaxation per d gamma"),
+    # the normal share of the deviator, from its elastic value to its critical one
+    Parameter("omega_e", 0.85, "-", 0.0, 1.0, "normal share of the deviator in the elastic "
+              "range (the start, when b_omega > 0)"),
+    Parameter("b_omega", 0.0, "-", 0.0, 1.0e8, "d omega = b_omega (omega_n - omega) d gamma; "
+              "0: omega = omega_n throughout"),
+    Parameter("a_r", 0.0, "-", 0.0, 2.0, "the Z relaxation removes contacts from the minor "
+              "direction (adds them along the major): da_c = a_r |dZ_r| n / Z"),
 )
 _J = {p.name: N_FAMILY + k for k, p in enumerate(PARAMETERS)}
 J_MU, J_KAPPA, J_GG = _J["mu"], _J["kappa"], _J["gG"]
 J_ZCS, J_ACS, J_BETA, J_ABETA, J_BETAA = (_J[k] for k in ("Z_cs", "a_cs", "beta", "a_beta",
                                                           "beta_a"))
+J_OMEGA_E, J_BOMEGA, J_AR = _J["omega_e"], _J["b_omega"], _J["a_r"]
+Y_OMEGA = 13  # the state slot of the normal share omega (after r_in)
 S0 = J_GG  # the stress model's parameters start here, in _cs_stress's slot order
 _STRESS_ORDER = ("gG", "zG", "gK", "zK", "M", "phi_cs", "c_phi", "h0", "a_h", "m_h", "k_h", "n_b",
                  "n_p", "n_d", "n_dl", "A_d", "a_p", "n_z")
@@ -130,10 +151,11 @@ def _stress_params(params):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _family_tuple(params, eta_cap):
-    """The loss/gain block as the tuple the family core reads, with omega_n capped so that the
-    direction of the minor stress keeps a positive normal force (2 omega_n eta < 1)."""
-    om = min(params[I_OMEGA], eta_cap)
+def _family_tuple(params, omega, eta_cap):
+    """The loss/gain block as the tuple the family core reads, with the state's normal share
+    ``omega`` in omega_n's slot, capped so that the direction of the minor stress keeps a
+    positive normal force (2 omega eta < 1)."""
+    om = min(omega, eta_cap)
     return (params[0], params[1], params[2], params[3], params[4], params[5], params[6], om,
             params[8], params[9], params[10], params[11], params[12], params[13], params[14],
             params[15], params[16], params[17], params[18], params[19], params[20], params[21],
@@ -143,33 +165,41 @@ def _family_tuple(params, eta_cap):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _rates(params, y, de0, de1, de2, ds0, ds1, ds2, stress_given):
-    """(status, dsxx, dsyy, dsxy, dZ, dax, day, dphi) per unit pseudo-time."""
+    """(status, dsxx, dsyy, dsxy, dZ, dax, day, dphi, domega) per unit pseudo-time."""
     q = _stress_params(params)
     if stress_given:
         st, L = cs.plastic_rate_given(q, y, de0, de1, de2, ds0, ds1, ds2)
     else:
         st, ds0, ds1, ds2, L = cs.stress_rate(q, y, de0, de1, de2)
     if st != _OK:
-        return st, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        return st, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     p = 0.5 * (y[3] + y[4])
     eta = math.hypot(0.5 * (y[3] - y[4]), y[5]) / p
     cap = 0.49 / eta if eta > 0.0 else 1.0
     st, s0, s1, s2, dZ, dax, day = _rate_values(
-        _family_tuple(params, cap), (y[0], y[1], y[2]), (y[3], y[4], y[5]), (y[6], y[7], y[8]),
-        (de0, de1, de2), (ds0, ds1, ds2), True)
+        _family_tuple(params, y[Y_OMEGA], cap), (y[0], y[1], y[2]), (y[3], y[4], y[5]),
+        (y[6], y[7], y[8]), (de0, de1, de2), (ds0, ds1, ds2), True)
     if st != _OK:
-        return st, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        return st, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    dom = 0.0
     if L > 0.0:
         dg = L * (params[J_KAPPA] * (1.0 / cs.KAPPA_REF)) ** params[J_ABETA]
         x = y[6] - params[J_ZCS]
-        dZ -= params[J_BETA] * x * abs(x) * dg
+        dZr = params[J_BETA] * x * abs(x) * dg
+        dZ -= dZr
         ed = 0.5 * (de0 - de1)
         en = math.hypot(ed, de2)
         acs = params[J_ACS]
         ba = params[J_BETAA] * dg
         dax += ba * (acs * ed / en - y[7])
         day += ba * (acs * de2 / en - y[8])
-    return _OK, s0, s1, s2, dZ, dax, day, y[9] * (de0 + de1)
+        ar = params[J_AR]
+        if ar != 0.0:
+            g = ar * abs(dZr) / (y[6] * en)
+            dax += g * ed
+            day += g * de2
+        dom = params[J_BOMEGA] * (params[I_OMEGA] - y[Y_OMEGA]) * dg
+    return _OK, s0, s1, s2, dZ, dax, day, y[9] * (de0 + de1), dom
 
 
 @allocation_free
@@ -179,8 +209,8 @@ def cs_rate(params, y, deps, dsig, stress_given, out):
     de0 = deps[0]
     de1 = deps[1]
     de2 = deps[2]
-    st, s0, s1, s2, dZ, dax, day, dphi = _rates(params, y, de0, de1, de2, dsig[0], dsig[1],
-                                                dsig[2], stress_given)
+    st, s0, s1, s2, dZ, dax, day, dphi, dom = _rates(params, y, de0, de1, de2, dsig[0],
+                                                     dsig[1], dsig[2], stress_given)
     out[0] = de0
     out[1] = de1
     out[2] = de2
@@ -194,9 +224,10 @@ def cs_rate(params, y, deps, dsig, stress_given, out):
     out[10] = 0.0
     out[11] = 0.0
     out[12] = 0.0
+    out[13] = dom
     if st == _OK and not (math.isfinite(s0) and math.isfinite(s1) and math.isfinite(s2)
                           and math.isfinite(dZ) and math.isfinite(dax) and math.isfinite(day)
-                          and math.isfinite(dphi)):
+                          and math.isfinite(dphi) and math.isfinite(dom)):
         return core._NON_FINITE
     return st
 
@@ -282,6 +313,8 @@ class LossGainCSLaw(EvolutionLaw):
             Variable("k_n", "Pa", "contact stiffness kappa * initial p (fixed)", 0.0, math.inf),
             Variable("r_in_x", "-", "initial (sxx - syy)/2p (fixed)", -1.0, 1.0),
             Variable("r_in_y", "-", "initial sxy/p (fixed)", -1.0, 1.0),
+            Variable("omega", "-", "normal share of the deviator (omega_e at the start, "
+                     "omega_n with b_omega = 0)", 0.0, 1.0),
         )
 
     def pack_parameters(self, values: Mapping[str, Any] | None = None,
@@ -317,8 +350,9 @@ class LossGainCSLaw(EvolutionLaw):
                                  allowed=f"({lo:g}, {hi:g}]")
         kn = params[J_KAPPA] * p
         r_in = (0.5 * (stress[0] - stress[1]) / p, stress[2] / p)
+        omega = params[J_OMEGA_E] if params[J_BOMEGA] > 0.0 else params[I_OMEGA]
         return np.array([*strain, *stress, Z, a_c * math.cos(2 * th), a_c * math.sin(2 * th),
-                         phi, kn, *r_in])
+                         phi, kn, *r_in, omega])
 
     def run_inputs(self, run_file: str) -> tuple[dict[str, float], dict[str, Any]]:
         """The scene's friction, stiffness number and branch length, and the state at output 0
