@@ -20,7 +20,14 @@ its independent packings. For each held-out scene:
   |eps_v error| <= max(0.2 |eps_v|, 2e-4)). A drive that stops early counts as failed from
   the strain it stopped at.
 
-``--outside RUN.h5 ...`` drives the ``--start`` card (default ``models/cards/disks_family.toml``,
+Where each fit starts (``--start``): by default (``cross``) every held-out scene's fit starts
+from a card fitted, from the generic starts, on the family without the half of the drained
+scenes the scene belongs to (the scenes in sorted order, alternately in half 0 and half 1): no
+start has seen the scene it is used for, and only two extra fits are made. ``--start CARD``
+starts every fit from that card's parameters instead (quicker, but a card fitted on the whole
+family has seen every scene: the fit is local, so some of the held-out scene leaks into it).
+
+``--outside RUN.h5 ...`` drives ``--card`` (default ``models/cards/disks_family.toml``,
 calibrated on the whole family) as it is along runs made outside the family (another N,
 preparation or unit system); ``--scenes`` with no names leaves the family out.
 ``--cards-from DIR`` drives the held-out cards an earlier run kept with ``--cards DIR`` instead
@@ -35,7 +42,7 @@ Usage (from the repository root; a fit takes about a minute, the first drives co
     python benchmarks/model_validation.py [--scenes dense_mu0.5_k1e4 ...] [--family DIR]
         [--laws loss_gain_cs,loss_gain_2nd,frozen,loss_gain_plastic_2nd] [--no-baselines]
         [--max-nfev N] [--cards DIR | --cards-from DIR] [--curves FILE.npz]
-        [--outside RUN.h5 ...] [--start CARD]
+        [--outside RUN.h5 ...] [--card CARD] [--start cross|CARD]
 """
 
 from __future__ import annotations
@@ -123,6 +130,23 @@ def bounds(dem_mean: dict) -> dict:
     return {q: tolerance(q, np.asarray(dem_mean[q])).tolist() for q in QUANTITIES}
 
 
+def cross_start(train: list, half: int, card_dir: Path, max_nfev: int) -> tuple[dict, str]:
+    """(parameters, card file name) of the start for the held-out scenes of ``half``: a fit
+    from the generic starts on ``train`` (the family without that half), kept in ``card_dir``
+    and read back from there when an earlier run left it."""
+    from granfab_models.cs_calibration import card_toml, fit_family
+
+    from granfab.config import load_card
+
+    path = card_dir / f"start_without_half{half}.toml"
+    if not path.is_file():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            fc = fit_family(train, max_nfev=max_nfev, start=None)
+        path.write_text(card_toml(fc, f"loss_gain_cs start: the family without half {half}"))
+    return dict(load_card(path).parameters), path.name
+
+
 def frozen_card(run):
     """The frozen-structure baseline: the seed's own measured initial moduli, forever."""
     from granfab.driver.card import bind
@@ -182,9 +206,14 @@ def main() -> None:
                          "(without_SCENE.toml) instead of fitting them again")
     ap.add_argument("--curves", default=None, help="write every curve to this .npz file")
     ap.add_argument("--outside", nargs="*", help="run files outside the family: driven with the "
-                    "--start card as it is (no fit)")
-    ap.add_argument("--start", default=str(ROOT / "models" / "cards" / "disks_family.toml"),
-                    help="card whose fitted parameters start each fit (if it exists)")
+                    "--card card as it is (no fit)")
+    ap.add_argument("--card", default=str(ROOT / "models" / "cards" / "disks_family.toml"),
+                    help="the card --outside drives")
+    ap.add_argument("--start-nfev", type=int, default=150,
+                    help="least-squares evaluations of each cross-fit start (per stage)")
+    ap.add_argument("--start", default="cross",
+                    help="'cross' (a card fitted without the held-out scene's half starts its "
+                         "fit) or a card whose fitted parameters start every fit")
     args = ap.parse_args()
 
     from granfab_models.cs_calibration import card_toml, fit_family
@@ -203,13 +232,29 @@ def main() -> None:
         if unknown:
             sys.exit(f"model_validation: unknown scene(s) {unknown}; the family has {held}")
         held = args.scenes
-    start = None
-    if Path(args.start).is_file():
-        from granfab.config import load_card
-
-        start = dict(load_card(args.start).parameters)
     card_dir = Path(args.cards or tempfile.mkdtemp(prefix="granfab_validation_"))
     card_dir.mkdir(parents=True, exist_ok=True)
+    every = [s for s in sorted(by_scene) if not s.startswith("critical")]
+    if args.start == "cross":
+        cache: dict = {}
+
+        def start_for(name):
+            half = every.index(name) % 2
+            if half not in cache:
+                out = set(every[half::2])
+                cache[half] = cross_start(
+                    [runs[f] for f in runs if scene_of(f) not in out], half, card_dir,
+                    args.start_nfev)
+            return cache[half]
+    elif Path(args.start).is_file():
+        from granfab.config import load_card
+
+        fixed = dict(load_card(args.start).parameters)
+
+        def start_for(name):
+            return fixed, Path(args.start).name
+    else:
+        sys.exit(f"model_validation: --start must be 'cross' or a card file, not {args.start!r}")
     t0 = time.time()
     lg2_cache: dict = {}
     scenes = []
@@ -218,7 +263,7 @@ def main() -> None:
     for f in args.outside or ():
         r = read_run(f)
         runs[Path(f)] = r
-        tasks.append((f"outside:{r.name}", [Path(f)], Path(args.start)))
+        tasks.append((f"outside:{r.name}", [Path(f)], Path(args.card)))
     wanted = [w.strip() for w in args.laws.split(",") if w.strip()]
     if args.no_baselines:
         wanted = ["loss_gain_cs"]
@@ -237,6 +282,7 @@ def main() -> None:
         fit_warnings: list = []
         card_path = None
         n_train = None
+        start_name = None
         if "loss_gain_cs" not in wanted:
             pass
         elif given_card is None and args.cards_from:
@@ -246,6 +292,7 @@ def main() -> None:
             seen = re.search(r"on (\d+) runs", card_path.read_text().splitlines()[0])
             n_train = int(seen[1]) if seen else None
         elif given_card is None:
+            start, start_name = start_for(name)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
                 fc = fit_family(train, max_nfev=args.max_nfev, start=start)
@@ -309,6 +356,7 @@ def main() -> None:
                        "messages": messages, "fit_seconds": round(t_fit, 1),
                        "drive_seconds": {k: round(v, 3) for k, v in costs.items()},
                        "fit_warnings": fit_warnings,
+                       **({"fit_start": start_name} if start_name else {}),
                        **({"n_train_runs": n_train} if n_train is not None else {})})
         all_curves[name] = curves
         print(f"{name}: ok={ok}", file=sys.stderr, flush=True)
