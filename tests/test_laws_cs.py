@@ -200,6 +200,26 @@ def test_relaxation_contacts_leave_the_minor_direction(Z):
     np.testing.assert_allclose(aniso[7:9] - base[7:9], 0.5 * abs(dZr) * n / Z, rtol=1e-9)
 
 
+def test_loose_packings_of_stiffer_disks_contract_faster_with_a_dl():
+    """a_dl scales the loose side's dilatancy exponent by (kappa/1e4)^a_dl: at kappa = 1e4 it
+    changes nothing, at 1e5 a loose state contracts faster, a dense one is untouched."""
+    deps = np.array([1e-5, -0.3e-5, 0.0])
+    for kappa in (1.0e4, 1.0e5):
+        for phi, loose in ((0.825, True), (0.845, False)):  # psi = +0.014, -0.006
+            base = _params(kappa=kappa, n_dl=10.0)
+            more = _params(kappa=kappa, n_dl=10.0, a_dl=0.5)
+            y = _state(base, stress=(1.1e5, 1.0e5, 0.0), Z=3.0, phi=phi, r_in=(0.0, 0.0))
+            sa, a = _rate(base, y, deps)
+            sb, b = _rate(more, y, deps)
+            assert sa == sb == 0
+            if kappa == 1.0e4 or not loose:
+                assert np.all(a == b)
+            else:
+                # more plastic compaction takes up more of the imposed volume change: the mean
+                # stress rises less, dp = K (d eps_v - D L)
+                assert b[3] + b[4] < a[3] + a[4]
+
+
 def test_stress_response_scales_with_kappa():
     """Moduli and plastic modulus both scale with k_n: eta(kappa eps) does not depend on kappa
     (structure frozen, no pressure term in phi_cs)."""

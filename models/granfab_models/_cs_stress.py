@@ -17,12 +17,15 @@ proportional to the contact stiffness and to the coordination above a floor,
     D   = A_d (M_d - r.n)                                  stress-dilatancy (Rowe-type)
     M_b = M exp(-n_b psi)                                  psi > 0
     M_b = M exp(k (n_p (-psi) + n_z <Z - Z_cs>+)),  k = (kappa / 1e4)^a_p,   psi <= 0
-    M_d = M exp(n_d' <psi>+ - n_d <-psi>+),
+    M_d = M exp(n_d' (kappa / 1e4)^a_dl <psi>+ - n_d <-psi>+),
     psi = phi_cs (1 + c_phi p / k_n) - phi
 
 ``psi`` is the state parameter in solid fraction (positive loose), ``r_in`` the stress ratio the
 loading started from, ``h = h0 (kappa / 1e4)^a_h``, and the peak exponent ``n_p`` is scaled by
-``(kappa / 1e4)^a_p`` (a dense packing of stiffer disks peaks lower at the same psi); ``n_z``
+``(kappa / 1e4)^a_p`` (a dense packing of stiffer disks peaks lower at the same psi), the loose
+side's dilatancy exponent by ``(kappa / 1e4)^a_dl`` (a loose packing of stiffer disks collapses
+further at the same psi: at psi ~ 0.03 and kappa >= 1e4 the family's loose runs contract by
+9-14e-3 to eps_a = 1e-2, at kappa = 1e3 by 1.5-4e-3); ``n_z``
 makes a dense packing resist plastic flow while it has contacts beyond the critical ones to
 lose (``M_b`` is then large: a stiff plastic modulus more than a strength). The
 exponents shape the hardening: ``k_h`` above 1 keeps the response nearly elastic longer,
@@ -55,8 +58,8 @@ Z_FLOOR = 1.0e-2  # moduli never fall below k_n * g * Z_FLOOR
 
 # slots of the stress model's parameter tuple (the law builds it from its vector)
 (S_GG, S_ZG, S_GK, S_ZK, S_M, S_PHICS, S_CPHI, S_H0, S_AH, S_MH, S_KH, S_NB, S_NP, S_ND, S_NDL,
- S_AD, S_AP, S_NZ, S_KAPPA, S_ZCS) = range(20)
-N_STRESS = 20
+ S_AD, S_AP, S_NZ, S_ADL, S_KAPPA, S_ZCS) = range(21)
+N_STRESS = 21
 
 
 
@@ -122,7 +125,10 @@ def flow(q, y, de0, de1, de2):
     psi = state_parameter(q, p, phi, kn)
     M = q[S_M]
     Mb = bounding_ratio(q, psi, Z)
-    Md = M * math.exp(q[S_NDL] * psi if psi > 0.0 else q[S_ND] * psi)
+    if psi > 0.0:
+        Md = M * math.exp(q[S_NDL] * (q[S_KAPPA] / KAPPA_REF) ** q[S_ADL] * psi)
+    else:
+        Md = M * math.exp(q[S_ND] * psi)
     h = q[S_H0] * (q[S_KAPPA] / KAPPA_REF) ** q[S_AH]
     x = Mb - rn
     Kp = G * h * x * abs(x / Mb) ** (q[S_MH] - 1.0) / b ** q[S_KH]

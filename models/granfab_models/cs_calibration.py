@@ -52,11 +52,11 @@ from granfab_models.cs_runs import (
 from granfab_models.loss_gain_cs import LossGainCSLaw
 
 TABLE_COLUMNS = ("M", "phi_cs", "Z_cs", "a_cs", "omega_n")
-FITTED = ("h0", "a_h", "m_h", "k_h", "n_b", "n_p", "a_p", "n_z", "n_d", "n_dl", "A_d",
-          "chi_g", "beta", "a_beta", "beta_a", "b_omega", "a_r")
+FITTED = ("h0", "a_h", "m_h", "k_h", "n_b", "n_p", "a_p", "n_z", "n_d", "n_dl", "a_dl",
+          "A_d", "chi_g", "beta", "a_beta", "beta_a", "b_omega", "a_r")
 FIT_BOUNDS = {"h0": (1e-3, 1e3), "a_h": (-1.0, 1.0), "m_h": (0.3, 4.0), "k_h": (0.05, 4.0),
               "n_b": (0.0, 200.0), "n_p": (0.0, 200.0), "a_p": (-1.5, 1.5), "n_z": (0.0, 5.0),
-              "n_d": (0.0, 1000.0), "n_dl": (0.0, 100.0),
+              "n_d": (0.0, 1000.0), "n_dl": (0.0, 100.0), "a_dl": (-1.5, 1.5),
               "A_d": (0.01, 20.0), "P0": (0.0, 3.0), "chi_g": (0.0, 30.0),
               "beta": (0.0, 1e4), "a_beta": (-1.0, 1.5), "beta_a": (0.0, 1e4),
               "b_omega": (1.0, 1e5), "a_r": (0.0, 2.0)}
@@ -254,8 +254,8 @@ def run_errors(law, params, run: FamilyRun, strains=FIT_STRAINS) -> np.ndarray:
 
 
 GUESS = {"h0": 5.0, "a_h": 0.0, "m_h": 1.0, "k_h": 0.2, "n_b": 46.0, "n_p": 5.0, "a_p": 0.0,
-         "n_z": 0.2, "n_d": 300.0, "n_dl": 15.0, "A_d": 2.2, "chi_g": 0.01, "beta": 1100.0,
-         "a_beta": 1.0, "beta_a": 73.0, "b_omega": 300.0, "a_r": 0.3}
+         "n_z": 0.2, "n_d": 300.0, "n_dl": 15.0, "a_dl": 0.0, "A_d": 2.2, "chi_g": 0.01,
+         "beta": 1100.0, "a_beta": 1.0, "beta_a": 73.0, "b_omega": 300.0, "a_r": 0.3}
 # A fit without a start tries each of these (changes to GUESS) and keeps the lowest robust cost
 # on its own runs: the family's cost has (at least) two basins, one where the dense packings'
 # resistance comes from the state parameter alone (n_z ~ 0, m_h ~ 1) and one where it comes
@@ -294,7 +294,7 @@ def _fit_from(runs, fitted, guess, plain_first, max_nfev, verbose, loss):
     drained = [r for r in runs if r.kind != "critical"]
     names = list(fitted)
     if len({r.kappa for r in drained}) < 2:
-        fixed = [n for n in ("a_h", "a_p", "a_beta") if n in names]
+        fixed = [n for n in ("a_h", "a_p", "a_dl", "a_beta") if n in names]
         names = [n for n in names if n not in fixed]
         if fixed:
             warnings.append(f"one stiffness number only: {', '.join(fixed)} kept at "

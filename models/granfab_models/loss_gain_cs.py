@@ -105,6 +105,8 @@ PARAMETERS = (
     Parameter("a_p", 0.0, "-", -2.0, 2.0, "the peak exponent is n_p (kappa / 1e4)^a_p"),
     Parameter("n_z", 0.0, "-", 0.0, 100.0, "the peak grows as exp(n_z (kappa / 1e4)^a_p "
               "<Z - Z_cs>): the contacts beyond critical"),
+    Parameter("a_dl", 0.0, "-", -2.0, 2.0, "the loose side's dilatancy exponent is "
+              "n_dl (kappa / 1e4)^a_dl"),
     # the loss/gain engine of the structure
     Parameter("P0", 0.6, "-", 0.0, 20.0, "P(0) of the normal-force PDF (C_P = P0 x)"),
     Parameter("omega_n", 0.85, "-", 0.0, 1.0, "normal share of the deviator (in plastic flow, "
@@ -135,7 +137,7 @@ J_OMEGA_E, J_BOMEGA, J_AR = _J["omega_e"], _J["b_omega"], _J["a_r"]
 Y_OMEGA = 13  # the state slot of the normal share omega (after r_in)
 S0 = J_GG  # the stress model's parameters start here, in _cs_stress's slot order
 _STRESS_ORDER = ("gG", "zG", "gK", "zK", "M", "phi_cs", "c_phi", "h0", "a_h", "m_h", "k_h", "n_b",
-                 "n_p", "n_d", "n_dl", "A_d", "a_p", "n_z")
+                 "n_p", "n_d", "n_dl", "A_d", "a_p", "n_z", "a_dl")
 assert [_J[k] - S0 for k in _STRESS_ORDER] == list(range(cs.N_STRESS - 2))
 _OK = core._OK
 
@@ -147,7 +149,7 @@ def _stress_params(params):
             params[S0 + 5], params[S0 + 6], params[S0 + 7], params[S0 + 8], params[S0 + 9],
             params[S0 + 10], params[S0 + 11], params[S0 + 12], params[S0 + 13],
             params[S0 + 14], params[S0 + 15], params[S0 + 16], params[S0 + 17],
-            params[J_KAPPA], params[J_ZCS])
+            params[S0 + 18], params[J_KAPPA], params[J_ZCS])
 
 
 @njit(cache=True, error_model="numpy", inline="always")
