@@ -1,5 +1,6 @@
 """Where methods fail: overshoot is an UnstableError (never a silent NaN), implicit and adaptive
-schemes pass the same path, and stiffness is detected with advice."""
+schemes pass the same path, stiffness is detected with advice, and an adaptive scheme whose
+substeps shrink towards dt_min stops at its substep budget instead of crawling on."""
 
 import numpy as np
 import pytest
@@ -51,3 +52,13 @@ def test_stiffness_is_detected_and_a_method_suggested(method):
     mild = drive(LAW, paths.drained_biaxial(1e-2, 40), method,
                  params={"alpha": 1.0, "beta": 1.0, "k": 100.0}, initial=INITIAL)
     assert not mild.stiff and mild.counters["n_stiff_steps"] == 0
+
+
+def test_adaptive_substep_budget_stops_loudly():
+    r = drive(LAW, PATH, "adaptive", params=OVERSHOOT, initial=INITIAL, check=False,
+              max_substeps=2)
+    assert r.status is DriveStatus.STEP_LIMIT
+    assert "max_substeps = 2" in r.message and r.counters["n_substeps"] <= 2 * 10
+    with pytest.raises(Exception, match="max_substeps"):
+        drive(LAW, PATH, "adaptive", params=OVERSHOOT, initial=INITIAL, max_substeps=0)
+

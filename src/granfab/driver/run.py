@@ -66,6 +66,14 @@ def _failure_cause(status: int, law, params, y, info, finfo, integ: Integrator, 
         return msg
     if st is DriveStatus.MIXED_NOT_CONVERGED:
         return f"the mixed-control iteration did not converge in {integ.mixed_maxit} iterations"
+    if st is DriveStatus.STEP_LIMIT:
+        msg = (f"the adaptive scheme took more than max_substeps = {integ.max_substeps} "
+               "substeps for one path step: its steps shrank towards dt_min, as they do near a "
+               "point the control cannot pass (a limit point of the law)")
+        if int(info[kn.I_LAW_STATUS]) != 0:
+            msg += ("; the law's last failure: "
+                    + law.explain(int(info[kn.I_LAW_STATUS]), params, y, np.zeros(3)))
+        return msg
     return st.name.lower()
 
 
