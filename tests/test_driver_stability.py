@@ -54,11 +54,15 @@ def test_stiffness_is_detected_and_a_method_suggested(method):
     assert not mild.stiff and mild.counters["n_stiff_steps"] == 0
 
 
-def test_adaptive_substep_budget_stops_loudly():
+def test_adaptive_tiny_substep_budget_stops_loudly():
+    """Substeps shorter than 1000 dt_min count against max_tiny_substeps; with dt_min = 1e-3
+    every substep short of a whole path step is tiny, so the stiff path spends a budget of 2 at
+    once (with the defaults the same path is followed to its end:
+    test_implicit_and_adaptive_pass_the_same_path)."""
     r = drive(LAW, PATH, "adaptive", params=OVERSHOOT, initial=INITIAL, check=False,
-              max_substeps=2)
+              dt_min=1e-3, max_tiny_substeps=2)
     assert r.status is DriveStatus.STEP_LIMIT
-    assert "max_substeps = 2" in r.message and r.counters["n_substeps"] <= 2 * 10
-    with pytest.raises(Exception, match="max_substeps"):
-        drive(LAW, PATH, "adaptive", params=OVERSHOOT, initial=INITIAL, max_substeps=0)
+    assert "max_tiny_substeps = 2" in r.message and r.counters["n_substeps"] <= 2
+    with pytest.raises(Exception, match="max_tiny_substeps"):
+        drive(LAW, PATH, "adaptive", params=OVERSHOOT, initial=INITIAL, max_tiny_substeps=0)
 

@@ -75,7 +75,7 @@ UNCONTROLLABLE = 5
 STEP_TOO_SMALL = 6
 BUFFER_FULL = 7
 MIXED_NOT_CONVERGED = 8
-STEP_LIMIT = 9  # the adaptive scheme took more than opt[O_MAX_SUB] substeps a path step
+STEP_LIMIT = 9  # the adaptive scheme took more than opt[O_MAX_TINY] tiny substeps a path step
 
 # A literal argument (False, 0, 1, a Method member) makes numba compile the function it calls once
 # more, for that Literal type beside the run-time one: the law's rate kernel (about 10 s a law)
@@ -100,7 +100,8 @@ O_EVENT_TOL = 8
 O_MIXED_TOL = 9
 O_MIXED_MAXIT = 10
 O_DENSE = 11  # adaptive: substeps may span path steps; rows from the dense output
-O_MAX_SUB = 12  # adaptive: most substeps (accepted and rejected) a path step may take
+O_MAX_TINY = 12  # adaptive: most substeps shorter than TINY * dt_min a path step may take
+TINY = 1.0e3
 N_OPTIONS = 13
 
 # counters
@@ -579,13 +580,13 @@ def advance(method, params, y0, tau, mode, y, w):
         rtol = opt[O_RTOL]
         dT = min(aux[A_DT], 1.0)
         last_fail = False
-        budget = opt[O_MAX_SUB] * max(tau, 1.0)
-        tries = 0
+        tiny = 0
         while T < tau:
-            tries += 1
-            if tries > budget:
-                return STEP_LIMIT
             st, h = attempt(method, params, y, T, min(dT, tau - T), tau, mode, y1, w)
+            if h < TINY * opt[O_DT_MIN] and h < tau - T:
+                tiny += 1
+                if tiny > opt[O_MAX_TINY]:
+                    return STEP_LIMIT
             err = aux[A_ERR] if st == OK else np.inf
             if st == OK and err <= rtol:
                 for i in range(n):
@@ -753,13 +754,13 @@ def adaptive_segment(params, y, nst, s, mode, w, path, out, row, gstep):
     c_steps0 = cnt[C_STEPS]
     c_rhs0 = cnt[C_RHS]
     errrow = 0.0
-    budget = opt[O_MAX_SUB] * nst
-    tries = 0
+    tiny = 0
     while next_out <= nst and not stopped:
-        tries += 1
-        if tries > budget:
-            return STEP_LIMIT, row, stopped, gstep
         h = min(dT, nst - T)
+        if h < TINY * opt[O_DT_MIN] and h < nst - T:
+            tiny += 1
+            if tiny > opt[O_MAX_TINY] * nst:
+                return STEP_LIMIT, row, stopped, gstep
         last = h >= nst - T
         for i in range(n):
             ya[i] = y[i]

@@ -45,10 +45,11 @@ class Integrator:
         cond_max: largest condition number of the scaled mixed-control matrix E + S D.
         stiff_run: consecutive steps beyond the stability bound that count as stiff.
         event_tol: relative tolerance of a stop-event location (on the quantity).
-        max_substeps: most substeps (accepted and rejected) the adaptive scheme may take for
-            one path step. Near a point the control cannot pass (a limit point: the lateral
-            stiffness vanishing under a held stress) the accepted substeps shrink towards
-            ``dt_min`` and the scheme would crawl on for hours; past this it stops loudly.
+        max_tiny_substeps: most substeps shorter than 1000 ``dt_min`` (accepted and rejected)
+            the adaptive scheme may take for one path step. Near a point the control cannot pass
+            (a limit point: the lateral stiffness vanishing under a held stress) the substeps
+            that still succeed shrink towards ``dt_min`` and the scheme would crawl on for hours;
+            past this it stops loudly. A tight ``rtol`` alone does not make substeps that short.
     """
 
     name: ClassVar[str] = ""
@@ -66,7 +67,7 @@ class Integrator:
     event_tol: float = 1e-12
     mixed_tol: float = 1e-13
     mixed_maxit: int = 25
-    max_substeps: int = 100_000
+    max_tiny_substeps: int = 10_000
 
     def options_vector(self) -> np.ndarray:
         o = np.zeros(kn.N_OPTIONS)
@@ -81,7 +82,7 @@ class Integrator:
         o[kn.O_EVENT_TOL] = self.event_tol
         o[kn.O_MIXED_TOL] = self.mixed_tol
         o[kn.O_MIXED_MAXIT] = self.mixed_maxit
-        o[kn.O_MAX_SUB] = self.max_substeps
+        o[kn.O_MAX_TINY] = self.max_tiny_substeps
         return o
 
     def check(self) -> None:
@@ -90,14 +91,15 @@ class Integrator:
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise InputError("must be a positive number", key=key, value=v,
                                  allowed="a finite number > 0")
-        for key in ("max_cutbacks", "newton_maxit", "stiff_run", "mixed_maxit", "max_substeps"):
+        for key in ("max_cutbacks", "newton_maxit", "stiff_run", "mixed_maxit",
+                    "max_tiny_substeps"):
             v = getattr(self, key)
             if not isinstance(v, int) or isinstance(v, bool) or v < 0:
                 raise InputError("must be a whole number", key=key, value=v,
                                  allowed="an integer >= 0")
-        if self.max_substeps < 1:
-            raise InputError("must be at least 1", key="max_substeps", value=self.max_substeps,
-                             allowed="an integer >= 1")
+        if self.max_tiny_substeps < 1:
+            raise InputError("must be at least 1", key="max_tiny_substeps",
+                             value=self.max_tiny_substeps, allowed="an integer >= 1")
 
 
 @dataclass(frozen=True)

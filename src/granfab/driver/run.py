@@ -67,9 +67,10 @@ def _failure_cause(status: int, law, params, y, info, finfo, integ: Integrator, 
     if st is DriveStatus.MIXED_NOT_CONVERGED:
         return f"the mixed-control iteration did not converge in {integ.mixed_maxit} iterations"
     if st is DriveStatus.STEP_LIMIT:
-        msg = (f"the adaptive scheme took more than max_substeps = {integ.max_substeps} "
-               "substeps for one path step: its steps shrank towards dt_min, as they do near a "
-               "point the control cannot pass (a limit point of the law)")
+        msg = (f"the adaptive scheme took more than max_tiny_substeps = "
+               f"{integ.max_tiny_substeps} substeps shorter than 1000 dt_min = "
+               f"{1e3 * integ.dt_min:g} for one path step: its steps shrank towards dt_min, as "
+               "they do near a point the control cannot pass (a limit point of the law)")
         if int(info[kn.I_LAW_STATUS]) != 0:
             msg += ("; the law's last failure: "
                     + law.explain(int(info[kn.I_LAW_STATUS]), params, y, np.zeros(3)))
