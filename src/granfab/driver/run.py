@@ -59,23 +59,25 @@ def _failure_cause(status: int, law, params, y, info, finfo, integ: Integrator, 
                 f"determinant changed sign (cond = {finfo[kn.F_COND]:.3g}); the imposed stress "
                 "cannot be carried (peak passed)")
     if st is DriveStatus.STEP_TOO_SMALL:
-        msg = f"the adaptive substep fell below dt_min = {integ.dt_min:g}"
-        if int(info[kn.I_LAW_STATUS]) != 0:
-            msg += ("; the law's last failure: "
-                    + law.explain(int(info[kn.I_LAW_STATUS]), params, y, np.zeros(3)))
-        return msg
+        return _with_law_failure(f"the adaptive substep fell below dt_min = {integ.dt_min:g}",
+                                 law, params, y, info)
     if st is DriveStatus.MIXED_NOT_CONVERGED:
         return f"the mixed-control iteration did not converge in {integ.mixed_maxit} iterations"
     if st is DriveStatus.STEP_LIMIT:
-        msg = (f"the adaptive scheme took more than max_tiny_substeps = "
-               f"{integ.max_tiny_substeps} substeps shorter than 1000 dt_min = "
-               f"{1e3 * integ.dt_min:g} for one path step: its steps shrank towards dt_min, as "
-               "they do near a point the control cannot pass (a limit point of the law)")
-        if int(info[kn.I_LAW_STATUS]) != 0:
-            msg += ("; the law's last failure: "
-                    + law.explain(int(info[kn.I_LAW_STATUS]), params, y, np.zeros(3)))
-        return msg
+        return _with_law_failure(
+            f"the adaptive scheme took more than max_tiny_substeps = {integ.max_tiny_substeps} "
+            f"substeps shorter than {kn.TINY:g} dt_min = {kn.TINY * integ.dt_min:g} for one path "
+            "step: its steps shrank towards dt_min, as they do near a point the control cannot "
+            "pass (a limit point of the law)", law, params, y, info)
     return st.name.lower()
+
+
+def _with_law_failure(msg: str, law, params, y, info) -> str:
+    """``msg`` with the law's last failure appended, when the scheme met one on the way."""
+    if int(info[kn.I_LAW_STATUS]) != 0:
+        msg += ("; the law's last failure: "
+                + law.explain(int(info[kn.I_LAW_STATUS]), params, y, np.zeros(3)))
+    return msg
 
 
 def _failure_message(result: DriveResult, step: int, seg: int, cause: str) -> str:
