@@ -75,6 +75,12 @@ INVALID = int(LawStatus.INVALID_STATE)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def stiffness_factor(q, exponent):
+    """(kappa / 1e4)^exponent: how a term scales with the stiffness number."""
+    return (q[S_KAPPA] / KAPPA_REF) ** exponent
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def moduli(q, Z, kn):
     """(K, G) [stress units] at coordination Z for the contact stiffness kn."""
     G = kn * q[S_GG] * max(Z - q[S_ZG], Z_FLOOR)
@@ -94,7 +100,7 @@ def bounding_ratio(q, psi, Z):
     module docstring)."""
     if psi > 0.0:
         return q[S_M] * math.exp(-q[S_NB] * psi)
-    k = (q[S_KAPPA] / KAPPA_REF) ** q[S_AP]
+    k = stiffness_factor(q, q[S_AP])
     return q[S_M] * math.exp(-q[S_NP] * k * psi + q[S_NZ] * k * max(Z - q[S_ZCS], 0.0))
 
 
@@ -126,10 +132,10 @@ def flow(q, y, de0, de1, de2):
     M = q[S_M]
     Mb = bounding_ratio(q, psi, Z)
     if psi > 0.0:
-        Md = M * math.exp(q[S_NDL] * (q[S_KAPPA] / KAPPA_REF) ** q[S_ADL] * psi)
+        Md = M * math.exp(q[S_NDL] * stiffness_factor(q, q[S_ADL]) * psi)
     else:
         Md = M * math.exp(q[S_ND] * psi)
-    h = q[S_H0] * (q[S_KAPPA] / KAPPA_REF) ** q[S_AH]
+    h = q[S_H0] * stiffness_factor(q, q[S_AH])
     x = Mb - rn
     Kp = G * h * x * abs(x / Mb) ** (q[S_MH] - 1.0) / b ** q[S_KH]
     D = q[S_AD] * (Md - rn)

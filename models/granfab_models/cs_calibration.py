@@ -270,27 +270,29 @@ def fit_family(runs: list[FamilyRun], fitted=FITTED, start: dict | None = None,
     (``loss``, any of scipy's ``least_squares`` losses; :data:`LOSS` by default) from ``start``
     (a card's parameters), or, without one, from each of :data:`GENERIC_STARTS` (plain least
     squares first), keeping the fit of lowest cost."""
+    measured = measured_material(runs)
+    if not measured[0]["mu"]:
+        raise InputError("the runs hold no critical-state run", key="runs",
+                         value=[r.name for r in runs],
+                         allowed="at least one run to >= 1.5e-2 of axial strain")
     if start is None:
-        fits = [_fit_from(runs, fitted, {**GUESS, **s}, True, max_nfev, verbose, loss)
+        fits = [_fit_from(runs, measured, fitted, {**GUESS, **s}, True, max_nfev, verbose, loss)
                 for s in GENERIC_STARTS]
         return min(fits, key=lambda f: f[0])[1]
     guess = dict(GUESS)
     guess.update({k: v for k, v in start.items() if k in guess})
-    return _fit_from(runs, fitted, guess, False, max_nfev, verbose, loss)[1]
+    return _fit_from(runs, measured, fitted, guess, False, max_nfev, verbose, loss)[1]
 
 
-def _fit_from(runs, fitted, guess, plain_first, max_nfev, verbose, loss):
-    """(robust cost, :class:`FamilyCard`) of one fit from the parameters ``guess``;
-    ``plain_first``: a plain least-squares pass before the robust one (from a generic guess
-    many runs fail, a flat penalty, and a robust loss sees no slope there)."""
+def _fit_from(runs, measured, fitted, guess, plain_first, max_nfev, verbose, loss):
+    """(robust cost, :class:`FamilyCard`) of one fit from the parameters ``guess``, with the
+    material ``measured`` once for all the fits (:func:`measured_material`); ``plain_first``: a
+    plain least-squares pass before the robust one (from a generic guess many runs fail, a flat
+    penalty, and a robust loss sees no slope there)."""
     from scipy.optimize import least_squares
 
     law = LossGainCSLaw()
-    tables, scalars, warnings = measured_material(runs)
-    if not tables["mu"]:
-        raise InputError("the runs hold no critical-state run", key="runs",
-                         value=[r.name for r in runs],
-                         allowed="at least one run to >= 1.5e-2 of axial strain")
+    tables, scalars, warnings = measured[0], measured[1], list(measured[2])
     drained = [r for r in runs if r.kind != "critical"]
     names = list(fitted)
     if len({r.kappa for r in drained}) < 2:
